@@ -1,0 +1,98 @@
+//! # experiments
+//!
+//! TOML-configured experiments that regenerate the paper's Tables II–IV and its
+//! figure-level claims, and the `ofc` command-line tool. At this stage it offers
+//! the model check ([`check_model`]); the experiments arrive with the
+//! `experiments` issue.
+//!
+//! ```
+//! let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs/wam4.urdf");
+//! let report = experiments::check_model(urdf, "tool", &[0.0, -0.89, 0.0, 2.0], &[("center", [0.55, 0.0, 0.25])])?;
+//! assert!(report.contains("0.7267"));
+//! # Ok::<(), wam_model::ModelError>(())
+//! ```
+
+use std::fmt::Write;
+use std::path::Path;
+
+use wam_model::{Data, Model, ModelError};
+
+/// The model check of a URDF arm: joints and limits, friction, total mass, the tool
+/// position at `q0`, its distance to each named target, g(q0) and diag M(q0), as
+/// printable text. `q0` shorter than the model is padded with zeros.
+pub fn check_model(
+    urdf: impl AsRef<Path>,
+    tip: &str,
+    q0: &[f64],
+    targets: &[(&str, [f64; 3])],
+) -> Result<String, ModelError> {
+    let model = Model::from_urdf_file(urdf.as_ref(), None, tip)?;
+    let n = model.nq();
+    if q0.len() > n {
+        return Err(ModelError::InvalidParameter {
+            what: "q0 (more entries than joints)",
+            expected: n,
+            got: q0.to_vec(),
+        });
+    }
+    let mut q = vec![0.0; n];
+    q[..q0.len()].copy_from_slice(q0);
+    let mut data = Data::new(&model);
+    let mut out = String::new();
+    let w = &mut out;
+    let _ = writeln!(
+        w,
+        "model {:?} from {}: {} joints, base {:?}, tip {:?}",
+        model.robot_name,
+        urdf.as_ref().display(),
+        n,
+        model.base_link,
+        model.tip_link
+    );
+    let _ = writeln!(
+        w,
+        "{:<22} {:>9} {:>9} {:>9} {:>9} {:>7} {:>7}",
+        "joint", "q_min", "q_max", "qd_max", "tau_max", "B", "b_c"
+    );
+    for (i, j) in model.joints.iter().enumerate() {
+        let _ = writeln!(
+            w,
+            "{:<22} {:>9.3} {:>9.3} {:>9.3} {:>9.3} {:>7.3} {:>7.3}",
+            j.name,
+            model.q_min[i],
+            model.q_max[i],
+            model.qd_max[i],
+            model.tau_max[i],
+            model.friction.viscous[i],
+            model.friction.coulomb[i]
+        );
+    }
+    let _ = writeln!(w, "total moving mass: {:.5} kg", model.total_mass());
+    wam_model::forward_kinematics(&model, &mut data, &q);
+    let p = data.tool_position();
+    let _ = writeln!(w, "q0 = {q:?}");
+    let _ = writeln!(
+        w,
+        "tool position at q0: [{:.6}, {:.6}, {:.6}] m",
+        p[0], p[1], p[2]
+    );
+    for (name, t) in targets {
+        let d = ((p[0] - t[0]).powi(2) + (p[1] - t[1]).powi(2) + (p[2] - t[2]).powi(2)).sqrt();
+        let _ = writeln!(w, "distance to target {name} {t:?}: {d:.4} m");
+    }
+    let mut g = vec![0.0; n];
+    wam_model::gravity(&model, &mut data, &q, &mut g);
+    let _ = writeln!(w, "g(q0) = [{}] N m", fmt_vec(&g, 5));
+    let mut m = vec![0.0; n * n];
+    wam_model::mass_matrix(&model, &mut data, &q, &mut m);
+    let diag: Vec<f64> = (0..n).map(|i| m[i + i * n]).collect();
+    let _ = writeln!(w, "diag M(q0) = [{}] kg m^2", fmt_vec(&diag, 6));
+    Ok(out)
+}
+
+fn fmt_vec(v: &[f64], digits: usize) -> String {
+    v.iter()
+        .map(|x| format!("{x:.digits$}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}

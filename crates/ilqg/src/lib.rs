@@ -1,0 +1,3 @@
+//! # ilqg
+//!
+//! A generic, control-limited iLQG / DDP solver (filled by the `ilqg` issue).

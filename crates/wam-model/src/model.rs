@@ -1,0 +1,666 @@
+//! The immutable description of a serial chain: joints, bodies, limits, friction.
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use crate::error::ModelError;
+use crate::spatial::{
+    add3, axis_angle, mat3_mul, mat3_vec, rpy_to_matrix, transpose3, Mat3, SpatialInertia, Vec3,
+    IDENTITY3,
+};
+
+/// A rigid transform: a point `x` in the child frame is `rot · x + pos` in the parent frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Placement {
+    /// Rotation of the child frame in the parent frame.
+    pub rot: Mat3,
+    /// Origin of the child frame in the parent frame (m).
+    pub pos: Vec3,
+}
+
+impl Placement {
+    /// The identity transform.
+    pub const IDENTITY: Placement = Placement {
+        rot: IDENTITY3,
+        pos: [0.0; 3],
+    };
+
+    /// From a URDF `<origin xyz rpy>`.
+    pub fn from_xyz_rpy(xyz: Vec3, rpy: Vec3) -> Self {
+        Self {
+            rot: rpy_to_matrix(rpy),
+            pos: xyz,
+        }
+    }
+
+    /// `self ∘ other`: first `other`, then `self` (i.e. `other` is expressed in `self`'s child frame).
+    pub fn compose(&self, other: &Placement) -> Placement {
+        Placement {
+            rot: mat3_mul(&self.rot, &other.rot),
+            pos: add3(mat3_vec(&self.rot, other.pos), self.pos),
+        }
+    }
+
+    /// The inverse transform.
+    pub fn inverse(&self) -> Placement {
+        let rt = transpose3(&self.rot);
+        let p = mat3_vec(&rt, self.pos);
+        Placement {
+            rot: rt,
+            pos: [-p[0], -p[1], -p[2]],
+        }
+    }
+}
+
+/// The kind of a moving joint.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum JointKind {
+    /// Rotation about the axis (URDF `revolute` or `continuous`); q in rad.
+    Revolute,
+    /// Translation along the axis (URDF `prismatic`); q in m.
+    Prismatic,
+}
+
+/// One moving joint of the chain and the body it carries.
+#[derive(Clone, Debug)]
+pub struct Joint {
+    /// URDF joint name.
+    pub name: String,
+    /// Revolute or prismatic.
+    pub kind: JointKind,
+    /// Placement of the joint frame in the previous body's frame (for the first
+    /// joint: in the base frame) at q = 0, fixed joints in between folded in.
+    pub placement: Placement,
+    /// Unit axis in the joint frame.
+    pub axis: Vec3,
+    /// Inertia of the moving body (the child link plus everything rigidly attached
+    /// to it through fixed joints), in the body (= joint) frame.
+    pub inertia: SpatialInertia,
+}
+
+/// The joint friction of the paper's eq. 10, per joint:
+/// `b(q̇) = b_c · (2/π) · arctan(s · q̇) + B · q̇`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Friction {
+    /// Viscous coefficients `B` (N m s/rad), from URDF `<dynamics damping>`.
+    pub viscous: Vec<f64>,
+    /// Kinetic Coulomb coefficients `b_c` (N m), from URDF `<dynamics friction>`.
+    pub coulomb: Vec<f64>,
+    /// The arctan steepness `s` (s/rad); the paper uses 20 for every joint.
+    pub steepness: f64,
+    /// Whether forward dynamics includes `b(q̇)`.
+    pub enabled: bool,
+}
+
+/// The paper's arctan steepness `s` (Sec. III-B, Fig. 3).
+pub const PAPER_STEEPNESS: f64 = 20.0;
+
+/// Standard gravity used by the paper (m/s²).
+pub const STANDARD_GRAVITY: f64 = 9.81;
+
+/// An immutable serial-chain model (Model/Data split: scratch space lives in
+/// [`crate::Data`]). Joint `i` moves body `i`; body `i − 1` is its parent (body −1
+/// is the fixed base). `Send + Sync`.
+#[derive(Clone, Debug)]
+pub struct Model {
+    /// Name of the robot in the URDF.
+    pub robot_name: String,
+    /// Base link name.
+    pub base_link: String,
+    /// Tip link name (the tool frame).
+    pub tip_link: String,
+    /// The moving joints from base to tip.
+    pub joints: Vec<Joint>,
+    /// Placement of the tip (tool) frame in the last body's frame.
+    pub tool: Placement,
+    /// Lower position limits (rad or m); −∞ for continuous joints.
+    pub q_min: Vec<f64>,
+    /// Upper position limits; +∞ for continuous joints.
+    pub q_max: Vec<f64>,
+    /// Velocity limits (symmetric, rad/s); +∞ where the URDF gives none.
+    pub qd_max: Vec<f64>,
+    /// Effort limits (symmetric, N m); +∞ where the URDF gives none.
+    pub tau_max: Vec<f64>,
+    /// Joint friction (eq. 10).
+    pub friction: Friction,
+    /// Reflected rotor inertia added to the diagonal of M (kg m²); zero by default.
+    pub armature: Vec<f64>,
+    /// Gravity in the base frame (m/s²); default (0, 0, −9.81).
+    pub gravity: Vec3,
+}
+
+impl Model {
+    /// Number of joints (= degrees of freedom).
+    pub fn nq(&self) -> usize {
+        self.joints.len()
+    }
+
+    /// Joint names in chain order.
+    pub fn joint_names(&self) -> Vec<String> {
+        self.joints.iter().map(|j| j.name.clone()).collect()
+    }
+
+    /// Total mass of the moving bodies (kg).
+    pub fn total_mass(&self) -> f64 {
+        self.joints.iter().map(|j| j.inertia.mass).sum()
+    }
+
+    /// Loads the chain from `base` (or the URDF's root link if `None`) to `tip`.
+    pub fn from_urdf_file(
+        path: impl AsRef<Path>,
+        base: Option<&str>,
+        tip: &str,
+    ) -> Result<Self, ModelError> {
+        let path = path.as_ref();
+        let xml = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_urdf_str(&xml, base, tip).map_err(|e| match e {
+            ModelError::Parse { message, .. } => ModelError::Parse {
+                path: Some(path.to_path_buf()),
+                message,
+            },
+            other => other,
+        })
+    }
+
+    /// Like [`Model::from_urdf_file`], from the XML text.
+    pub fn from_urdf_str(xml: &str, base: Option<&str>, tip: &str) -> Result<Self, ModelError> {
+        let robot = urdf_rs::read_from_string(xml).map_err(|e| ModelError::Parse {
+            path: None,
+            message: e.to_string(),
+        })?;
+        build(&robot, base, tip)
+    }
+
+    /// The same model with friction switched on or off.
+    pub fn with_friction_enabled(mut self, enabled: bool) -> Self {
+        self.friction.enabled = enabled;
+        self
+    }
+
+    /// The same model with another arctan steepness `s` (must be > 0).
+    pub fn with_steepness(mut self, steepness: f64) -> Result<Self, ModelError> {
+        if !(steepness.is_finite() && steepness > 0.0) {
+            return Err(ModelError::InvalidParameter {
+                what: "friction steepness",
+                expected: 1,
+                got: vec![steepness],
+            });
+        }
+        self.friction.steepness = steepness;
+        Ok(self)
+    }
+
+    /// The same model with other friction coefficients (`viscous` B, `coulomb` b_c; n each).
+    pub fn with_friction_coefficients(
+        mut self,
+        viscous: &[f64],
+        coulomb: &[f64],
+    ) -> Result<Self, ModelError> {
+        check_vec("viscous friction B", viscous, self.nq())?;
+        check_vec("Coulomb friction b_c", coulomb, self.nq())?;
+        self.friction.viscous = viscous.to_vec();
+        self.friction.coulomb = coulomb.to_vec();
+        Ok(self)
+    }
+
+    /// The same model with reflected rotor inertia (armature) on each joint.
+    pub fn with_armature(mut self, armature: &[f64]) -> Result<Self, ModelError> {
+        check_vec("armature", armature, self.nq())?;
+        self.armature = armature.to_vec();
+        Ok(self)
+    }
+
+    /// The same model with the inertia of body `joint` scaled: mass and first and
+    /// second moments multiplied by `factor` (a link-mass error of a plant model).
+    pub fn with_body_scaled(mut self, joint: usize, factor: f64) -> Result<Self, ModelError> {
+        if joint >= self.nq() || !(factor.is_finite() && factor > 0.0) {
+            return Err(ModelError::InvalidParameter {
+                what: "body scale (joint index, factor > 0)",
+                expected: 2,
+                got: vec![joint as f64, factor],
+            });
+        }
+        let i = &mut self.joints[joint].inertia;
+        i.mass *= factor;
+        i.h = crate::spatial::scale3(factor, i.h);
+        for r in 0..3 {
+            for c in 0..3 {
+                i.i_o[r][c] *= factor;
+            }
+        }
+        Ok(self)
+    }
+
+    /// The same model with a point mass `mass` at `pos` (in the tool frame) fixed
+    /// to the last body: a payload.
+    pub fn with_payload(mut self, mass: f64, pos: Vec3) -> Result<Self, ModelError> {
+        if !(mass.is_finite() && mass >= 0.0 && pos.iter().all(|v| v.is_finite())) {
+            return Err(ModelError::InvalidParameter {
+                what: "payload (mass, x, y, z)",
+                expected: 4,
+                got: vec![mass, pos[0], pos[1], pos[2]],
+            });
+        }
+        let p = add3(mat3_vec(&self.tool.rot, pos), self.tool.pos);
+        let point = SpatialInertia::from_com(mass, p, &[[0.0; 3]; 3]);
+        let n = self.nq();
+        self.joints[n - 1].inertia.add_assign(&point);
+        Ok(self)
+    }
+
+    /// The same model with other gravity (base frame, m/s²).
+    pub fn with_gravity(mut self, gravity: Vec3) -> Self {
+        self.gravity = gravity;
+        self
+    }
+
+    /// Position of a joint configuration relative to the limits: the largest
+    /// violation `max_i max(q_i − q_max_i, q_min_i − q_i, 0)`.
+    pub fn position_limit_violation(&self, q: &[f64]) -> f64 {
+        q.iter()
+            .zip(self.q_min.iter().zip(&self.q_max))
+            .map(|(&q, (&lo, &hi))| (q - hi).max(lo - q).max(0.0))
+            .fold(0.0, f64::max)
+    }
+}
+
+fn check_vec(what: &'static str, v: &[f64], n: usize) -> Result<(), ModelError> {
+    if v.len() != n || v.iter().any(|x| !(x.is_finite() && *x >= 0.0)) {
+        return Err(ModelError::InvalidParameter {
+            what,
+            expected: n,
+            got: v.to_vec(),
+        });
+    }
+    Ok(())
+}
+
+fn kind_name(t: &urdf_rs::JointType) -> String {
+    format!("{t:?}").to_lowercase()
+}
+
+fn link_inertia(link: &urdf_rs::Link) -> Result<SpatialInertia, ModelError> {
+    let m = link.inertial.mass.value;
+    let i = &link.inertial.inertia;
+    let six = [i.ixx, i.ixy, i.ixz, i.iyy, i.iyz, i.izz];
+    let name = || link.name.clone();
+    if !m.is_finite() || m < 0.0 {
+        return Err(ModelError::InvalidMass {
+            link: name(),
+            mass: m,
+        });
+    }
+    if six.iter().any(|v| !v.is_finite()) {
+        return Err(ModelError::InvalidInertia {
+            link: name(),
+            inertia: six,
+            reason: "non-finite entry",
+        });
+    }
+    if m == 0.0 {
+        if six.iter().any(|v| *v != 0.0) {
+            return Err(ModelError::InvalidMass {
+                link: name(),
+                mass: m,
+            });
+        }
+        return Ok(SpatialInertia::default());
+    }
+    let ic = [
+        [i.ixx, i.ixy, i.ixz],
+        [i.ixy, i.iyy, i.iyz],
+        [i.ixz, i.iyz, i.izz],
+    ];
+    // Positive semi-definite: every principal minor non-negative (up to rounding).
+    let tol = 1e-12 * (i.ixx.abs() + i.iyy.abs() + i.izz.abs());
+    let minors2 = [
+        ic[0][0] * ic[1][1] - ic[0][1] * ic[0][1],
+        ic[0][0] * ic[2][2] - ic[0][2] * ic[0][2],
+        ic[1][1] * ic[2][2] - ic[1][2] * ic[1][2],
+    ];
+    let det = crate::spatial::dot3(ic[0], crate::spatial::cross3(ic[1], ic[2]));
+    if ic[0][0] < -tol
+        || ic[1][1] < -tol
+        || ic[2][2] < -tol
+        || minors2.iter().any(|&d| d < -tol * tol)
+        || det < -tol * tol * tol
+    {
+        return Err(ModelError::InvalidInertia {
+            link: name(),
+            inertia: six,
+            reason: "not positive semi-definite",
+        });
+    }
+    let (a, b, c) = (i.ixx, i.iyy, i.izz);
+    if a + b < c - tol || a + c < b - tol || b + c < a - tol {
+        return Err(ModelError::InvalidInertia {
+            link: name(),
+            inertia: six,
+            reason: "violates the triangle inequality Ixx + Iyy >= Izz (and permutations)",
+        });
+    }
+    let o = &link.inertial.origin;
+    let frame = Placement::from_xyz_rpy(o.xyz.0, o.rpy.0);
+    let local = SpatialInertia::from_com(m, [0.0; 3], &ic);
+    Ok(local.transformed(&frame.rot, frame.pos))
+}
+
+fn build(robot: &urdf_rs::Robot, base: Option<&str>, tip: &str) -> Result<Model, ModelError> {
+    let links: HashMap<&str, &urdf_rs::Link> =
+        robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
+    let available = || {
+        robot
+            .links
+            .iter()
+            .map(|l| l.name.as_str())
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let mut parent_joint: HashMap<&str, &urdf_rs::Joint> = HashMap::new();
+    for j in &robot.joints {
+        if let Some(prev) = parent_joint.insert(j.child.link.as_str(), j) {
+            return Err(ModelError::TwoParents {
+                link: j.child.link.clone(),
+                first: prev.name.clone(),
+                second: j.name.clone(),
+            });
+        }
+    }
+    if !links.contains_key(tip) {
+        return Err(ModelError::MissingLink {
+            link: tip.to_string(),
+            role: "tip link",
+            available: available(),
+        });
+    }
+    if let Some(b) = base {
+        if !links.contains_key(b) {
+            return Err(ModelError::MissingLink {
+                link: b.to_string(),
+                role: "base link",
+                available: available(),
+            });
+        }
+    }
+    // Walk from the tip up to the base (or the root).
+    let mut path: Vec<&urdf_rs::Joint> = Vec::new();
+    let mut cur = tip;
+    loop {
+        if Some(cur) == base {
+            break;
+        }
+        match parent_joint.get(cur) {
+            Some(j) => {
+                if path.len() > robot.joints.len() {
+                    return Err(ModelError::NotAChain {
+                        base: base.unwrap_or("<root>").to_string(),
+                        tip: tip.to_string(),
+                    });
+                }
+                path.push(j);
+                cur = j.parent.link.as_str();
+            }
+            None => {
+                if base.is_some() {
+                    return Err(ModelError::NotAChain {
+                        base: base.unwrap_or_default().to_string(),
+                        tip: tip.to_string(),
+                    });
+                }
+                break;
+            }
+        }
+    }
+    let base_name = cur.to_string();
+    path.reverse();
+
+    // Validate joint types along the path.
+    for j in &path {
+        use urdf_rs::JointType as T;
+        match j.joint_type {
+            T::Revolute | T::Continuous | T::Prismatic | T::Fixed => {}
+            _ => {
+                return Err(ModelError::UnsupportedJoint {
+                    joint: j.name.clone(),
+                    kind: kind_name(&j.joint_type),
+                })
+            }
+        }
+        let o = &j.origin;
+        if o.xyz.0.iter().chain(o.rpy.0.iter()).any(|v| !v.is_finite()) {
+            return Err(ModelError::InvalidOrigin {
+                joint: j.name.clone(),
+                xyz: o.xyz.0,
+                rpy: o.rpy.0,
+            });
+        }
+    }
+
+    // Children of every link (for merging fixed subtrees and detecting branches).
+    let mut children: HashMap<&str, Vec<&urdf_rs::Joint>> = HashMap::new();
+    for j in &robot.joints {
+        children.entry(j.parent.link.as_str()).or_default().push(j);
+    }
+    let on_path: std::collections::HashSet<&str> = path.iter().map(|j| j.name.as_str()).collect();
+
+    // Inertia of a link plus everything rigidly attached below it (off the chain),
+    // expressed in that link's frame. Moving joints off the chain are errors.
+    fn rigid_subtree(
+        link: &str,
+        links: &HashMap<&str, &urdf_rs::Link>,
+        children: &HashMap<&str, Vec<&urdf_rs::Joint>>,
+        on_path: &std::collections::HashSet<&str>,
+        depth: usize,
+    ) -> Result<SpatialInertia, ModelError> {
+        let mut total = match links.get(link) {
+            Some(l) => link_inertia(l)?,
+            None => SpatialInertia::default(),
+        };
+        if depth > 10_000 {
+            return Ok(total);
+        }
+        for j in children.get(link).map(|v| v.as_slice()).unwrap_or(&[]) {
+            if on_path.contains(j.name.as_str()) {
+                continue;
+            }
+            if j.joint_type != urdf_rs::JointType::Fixed {
+                return Err(ModelError::Branching {
+                    joint: j.name.clone(),
+                    link: link.to_string(),
+                    kind: kind_name(&j.joint_type),
+                });
+            }
+            let sub = rigid_subtree(&j.child.link, links, children, on_path, depth + 1)?;
+            let pl = Placement::from_xyz_rpy(j.origin.xyz.0, j.origin.rpy.0);
+            total.add_assign(&sub.transformed(&pl.rot, pl.pos));
+        }
+        Ok(total)
+    }
+
+    let mut joints: Vec<Joint> = Vec::new();
+    let (mut q_min, mut q_max, mut qd_max, mut tau_max) = (vec![], vec![], vec![], vec![]);
+    let (mut viscous, mut coulomb) = (vec![], vec![]);
+    // Transform from the current body frame (or base) to the frame reached so far.
+    let mut pending = Placement::IDENTITY;
+    for j in &path {
+        let origin = Placement::from_xyz_rpy(j.origin.xyz.0, j.origin.rpy.0);
+        // The parent link of j is either the base or a link already folded into
+        // the current body through `pending`.
+        let parent_link = j.parent.link.as_str();
+        // Inertia of everything rigid at the parent link (off the chain): add it to
+        // the current body, expressed through `pending`. The base's is irrelevant.
+        if let Some(last) = joints.last_mut() {
+            let sub = rigid_subtree(parent_link, &links, &children, &on_path, 0)?;
+            last.inertia
+                .add_assign(&sub.transformed(&pending.rot, pending.pos));
+        } else {
+            // Branches off the base are fine only if fixed; moving ones are errors.
+            rigid_subtree(parent_link, &links, &children, &on_path, 0)?;
+        }
+        pending = pending.compose(&origin);
+        use urdf_rs::JointType as T;
+        let kind = match j.joint_type {
+            T::Fixed => continue,
+            T::Prismatic => JointKind::Prismatic,
+            _ => JointKind::Revolute,
+        };
+        let ax = j.axis.xyz.0;
+        let norm = crate::spatial::dot3(ax, ax).sqrt();
+        if !(norm.is_finite() && norm > 1e-12) {
+            return Err(ModelError::InvalidAxis {
+                joint: j.name.clone(),
+                axis: ax,
+            });
+        }
+        let axis = crate::spatial::scale3(1.0 / norm, ax);
+        let lim = &j.limit;
+        let is_continuous = j.joint_type == T::Continuous;
+        if !is_continuous && lim.lower == 0.0 && lim.upper == 0.0 && lim.velocity == 0.0 {
+            return Err(ModelError::MissingLimit {
+                joint: j.name.clone(),
+                kind: kind_name(&j.joint_type),
+            });
+        }
+        let (lo, hi) = if is_continuous {
+            (f64::NEG_INFINITY, f64::INFINITY)
+        } else {
+            (lim.lower, lim.upper)
+        };
+        if lo.is_nan() || hi.is_nan() || lo > hi {
+            return Err(ModelError::InvalidLimit {
+                joint: j.name.clone(),
+                field: "lower > upper",
+                value: lo,
+            });
+        }
+        let positive_or_inf = |v: f64, field: &'static str| -> Result<f64, ModelError> {
+            if v.is_nan() || v < 0.0 {
+                Err(ModelError::InvalidLimit {
+                    joint: j.name.clone(),
+                    field,
+                    value: v,
+                })
+            } else if v == 0.0 {
+                Ok(f64::INFINITY)
+            } else {
+                Ok(v)
+            }
+        };
+        let vel = positive_or_inf(lim.velocity, "velocity")?;
+        let eff = positive_or_inf(lim.effort, "effort")?;
+        let (damping, friction) = j
+            .dynamics
+            .as_ref()
+            .map(|d| (d.damping, d.friction))
+            .unwrap_or((0.0, 0.0));
+        for (v, field) in [
+            (damping, "dynamics damping"),
+            (friction, "dynamics friction"),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(ModelError::InvalidLimit {
+                    joint: j.name.clone(),
+                    field,
+                    value: v,
+                });
+            }
+        }
+        joints.push(Joint {
+            name: j.name.clone(),
+            kind,
+            placement: pending,
+            axis,
+            inertia: SpatialInertia::default(),
+        });
+        pending = Placement::IDENTITY;
+        q_min.push(lo);
+        q_max.push(hi);
+        qd_max.push(vel);
+        tau_max.push(eff);
+        viscous.push(damping);
+        coulomb.push(friction);
+    }
+    if joints.is_empty() {
+        return Err(ModelError::NoJoints {
+            base: base_name,
+            tip: tip.to_string(),
+        });
+    }
+    // The tip link and its rigid subtree belong to the last body too.
+    let sub = rigid_subtree(tip, &links, &children, &on_path, 0)?;
+    joints
+        .last_mut()
+        .expect("non-empty")
+        .inertia
+        .add_assign(&sub.transformed(&pending.rot, pending.pos));
+
+    let n = joints.len();
+    let model = Model {
+        robot_name: robot.name.clone(),
+        base_link: base_name,
+        tip_link: tip.to_string(),
+        joints,
+        tool: pending,
+        q_min,
+        q_max,
+        qd_max,
+        tau_max,
+        friction: Friction {
+            viscous,
+            coulomb,
+            steepness: PAPER_STEEPNESS,
+            enabled: true,
+        },
+        armature: vec![0.0; n],
+        gravity: [0.0, 0.0, -STANDARD_GRAVITY],
+    };
+    // A singular mass matrix means some joint moves nothing.
+    let mut data = crate::Data::new(&model);
+    let mut m = vec![0.0; n * n];
+    crate::mass_matrix(&model, &mut data, &vec![0.0; n], &mut m);
+    if let Err(k) = crate::linalg::cholesky_in_place(&mut m, n) {
+        return Err(ModelError::SingularMassMatrix {
+            joint: model.joints[k].name.clone(),
+        });
+    }
+    Ok(model)
+}
+
+/// The transform of body `i` relative to its parent at joint position `q`.
+/// Axes along a coordinate axis (the common URDF case) take a cheaper path.
+#[inline(always)]
+pub(crate) fn joint_transform(joint: &Joint, q: f64) -> Placement {
+    match joint.kind {
+        JointKind::Revolute => {
+            let r0 = &joint.placement.rot;
+            let rot = match joint.axis {
+                [0.0, 0.0, 1.0] => {
+                    // R0 · Rz(q): columns x' = c x + s y, y' = −s x + c y, z' = z.
+                    let (s, c) = q.sin_cos();
+                    let mut r = *r0;
+                    for row in r.iter_mut() {
+                        let (x, y) = (row[0], row[1]);
+                        row[0] = c * x + s * y;
+                        row[1] = c * y - s * x;
+                    }
+                    r
+                }
+                _ => mat3_mul(r0, &axis_angle(joint.axis, q)),
+            };
+            Placement {
+                rot,
+                pos: joint.placement.pos,
+            }
+        }
+        JointKind::Prismatic => Placement {
+            rot: joint.placement.rot,
+            pos: add3(
+                joint.placement.pos,
+                mat3_vec(&joint.placement.rot, crate::spatial::scale3(q, joint.axis)),
+            ),
+        },
+    }
+}
