@@ -1,0 +1,126 @@
+//! Per-iteration progress: a typed record handed to an observer that may stop
+//! the solve; a table printer and a recorder ship with the crate.
+
+use std::io::Write;
+
+/// What happened in one iteration (one backward pass and its line search).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct IterStats {
+    /// Iteration number, from 1.
+    pub iteration: usize,
+    /// Cost after the iteration (unchanged if the step was rejected).
+    pub cost: f64,
+    /// Cost reduction the local LQ model predicted for the step taken (or for α = 1
+    /// if rejected).
+    pub expected_reduction: f64,
+    /// Actual cost reduction (0 if rejected).
+    pub actual_reduction: f64,
+    /// Accepted step length α (0 if rejected).
+    pub step: f64,
+    /// Forward passes (line-search trials) this iteration.
+    pub line_search_trials: usize,
+    /// Regularisation μ used in the backward pass.
+    pub mu: f64,
+    /// Size of the feedforward step, mean_k max_i |k_ki| / (1 + max_i |u_ki|).
+    pub feedforward_norm: f64,
+    /// Whether the step was accepted.
+    pub accepted: bool,
+    /// Seconds spent linearising dynamics and cost (0 if reused).
+    pub linearize_s: f64,
+    /// Seconds in the backward pass (all attempts).
+    pub backward_s: f64,
+    /// Seconds in the forward passes.
+    pub forward_s: f64,
+}
+
+/// An observer's verdict.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Control {
+    /// Go on.
+    Continue,
+    /// Stop now (status `StoppedByObserver`).
+    Stop,
+}
+
+/// Receives every iteration's [`IterStats`].
+pub trait Observer {
+    /// Called after each iteration.
+    fn observe(&mut self, stats: &IterStats) -> Control;
+}
+
+/// No observer.
+impl Observer for () {
+    fn observe(&mut self, _: &IterStats) -> Control {
+        Control::Continue
+    }
+}
+
+impl<F: FnMut(&IterStats) -> Control> Observer for F {
+    fn observe(&mut self, stats: &IterStats) -> Control {
+        self(stats)
+    }
+}
+
+/// Prints one table row per iteration (to stderr by default).
+pub struct TablePrinter<W: Write> {
+    out: W,
+    header_done: bool,
+}
+
+impl TablePrinter<std::io::Stderr> {
+    /// A printer to standard error.
+    pub fn stderr() -> Self {
+        Self::new(std::io::stderr())
+    }
+}
+
+impl<W: Write> TablePrinter<W> {
+    /// A printer to `out`.
+    pub fn new(out: W) -> Self {
+        Self {
+            out,
+            header_done: false,
+        }
+    }
+}
+
+impl<W: Write> Observer for TablePrinter<W> {
+    fn observe(&mut self, s: &IterStats) -> Control {
+        if !self.header_done {
+            let _ = writeln!(
+                self.out,
+                "{:>5} {:>16} {:>11} {:>11} {:>8} {:>3} {:>9} {:>10} {:>8}",
+                "iter", "cost", "expected", "actual", "step", "ls", "mu", "|k|", "ms"
+            );
+            self.header_done = true;
+        }
+        let _ = writeln!(
+            self.out,
+            "{:>5} {:>16.10e} {:>11.3e} {:>11.3e} {:>8.4} {:>3} {:>9.2e} {:>10.3e} {:>8.2}",
+            s.iteration,
+            s.cost,
+            s.expected_reduction,
+            s.actual_reduction,
+            s.step,
+            s.line_search_trials,
+            s.mu,
+            s.feedforward_norm,
+            1e3 * (s.linearize_s + s.backward_s + s.forward_s)
+        );
+        Control::Continue
+    }
+}
+
+/// Keeps every iteration's record.
+#[derive(Clone, Debug, Default)]
+pub struct Recorder {
+    /// The records, in order.
+    pub iterations: Vec<IterStats>,
+}
+
+impl Observer for Recorder {
+    fn observe(&mut self, s: &IterStats) -> Control {
+        self.iterations.push(*s);
+        Control::Continue
+    }
+}

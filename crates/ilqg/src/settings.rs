@@ -1,0 +1,116 @@
+//! Solver settings: one flat serde struct, every field with a documented default.
+
+use serde::{Deserialize, Serialize};
+
+/// Settings of [`crate::Solver`]. `Settings::default()` is a sound start; check a
+/// hand-made one with [`Settings::validate`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Settings {
+    /// Maximum number of iterations (backward + forward pass). Default 500.
+    pub max_iterations: usize,
+    /// Stop when an accepted step lowers the cost by less than this fraction of
+    /// the cost. Default 1e-9.
+    pub tol_rel_cost: f64,
+    /// Stop when the feedforward step is this small relative to the controls:
+    /// mean_k max_i |k_ki| / (1 + max_i |u_ki|). Default 1e-7.
+    pub tol_step: f64,
+    /// Initial Levenberg–Marquardt regularisation μ added to Q_uu. Default 0.
+    pub mu_init: f64,
+    /// Smallest non-zero μ (below it μ is set to 0). Default 1e-9.
+    pub mu_min: f64,
+    /// Largest μ; beyond it the solve stops with `RegularizationLimit` (or
+    /// `LineSearchFailed` if the forward pass kept failing). Default 1e10.
+    pub mu_max: f64,
+    /// Factor Δ₀ of the regularisation schedule of Tassa, Erez & Todorov
+    /// (IROS 2012). Default 2.
+    pub mu_factor: f64,
+    /// Line-search step lengths α are 1, β, β², … down to `min_step`. β default 0.5.
+    pub step_factor: f64,
+    /// Smallest step length tried. Default 1e-3 (11 trials).
+    pub min_step: f64,
+    /// Accept a step when actual / expected cost reduction exceeds this. Default 1e-4.
+    pub armijo: f64,
+    /// Wall-clock limit in seconds (`None`: no limit). Default `None`.
+    pub time_limit_s: Option<f64>,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Self {
+            max_iterations: 500,
+            tol_rel_cost: 1e-9,
+            tol_step: 1e-7,
+            mu_init: 0.0,
+            mu_min: 1e-9,
+            mu_max: 1e10,
+            mu_factor: 2.0,
+            step_factor: 0.5,
+            min_step: 1e-3,
+            armijo: 1e-4,
+            time_limit_s: None,
+        }
+    }
+}
+
+/// A setting out of its range.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("solver setting {field} = {value}: {requirement}")]
+pub struct SettingsError {
+    /// The field.
+    pub field: &'static str,
+    /// Its value.
+    pub value: f64,
+    /// What it must satisfy.
+    pub requirement: &'static str,
+}
+
+impl Settings {
+    /// Checks every field's range.
+    pub fn validate(&self) -> Result<(), SettingsError> {
+        let err = |field, value, requirement| {
+            Err(SettingsError {
+                field,
+                value,
+                requirement,
+            })
+        };
+        let fin_nonneg = |v: f64| v.is_finite() && v >= 0.0;
+        if self.max_iterations == 0 {
+            return err("max_iterations", 0.0, "must be at least 1");
+        }
+        if !fin_nonneg(self.tol_rel_cost) {
+            return err("tol_rel_cost", self.tol_rel_cost, "must be finite and >= 0");
+        }
+        if !fin_nonneg(self.tol_step) {
+            return err("tol_step", self.tol_step, "must be finite and >= 0");
+        }
+        if !fin_nonneg(self.mu_init) {
+            return err("mu_init", self.mu_init, "must be finite and >= 0");
+        }
+        if !(self.mu_min.is_finite() && self.mu_min > 0.0) {
+            return err("mu_min", self.mu_min, "must be finite and > 0");
+        }
+        if !(self.mu_max.is_finite() && self.mu_max > self.mu_min) {
+            return err("mu_max", self.mu_max, "must be finite and > mu_min");
+        }
+        if !(self.mu_factor.is_finite() && self.mu_factor > 1.0) {
+            return err("mu_factor", self.mu_factor, "must be finite and > 1");
+        }
+        if !(self.step_factor > 0.0 && self.step_factor < 1.0) {
+            return err("step_factor", self.step_factor, "must be in (0, 1)");
+        }
+        if !(self.min_step > 0.0 && self.min_step <= 1.0) {
+            return err("min_step", self.min_step, "must be in (0, 1]");
+        }
+        if !(self.armijo >= 0.0 && self.armijo < 1.0) {
+            return err("armijo", self.armijo, "must be in [0, 1)");
+        }
+        if let Some(t) = self.time_limit_s {
+            if !(t.is_finite() && t > 0.0) {
+                return err("time_limit_s", t, "must be finite and > 0");
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,837 @@
+//! The iLQG / DDP iteration (Todorov & Li 2005; Tassa, Erez & Todorov 2012;
+//! control limits after Tassa, Mansard & Todorov 2014).
+
+use std::time::Instant;
+
+use crate::boxqp::BoxQp;
+use crate::linalg::{gemm, view, view_mut, CholeskyScratch};
+use crate::observer::{Control, IterStats, Observer};
+use crate::policy::AffinePolicy;
+use crate::problem::{check_finite, Problem, ProblemError};
+use crate::settings::Settings;
+use crate::traits::{Cost, Dynamics, StageDerivatives};
+
+/// How a solve ended. Numerical trouble is a status, never a panic or an error.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum Status {
+    /// A stopping criterion was met (relative cost change or feedforward step size).
+    Converged,
+    /// `max_iterations` reached.
+    IterationLimit,
+    /// Q_uu stayed indefinite up to `mu_max`.
+    RegularizationLimit,
+    /// No step length decreased the cost, up to `mu_max`.
+    LineSearchFailed,
+    /// The dynamics or cost returned NaN or ∞ at the initial guess or in a
+    /// linearisation (the solution holds the last finite iterate).
+    NonFinite,
+    /// The observer asked to stop.
+    StoppedByObserver,
+    /// `time_limit_s` reached.
+    TimeLimit,
+}
+
+impl Status {
+    /// Whether the solve converged.
+    pub fn is_converged(self) -> bool {
+        self == Status::Converged
+    }
+}
+
+/// Time spent per phase over a whole solve (s).
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Timings {
+    /// Linearising dynamics and cost.
+    pub linearize_s: f64,
+    /// Backward passes.
+    pub backward_s: f64,
+    /// Forward passes (initial rollout included).
+    pub forward_s: f64,
+    /// Whole solve.
+    pub total_s: f64,
+}
+
+/// The result of a solve: nominal trajectory, feedforward terms, time-varying
+/// feedback gains and the value function's derivatives at every knot.
+///
+/// The control law is `u_k = ū_k + L_k (x_k − x̄_k)` (paper eq. 7–8), with
+/// `L_k = feedback_gain(k)`.
+#[derive(Clone, Debug)]
+pub struct Solution {
+    nx: usize,
+    nu: usize,
+    horizon: usize,
+    x: Vec<f64>,
+    u: Vec<f64>,
+    k_ff: Vec<f64>,
+    gains: Vec<f64>,
+    vx: Vec<f64>,
+    vxx: Vec<f64>,
+    /// Final total cost J.
+    pub cost: f64,
+    /// Cost after the initial rollout and after every accepted step.
+    pub cost_history: Vec<f64>,
+    /// How the solve ended.
+    pub status: Status,
+    /// Iterations (backward passes) performed.
+    pub iterations: usize,
+    /// Time per phase.
+    pub timings: Timings,
+}
+
+impl Solution {
+    fn new(nx: usize, nu: usize, horizon: usize, max_iter: usize) -> Self {
+        Self {
+            nx,
+            nu,
+            horizon,
+            x: vec![0.0; (horizon + 1) * nx],
+            u: vec![0.0; horizon * nu],
+            k_ff: vec![0.0; horizon * nu],
+            gains: vec![0.0; horizon * nu * nx],
+            vx: vec![0.0; (horizon + 1) * nx],
+            vxx: vec![0.0; (horizon + 1) * nx * nx],
+            cost: f64::NAN,
+            cost_history: Vec::with_capacity(max_iter + 1),
+            status: Status::IterationLimit,
+            iterations: 0,
+            timings: Timings::default(),
+        }
+    }
+    /// State dimension.
+    pub fn nx(&self) -> usize {
+        self.nx
+    }
+    /// Control dimension.
+    pub fn nu(&self) -> usize {
+        self.nu
+    }
+    /// Number of steps K.
+    pub fn horizon(&self) -> usize {
+        self.horizon
+    }
+    /// x̄_k, k = 0..=K.
+    pub fn x(&self, k: usize) -> &[f64] {
+        &self.x[k * self.nx..(k + 1) * self.nx]
+    }
+    /// ū_k, k = 0..K.
+    pub fn u(&self, k: usize) -> &[f64] {
+        &self.u[k * self.nu..(k + 1) * self.nu]
+    }
+    /// All states, knot-major ((K+1)·nx).
+    pub fn x_nominal(&self) -> &[f64] {
+        &self.x
+    }
+    /// All controls, knot-major (K·nu).
+    pub fn u_nominal(&self) -> &[f64] {
+        &self.u
+    }
+    /// The feedforward term k_k of the last backward pass (nu).
+    pub fn feedforward(&self, k: usize) -> &[f64] {
+        &self.k_ff[k * self.nu..(k + 1) * self.nu]
+    }
+    /// The feedback gain L_k (nu × nx): u = ū_k + L_k (x − x̄_k).
+    pub fn feedback_gain(&self, k: usize) -> faer::MatRef<'_, f64> {
+        let s = self.nu * self.nx;
+        view(&self.gains[k * s..(k + 1) * s], self.nu, self.nx)
+    }
+    /// ∂V/∂x at knot k (nx), from the last backward pass.
+    pub fn value_gradient(&self, k: usize) -> &[f64] {
+        &self.vx[k * self.nx..(k + 1) * self.nx]
+    }
+    /// ∂²V/∂x² at knot k (nx × nx), from the last backward pass.
+    pub fn value_hessian(&self, k: usize) -> faer::MatRef<'_, f64> {
+        let s = self.nx * self.nx;
+        view(&self.vxx[k * s..(k + 1) * s], self.nx, self.nx)
+    }
+}
+
+/// The preallocated iLQG solver for one problem size. Create once, solve many
+/// times: a second solve allocates nothing.
+pub struct Solver<D: Dynamics, C: Cost> {
+    settings: Settings,
+    nx: usize,
+    nu: usize,
+    horizon: usize,
+    dyn_ws: D::Workspace,
+    cost_ws: C::Workspace,
+    sol: Solution,
+    x_trial: Vec<f64>,
+    u_trial: Vec<f64>,
+    u_guess: Vec<f64>,
+    fz: Vec<f64>,
+    lx: Vec<f64>,
+    lu: Vec<f64>,
+    lxx: Vec<f64>,
+    luu: Vec<f64>,
+    lux: Vec<f64>,
+    w: Vec<f64>,
+    q: Vec<f64>,
+    qz: Vec<f64>,
+    quu_reg: Vec<f64>,
+    rhs: Vec<f64>,
+    t: Vec<f64>,
+    tmp_u: Vec<f64>,
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+    col: Vec<f64>,
+    boxqp: BoxQp,
+    chol: CholeskyScratch,
+    dv: [f64; 2],
+}
+
+enum Initial<'a> {
+    Controls(&'a [f64]),
+    Policy(&'a AffinePolicy),
+}
+
+enum Backward {
+    Done,
+    NotPositiveDefinite,
+}
+
+impl<D: Dynamics, C: Cost> Solver<D, C> {
+    /// A solver sized for `problem`, with validated `settings`.
+    pub fn new(problem: &Problem<D, C>, settings: Settings) -> Result<Self, ProblemError> {
+        settings.validate()?;
+        let (nx, nu, kk) = (problem.nx(), problem.nu(), problem.horizon());
+        let nz = nx + nu;
+        Ok(Self {
+            nx,
+            nu,
+            horizon: kk,
+            dyn_ws: problem.dynamics.workspace(),
+            cost_ws: problem.cost.workspace(),
+            sol: Solution::new(nx, nu, kk, settings.max_iterations),
+            settings,
+            x_trial: vec![0.0; (kk + 1) * nx],
+            u_trial: vec![0.0; kk * nu],
+            u_guess: vec![0.0; kk * nu],
+            fz: vec![0.0; kk * nx * nz],
+            lx: vec![0.0; (kk + 1) * nx],
+            lu: vec![0.0; kk * nu],
+            lxx: vec![0.0; (kk + 1) * nx * nx],
+            luu: vec![0.0; kk * nu * nu],
+            lux: vec![0.0; kk * nu * nx],
+            w: vec![0.0; nx * nz],
+            q: vec![0.0; nz * nz],
+            qz: vec![0.0; nz],
+            quu_reg: vec![0.0; nu * nu],
+            rhs: vec![0.0; nu * (1 + nx)],
+            t: vec![0.0; nu * nx],
+            tmp_u: vec![0.0; nu],
+            lo: vec![0.0; nu],
+            hi: vec![0.0; nu],
+            col: vec![0.0; nu],
+            boxqp: BoxQp::new(nu),
+            chol: CholeskyScratch::new(nu, 1 + nx),
+            dv: [0.0; 2],
+        })
+    }
+
+    /// The settings in use.
+    pub fn settings(&self) -> &Settings {
+        &self.settings
+    }
+
+    /// Replaces the settings (validated; `max_iterations` may not grow beyond the
+    /// value the solver was created with without reallocating the history).
+    pub fn set_settings(&mut self, settings: Settings) -> Result<(), ProblemError> {
+        settings.validate()?;
+        if settings.max_iterations + 1 > self.sol.cost_history.capacity() {
+            self.sol.cost_history.reserve(settings.max_iterations + 1);
+        }
+        self.settings = settings;
+        Ok(())
+    }
+
+    /// The latest solution.
+    pub fn solution(&self) -> &Solution {
+        &self.sol
+    }
+
+    /// Solves `problem` from the control sequence `u_init` (K·nu, knot-major;
+    /// clamped into the bounds), reporting every iteration to `observer`.
+    /// Errors only for inputs of the wrong size or non-finite `u_init`; every
+    /// numerical outcome is a [`Status`] in the returned solution.
+    pub fn solve(
+        &mut self,
+        problem: &Problem<D, C>,
+        u_init: &[f64],
+        observer: &mut dyn Observer,
+    ) -> Result<&Solution, ProblemError> {
+        self.solve_from(problem, Initial::Controls(u_init), observer)
+    }
+
+    /// Solves `problem` starting from the closed-loop rollout of `policy`
+    /// (u_k = clamp(ū_k + L_k (x̂_k − x̄_k)) from x0): the warm start for unstable
+    /// systems, where replaying controls open loop drifts away (e.g. a
+    /// coarse-to-fine refinement with [`AffinePolicy::resample`]). The policy's
+    /// horizon and dimensions must match the problem.
+    pub fn solve_from_policy(
+        &mut self,
+        problem: &Problem<D, C>,
+        policy: &AffinePolicy,
+        observer: &mut dyn Observer,
+    ) -> Result<&Solution, ProblemError> {
+        policy.validate().map_err(|e| ProblemError::Policy(e.0))?;
+        if policy.horizon() != self.horizon || policy.nx() != self.nx || policy.nu() != self.nu {
+            return Err(ProblemError::Dimension {
+                what: "policy horizon",
+                expected: self.horizon,
+                got: policy.horizon(),
+            });
+        }
+        self.solve_from(problem, Initial::Policy(policy), observer)
+    }
+
+    fn solve_from(
+        &mut self,
+        problem: &Problem<D, C>,
+        initial: Initial<'_>,
+        observer: &mut dyn Observer,
+    ) -> Result<&Solution, ProblemError> {
+        let u_init = match initial {
+            Initial::Controls(u) => u,
+            Initial::Policy(p) => {
+                // The closed-loop rollout's controls become the initial sequence.
+                let (nx, nu) = (self.nx, self.nu);
+                self.x_trial[..nx].copy_from_slice(problem.x0());
+                for k in 0..self.horizon {
+                    let (head, tail) = self.x_trial.split_at_mut((k + 1) * nx);
+                    let uk = &mut self.u_guess[k * nu..(k + 1) * nu];
+                    p.control(k, &head[k * nx..], uk);
+                    if let Some(b) = problem.bounds() {
+                        b.clamp(uk);
+                    }
+                    problem.dynamics.step(
+                        &mut self.dyn_ws,
+                        k,
+                        &head[k * nx..],
+                        uk,
+                        &mut tail[..nx],
+                    );
+                    for v in uk.iter_mut() {
+                        if !v.is_finite() {
+                            *v = 0.0;
+                        }
+                    }
+                }
+                let u = std::mem::take(&mut self.u_guess);
+                let r = self
+                    .solve_from(problem, Initial::Controls(&u), observer)
+                    .map(|_| ());
+                self.u_guess = u;
+                r?;
+                return Ok(&self.sol);
+            }
+        };
+        let (nx, nu, kk) = (self.nx, self.nu, self.horizon);
+        if problem.nx() != nx || problem.nu() != nu || problem.horizon() != kk {
+            return Err(ProblemError::Dimension {
+                what: "problem (nx, nu, K) differs from the solver's",
+                expected: nx * 1_000_000 + nu * 1000 + kk,
+                got: problem.nx() * 1_000_000 + problem.nu() * 1000 + problem.horizon(),
+            });
+        }
+        if u_init.len() != kk * nu {
+            return Err(ProblemError::Dimension {
+                what: "u_init (K·nu)",
+                expected: kk * nu,
+                got: u_init.len(),
+            });
+        }
+        check_finite("u_init", u_init)?;
+        let start = Instant::now();
+        let s = self.settings.clone();
+        self.sol.cost_history.clear();
+        self.sol.iterations = 0;
+        self.sol.timings = Timings::default();
+        self.sol.u.copy_from_slice(u_init);
+        if let Some(b) = problem.bounds() {
+            for k in 0..kk {
+                b.clamp(&mut self.sol.u[k * nu..(k + 1) * nu]);
+            }
+        }
+        self.sol.k_ff.fill(0.0);
+        self.sol.gains.fill(0.0);
+
+        // Initial rollout.
+        let t0 = Instant::now();
+        let j0 = rollout_open_loop(
+            problem,
+            &mut self.dyn_ws,
+            &mut self.cost_ws,
+            &self.sol.u,
+            &mut self.sol.x,
+        );
+        self.sol.timings.forward_s += t0.elapsed().as_secs_f64();
+        self.sol.cost = j0;
+        self.sol.cost_history.push(j0);
+        if !j0.is_finite() {
+            return Ok(self.finish(Status::NonFinite, start));
+        }
+
+        let mut mu = s.mu_init;
+        let mut delta = 1.0;
+        let mut need_linearize = true;
+        let alphas_max = 1 + ((s.min_step.ln() / s.step_factor.ln()).floor() as usize);
+        for iter in 1..=s.max_iterations {
+            if let Some(limit) = s.time_limit_s {
+                if start.elapsed().as_secs_f64() > limit {
+                    return Ok(self.finish(Status::TimeLimit, start));
+                }
+            }
+            self.sol.iterations = iter;
+            let mut stats = IterStats {
+                iteration: iter,
+                cost: self.sol.cost,
+                expected_reduction: 0.0,
+                actual_reduction: 0.0,
+                step: 0.0,
+                line_search_trials: 0,
+                mu,
+                feedforward_norm: 0.0,
+                accepted: false,
+                linearize_s: 0.0,
+                backward_s: 0.0,
+                forward_s: 0.0,
+            };
+            if need_linearize {
+                let t = Instant::now();
+                let finite = self.linearize(problem);
+                stats.linearize_s = t.elapsed().as_secs_f64();
+                self.sol.timings.linearize_s += stats.linearize_s;
+                if !finite {
+                    return Ok(self.finish(Status::NonFinite, start));
+                }
+                need_linearize = false;
+            }
+            // Backward pass, raising μ until Q_uu is positive definite.
+            let t = Instant::now();
+            loop {
+                match self.backward(problem, mu) {
+                    Backward::Done => break,
+                    Backward::NotPositiveDefinite => {
+                        increase(&mut mu, &mut delta, &s);
+                        if mu > s.mu_max {
+                            stats.backward_s = t.elapsed().as_secs_f64();
+                            self.sol.timings.backward_s += stats.backward_s;
+                            return Ok(self.finish(Status::RegularizationLimit, start));
+                        }
+                    }
+                }
+            }
+            stats.backward_s = t.elapsed().as_secs_f64();
+            self.sol.timings.backward_s += stats.backward_s;
+            stats.mu = mu;
+            stats.feedforward_norm = self.feedforward_norm();
+            stats.expected_reduction = -(self.dv[0] + self.dv[1]);
+            if stats.feedforward_norm < s.tol_step {
+                stats.accepted = false;
+                if observer.observe(&stats) == Control::Stop {
+                    return Ok(self.finish(Status::StoppedByObserver, start));
+                }
+                return Ok(self.finish(Status::Converged, start));
+            }
+
+            // Forward line search.
+            let t = Instant::now();
+            let j = self.sol.cost;
+            let mut alpha = 1.0;
+            let mut accepted = None;
+            for trial in 0..alphas_max {
+                stats.line_search_trials = trial + 1;
+                let jn = self.forward(problem, alpha);
+                let expected = -(alpha * self.dv[0] + alpha * alpha * self.dv[1]);
+                let actual = j - jn;
+                if jn.is_finite()
+                    && actual > 0.0
+                    && (expected <= 0.0 || actual >= s.armijo * expected)
+                {
+                    accepted = Some((alpha, jn, expected, actual));
+                    break;
+                }
+                alpha *= s.step_factor;
+            }
+            stats.forward_s = t.elapsed().as_secs_f64();
+            self.sol.timings.forward_s += stats.forward_s;
+            match accepted {
+                Some((alpha, jn, expected, actual)) => {
+                    std::mem::swap(&mut self.sol.x, &mut self.x_trial);
+                    std::mem::swap(&mut self.sol.u, &mut self.u_trial);
+                    self.sol.cost = jn;
+                    self.sol.cost_history.push(jn);
+                    decrease(&mut mu, &mut delta, &s);
+                    need_linearize = true;
+                    stats.accepted = true;
+                    stats.step = alpha;
+                    stats.cost = jn;
+                    stats.expected_reduction = expected;
+                    stats.actual_reduction = actual;
+                    if observer.observe(&stats) == Control::Stop {
+                        return Ok(self.finish(Status::StoppedByObserver, start));
+                    }
+                    if actual < s.tol_rel_cost * j.abs() {
+                        return Ok(self.finish(Status::Converged, start));
+                    }
+                }
+                None => {
+                    if observer.observe(&stats) == Control::Stop {
+                        return Ok(self.finish(Status::StoppedByObserver, start));
+                    }
+                    increase(&mut mu, &mut delta, &s);
+                    if mu > s.mu_max {
+                        return Ok(self.finish(Status::LineSearchFailed, start));
+                    }
+                }
+            }
+        }
+        Ok(self.finish(Status::IterationLimit, start))
+    }
+
+    /// Benchmark hook: linearise along the current nominal trajectory (after a
+    /// solve); false if a value is not finite. Not part of the stable API.
+    #[doc(hidden)]
+    pub fn bench_linearize(&mut self, problem: &Problem<D, C>) -> bool {
+        self.linearize(problem)
+    }
+
+    /// Benchmark hook: one backward pass with regularisation `mu` on the last
+    /// linearisation; false if Q_uu was not positive definite.
+    #[doc(hidden)]
+    pub fn bench_backward(&mut self, problem: &Problem<D, C>, mu: f64) -> bool {
+        matches!(self.backward(problem, mu), Backward::Done)
+    }
+
+    fn finish(&mut self, status: Status, start: Instant) -> &Solution {
+        self.sol.status = status;
+        self.sol.timings.total_s = start.elapsed().as_secs_f64();
+        &self.sol
+    }
+
+    fn feedforward_norm(&self) -> f64 {
+        let (nu, kk) = (self.nu, self.horizon);
+        let mut sum = 0.0;
+        for k in 0..kk {
+            let kf = &self.sol.k_ff[k * nu..(k + 1) * nu];
+            let u = &self.sol.u[k * nu..(k + 1) * nu];
+            let kmax = kf.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let umax = u.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            sum += kmax / (1.0 + umax);
+        }
+        sum / kk as f64
+    }
+
+    /// Linearises dynamics and cost along the nominal trajectory; false if any
+    /// value is not finite.
+    fn linearize(&mut self, problem: &Problem<D, C>) -> bool {
+        let (nx, nu, kk) = (self.nx, self.nu, self.horizon);
+        let nz = nx + nu;
+        let mut finite = true;
+        for k in 0..kk {
+            let xk = &self.sol.x[k * nx..(k + 1) * nx];
+            let uk = &self.sol.u[k * nu..(k + 1) * nu];
+            let fz = &mut self.fz[k * nx * nz..(k + 1) * nx * nz];
+            let (fx, fu) = fz.split_at_mut(nx * nx);
+            problem.dynamics.linearize(
+                &mut self.dyn_ws,
+                k,
+                xk,
+                uk,
+                &mut self.x_trial[..nx],
+                view_mut(fx, nx, nx),
+                view_mut(fu, nx, nu),
+            );
+            let d = StageDerivatives {
+                lx: &mut self.lx[k * nx..(k + 1) * nx],
+                lu: &mut self.lu[k * nu..(k + 1) * nu],
+                lxx: view_mut(&mut self.lxx[k * nx * nx..(k + 1) * nx * nx], nx, nx),
+                luu: view_mut(&mut self.luu[k * nu * nu..(k + 1) * nu * nu], nu, nu),
+                lux: view_mut(&mut self.lux[k * nu * nx..(k + 1) * nu * nx], nu, nx),
+            };
+            let l = problem
+                .cost
+                .running_derivatives(&mut self.cost_ws, k, xk, uk, d);
+            finite &= l.is_finite() && fz.iter().all(|v| v.is_finite());
+        }
+        let xk = &self.sol.x[kk * nx..];
+        let l = problem.cost.terminal_derivatives(
+            &mut self.cost_ws,
+            xk,
+            &mut self.lx[kk * nx..],
+            view_mut(&mut self.lxx[kk * nx * nx..], nx, nx),
+        );
+        finite &= l.is_finite();
+        finite
+            && self.lx.iter().all(|v| v.is_finite())
+            && self.lu.iter().all(|v| v.is_finite())
+            && self.lxx.iter().all(|v| v.is_finite())
+            && self.luu.iter().all(|v| v.is_finite())
+            && self.lux.iter().all(|v| v.is_finite())
+    }
+
+    /// The Riccati-like backward pass with regularisation μ on Q_uu.
+    fn backward(&mut self, problem: &Problem<D, C>, mu: f64) -> Backward {
+        let (nx, nu, kk) = (self.nx, self.nu, self.horizon);
+        let nz = nx + nu;
+        self.sol.vx[kk * nx..].copy_from_slice(&self.lx[kk * nx..]);
+        self.sol.vxx[kk * nx * nx..].copy_from_slice(&self.lxx[kk * nx * nx..]);
+        self.dv = [0.0; 2];
+        for k in (0..kk).rev() {
+            let z = view(&self.fz[k * nx * nz..], nx, nz);
+            let (vx_now, vx_next) = self.sol.vx.split_at_mut((k + 1) * nx);
+            let (vxx_now, vxx_next) = self.sol.vxx.split_at_mut((k + 1) * nx * nx);
+            let vx_next = &vx_next[..nx];
+            let vxx_next = view(vxx_next, nx, nx);
+            // W = V'xx Z, Q = Zᵀ W (+ cost Hessians), q = Zᵀ V'x (+ cost gradients).
+            gemm(view_mut(&mut self.w, nx, nz), false, vxx_next, z);
+            gemm(
+                view_mut(&mut self.q, nz, nz),
+                false,
+                z.transpose(),
+                view(&self.w, nx, nz),
+            );
+            gemm(
+                view_mut(&mut self.qz, nz, 1),
+                false,
+                z.transpose(),
+                view(vx_next, nx, 1),
+            );
+            let q = &mut self.q;
+            let lxx = &self.lxx[k * nx * nx..(k + 1) * nx * nx];
+            let luu = &self.luu[k * nu * nu..(k + 1) * nu * nu];
+            let lux = &self.lux[k * nu * nx..(k + 1) * nu * nx];
+            for j in 0..nx {
+                for i in 0..nx {
+                    q[i + j * nz] += lxx[i + j * nx];
+                }
+                for i in 0..nu {
+                    q[nx + i + j * nz] += lux[i + j * nu];
+                }
+            }
+            for j in 0..nu {
+                for i in 0..nu {
+                    q[nx + i + (nx + j) * nz] += luu[i + j * nu];
+                }
+            }
+            for i in 0..nx {
+                self.qz[i] += self.lx[k * nx + i];
+            }
+            for i in 0..nu {
+                self.qz[nx + i] += self.lu[k * nu + i];
+            }
+            // Q_uu + μ I.
+            for j in 0..nu {
+                for i in 0..nu {
+                    self.quu_reg[i + j * nu] =
+                        q[nx + i + (nx + j) * nz] + if i == j { mu } else { 0.0 };
+                }
+            }
+            let kf = &mut self.sol.k_ff[k * nu..(k + 1) * nu];
+            let gains = &mut self.sol.gains[k * nu * nx..(k + 1) * nu * nx];
+            match problem.bounds() {
+                None => {
+                    if self
+                        .chol
+                        .factor(view_mut(&mut self.quu_reg, nu, nu))
+                        .is_err()
+                    {
+                        return Backward::NotPositiveDefinite;
+                    }
+                    // rhs = [Q_u | Q_ux] → −Q_uu⁻¹ rhs = [k | L].
+                    for i in 0..nu {
+                        self.rhs[i] = self.qz[nx + i];
+                    }
+                    for j in 0..nx {
+                        for i in 0..nu {
+                            self.rhs[i + (1 + j) * nu] = q[nx + i + j * nz];
+                        }
+                    }
+                    self.chol.solve(
+                        view(&self.quu_reg, nu, nu),
+                        view_mut(&mut self.rhs, nu, 1 + nx),
+                    );
+                    for i in 0..nu {
+                        kf[i] = -self.rhs[i];
+                    }
+                    for (g, r) in gains.iter_mut().zip(&self.rhs[nu..]) {
+                        *g = -r;
+                    }
+                }
+                Some(b) => {
+                    let uk = &self.sol.u[k * nu..(k + 1) * nu];
+                    for i in 0..nu {
+                        self.lo[i] = b.lower[i] - uk[i];
+                        self.hi[i] = b.upper[i] - uk[i];
+                    }
+                    // Warm start from the next knot's feedforward term.
+                    if k + 1 < kk {
+                        let (a, bb) = self.sol.k_ff.split_at_mut((k + 1) * nu);
+                        a[k * nu..].copy_from_slice(&bb[..nu]);
+                    }
+                    let kf = &mut self.sol.k_ff[k * nu..(k + 1) * nu];
+                    for i in 0..nu {
+                        self.col[i] = self.qz[nx + i];
+                    }
+                    if !self
+                        .boxqp
+                        .solve(&self.quu_reg, &self.col, &self.lo, &self.hi, kf)
+                    {
+                        return Backward::NotPositiveDefinite;
+                    }
+                    // Clamped rows of L are zero; free rows −Q_ff⁻¹ Q_fx.
+                    gains.fill(0.0);
+                    let nf = self.boxqp.nfree;
+                    for j in 0..nx {
+                        for (a, &i) in self.boxqp.free[..nf].iter().enumerate() {
+                            self.tmp_u[a] = q[nx + i + j * nz];
+                        }
+                        self.boxqp.solve_free(&mut self.tmp_u[..nf]);
+                        for (a, &i) in self.boxqp.free[..nf].iter().enumerate() {
+                            gains[i + j * nu] = -self.tmp_u[a];
+                        }
+                    }
+                }
+            }
+            let kf = &self.sol.k_ff[k * nu..(k + 1) * nu];
+            let gains = &self.sol.gains[k * nu * nx..(k + 1) * nu * nx];
+            // Expected reduction terms (unregularised Q_uu).
+            let q = &self.q;
+            for j in 0..nu {
+                let mut quu_k = 0.0;
+                for i in 0..nu {
+                    quu_k += q[nx + i + (nx + j) * nz] * kf[i];
+                }
+                self.dv[0] += kf[j] * self.qz[nx + j];
+                self.dv[1] += 0.5 * kf[j] * quu_k;
+                // tmp_u = Q_uu k + Q_u (Q_uu symmetric)
+                self.tmp_u[j] = quu_k + self.qz[nx + j];
+            }
+            let qv = view(&self.q, nz, nz);
+            let quu = qv.submatrix(nx, nx, nu, nu);
+            let qux = qv.submatrix(nx, 0, nu, nx);
+            let lmat = view(gains, nu, nx);
+            // T = Q_uu L + Q_ux; V_xx = Q_xx + Lᵀ T + Q_uxᵀ L.
+            gemm(view_mut(&mut self.t, nu, nx), false, quu, lmat);
+            for j in 0..nx {
+                for i in 0..nu {
+                    self.t[i + j * nu] += q[nx + i + j * nz];
+                }
+            }
+            let vxx = &mut vxx_now[k * nx * nx..];
+            for j in 0..nx {
+                for i in 0..nx {
+                    vxx[i + j * nx] = q[i + j * nz];
+                }
+            }
+            gemm(
+                view_mut(vxx, nx, nx),
+                true,
+                lmat.transpose(),
+                view(&self.t, nu, nx),
+            );
+            gemm(view_mut(vxx, nx, nx), true, qux.transpose(), lmat);
+            for j in 0..nx {
+                for i in 0..j {
+                    let a = 0.5 * (vxx[i + j * nx] + vxx[j + i * nx]);
+                    vxx[i + j * nx] = a;
+                    vxx[j + i * nx] = a;
+                }
+            }
+            // V_x = Q_x + Lᵀ (Q_uu k + Q_u) + Q_uxᵀ k.
+            let vx = &mut vx_now[k * nx..];
+            vx.copy_from_slice(&self.qz[..nx]);
+            gemm(
+                view_mut(vx, nx, 1),
+                true,
+                lmat.transpose(),
+                view(&self.tmp_u, nu, 1),
+            );
+            gemm(view_mut(vx, nx, 1), true, qux.transpose(), view(kf, nu, 1));
+        }
+        Backward::Done
+    }
+
+    /// Closed-loop rollout with step α into the trial buffers; returns the cost
+    /// (∞ if it is not finite).
+    fn forward(&mut self, problem: &Problem<D, C>, alpha: f64) -> f64 {
+        let (nx, nu, kk) = (self.nx, self.nu, self.horizon);
+        self.x_trial[..nx].copy_from_slice(problem.x0());
+        let mut j = 0.0;
+        for k in 0..kk {
+            let (head, tail) = self.x_trial.split_at_mut((k + 1) * nx);
+            let xk = &head[k * nx..];
+            let xbar = &self.sol.x[k * nx..(k + 1) * nx];
+            let ut = &mut self.u_trial[k * nu..(k + 1) * nu];
+            let ubar = &self.sol.u[k * nu..(k + 1) * nu];
+            let kf = &self.sol.k_ff[k * nu..(k + 1) * nu];
+            let gains = &self.sol.gains[k * nu * nx..(k + 1) * nu * nx];
+            for i in 0..nu {
+                ut[i] = ubar[i] + alpha * kf[i];
+            }
+            for jx in 0..nx {
+                let dx = xk[jx] - xbar[jx];
+                for i in 0..nu {
+                    ut[i] += gains[i + jx * nu] * dx;
+                }
+            }
+            if let Some(b) = problem.bounds() {
+                b.clamp(ut);
+            }
+            j += problem.cost.running(&mut self.cost_ws, k, xk, ut);
+            problem
+                .dynamics
+                .step(&mut self.dyn_ws, k, xk, ut, &mut tail[..nx]);
+            if !j.is_finite() {
+                return f64::INFINITY;
+            }
+        }
+        j += problem
+            .cost
+            .terminal(&mut self.cost_ws, &self.x_trial[kk * nx..]);
+        if j.is_finite() && self.x_trial.iter().all(|v| v.is_finite()) {
+            j
+        } else {
+            f64::INFINITY
+        }
+    }
+}
+
+fn rollout_open_loop<D: Dynamics, C: Cost>(
+    problem: &Problem<D, C>,
+    dws: &mut D::Workspace,
+    cws: &mut C::Workspace,
+    u: &[f64],
+    x: &mut [f64],
+) -> f64 {
+    let (nx, nu, kk) = (problem.nx(), problem.nu(), problem.horizon());
+    x[..nx].copy_from_slice(problem.x0());
+    let mut j = 0.0;
+    for k in 0..kk {
+        let (head, tail) = x.split_at_mut((k + 1) * nx);
+        let xk = &head[k * nx..];
+        let uk = &u[k * nu..(k + 1) * nu];
+        j += problem.cost.running(cws, k, xk, uk);
+        problem.dynamics.step(dws, k, xk, uk, &mut tail[..nx]);
+    }
+    j += problem.cost.terminal(cws, &x[kk * nx..]);
+    if j.is_finite() && x.iter().all(|v| v.is_finite()) {
+        j
+    } else {
+        f64::NAN
+    }
+}
+
+/// Tassa et al. (IROS 2012): Δ ← max(Δ₀, Δ·Δ₀), μ ← max(μ_min, μ·Δ).
+fn increase(mu: &mut f64, delta: &mut f64, s: &Settings) {
+    *delta = (*delta * s.mu_factor).max(s.mu_factor);
+    *mu = (*mu * *delta).max(s.mu_min);
+}
+
+/// Δ ← min(1/Δ₀, Δ/Δ₀), μ ← μ·Δ, or 0 below μ_min.
+fn decrease(mu: &mut f64, delta: &mut f64, s: &Settings) {
+    *delta = (*delta / s.mu_factor).min(1.0 / s.mu_factor);
+    let m = *mu * *delta;
+    *mu = if m > s.mu_min { m } else { 0.0 };
+}

@@ -1,0 +1,110 @@
+//! The two capabilities a problem provides: discrete [`Dynamics`] and a [`Cost`].
+//!
+//! Layout: states are `&[f64]` of length `nx`, controls of length `nu`; matrices are
+//! faer views with the documented shape. Every output must be overwritten
+//! completely (callers do not zero them first).
+
+use faer::MatMut;
+
+/// Discrete-time dynamics `x_{k+1} = F_k(x_k, u_k)` with its linearisation.
+///
+/// Implementations are immutable descriptions (`Sync`); whatever scratch space
+/// they need lives in their [`Dynamics::Workspace`], created once per thread.
+pub trait Dynamics: Sync {
+    /// Scratch space for one thread.
+    type Workspace: Send;
+    /// State dimension nx.
+    fn nx(&self) -> usize;
+    /// Control dimension nu.
+    fn nu(&self) -> usize;
+    /// A fresh workspace.
+    fn workspace(&self) -> Self::Workspace;
+    /// Writes `x_next = F_k(x, u)`.
+    fn step(&self, ws: &mut Self::Workspace, k: usize, x: &[f64], u: &[f64], x_next: &mut [f64]);
+    /// Writes `x_next = F_k(x, u)`, `fx = ∂F/∂x` (nx × nx) and `fu = ∂F/∂u` (nx × nu).
+    fn linearize(
+        &self,
+        ws: &mut Self::Workspace,
+        k: usize,
+        x: &[f64],
+        u: &[f64],
+        x_next: &mut [f64],
+        fx: MatMut<'_, f64>,
+        fu: MatMut<'_, f64>,
+    );
+}
+
+/// Continuous-time dynamics `ẋ = f(x, u)` with its Jacobians; turned into
+/// [`Dynamics`] by an integrator adapter ([`crate::Euler`],
+/// [`crate::SemiImplicitEuler`], [`crate::Rk4`]).
+pub trait ContinuousDynamics: Sync {
+    /// Scratch space for one thread.
+    type Workspace: Send;
+    /// State dimension nx.
+    fn nx(&self) -> usize;
+    /// Control dimension nu.
+    fn nu(&self) -> usize;
+    /// A fresh workspace.
+    fn workspace(&self) -> Self::Workspace;
+    /// Writes `xdot = f(x, u)`.
+    fn derivative(&self, ws: &mut Self::Workspace, x: &[f64], u: &[f64], xdot: &mut [f64]);
+    /// Writes `xdot = f(x, u)`, `fx = ∂f/∂x` (nx × nx) and `fu = ∂f/∂u` (nx × nu).
+    fn jacobians(
+        &self,
+        ws: &mut Self::Workspace,
+        x: &[f64],
+        u: &[f64],
+        xdot: &mut [f64],
+        fx: MatMut<'_, f64>,
+        fu: MatMut<'_, f64>,
+    );
+}
+
+/// Output views of a running cost's derivatives at knot k (true first and second
+/// derivatives, no ½ factors): `lx` (nx), `lu` (nu), `lxx` (nx × nx), `luu`
+/// (nu × nu), `lux = ∂²ℓ/∂u∂x` (nu × nx).
+pub struct StageDerivatives<'a> {
+    /// ∂ℓ/∂x.
+    pub lx: &'a mut [f64],
+    /// ∂ℓ/∂u.
+    pub lu: &'a mut [f64],
+    /// ∂²ℓ/∂x².
+    pub lxx: MatMut<'a, f64>,
+    /// ∂²ℓ/∂u².
+    pub luu: MatMut<'a, f64>,
+    /// ∂²ℓ/∂u∂x.
+    pub lux: MatMut<'a, f64>,
+}
+
+/// The objective `J = Σ_{k=0}^{K−1} ℓ_k(x_k, u_k) + ℓ_K(x_K)`.
+///
+/// The running cost is the *discrete* stage cost: a continuous-time integrand
+/// is multiplied by dt by the caller (ofc-costs does it once, in one place).
+/// Gauss–Newton Hessians are fine (and usual); they must be symmetric.
+pub trait Cost: Sync {
+    /// Scratch space for one thread.
+    type Workspace: Send;
+    /// A fresh workspace.
+    fn workspace(&self) -> Self::Workspace;
+    /// ℓ_k(x, u).
+    fn running(&self, ws: &mut Self::Workspace, k: usize, x: &[f64], u: &[f64]) -> f64;
+    /// ℓ_k(x, u) and its derivatives (all outputs overwritten).
+    fn running_derivatives(
+        &self,
+        ws: &mut Self::Workspace,
+        k: usize,
+        x: &[f64],
+        u: &[f64],
+        d: StageDerivatives<'_>,
+    ) -> f64;
+    /// ℓ_K(x).
+    fn terminal(&self, ws: &mut Self::Workspace, x: &[f64]) -> f64;
+    /// ℓ_K(x), `lx` (nx) and `lxx` (nx × nx) (overwritten).
+    fn terminal_derivatives(
+        &self,
+        ws: &mut Self::Workspace,
+        x: &[f64],
+        lx: &mut [f64],
+        lxx: MatMut<'_, f64>,
+    ) -> f64;
+}

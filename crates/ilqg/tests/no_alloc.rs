@@ -1,0 +1,56 @@
+//! A second solve on a warm solver allocates nothing (counting allocator).
+#![allow(unsafe_code)] // a counting global allocator needs it; test-only
+
+mod common;
+use common::*;
+use ilqg::{Euler, Problem, Settings, Solver};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+struct Counting;
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn second_solve_on_a_warm_workspace_does_not_allocate() {
+    let dt = 0.02;
+    for bounded in [false, true] {
+        let mut problem = Problem::new(
+            Euler {
+                system: Pendulum,
+                dt,
+            },
+            SwingUp::up(dt),
+            vec![0.0, 0.0],
+            150,
+        )
+        .unwrap();
+        if bounded {
+            problem = problem.with_control_bounds(vec![-2.0], vec![2.0]).unwrap();
+        }
+        let mut solver = Solver::new(&problem, Settings::default()).unwrap();
+        let guess = vec![0.5; 150];
+        let first = solver.solve(&problem, &guess, &mut ()).unwrap().iterations;
+        let before = ALLOCS.load(Ordering::SeqCst);
+        let sol = solver.solve(&problem, &guess, &mut ()).unwrap();
+        let after = ALLOCS.load(Ordering::SeqCst);
+        assert_eq!(sol.iterations, first);
+        assert_eq!(
+            after - before,
+            0,
+            "allocations in a warm solve (bounded: {bounded})"
+        );
+    }
+}

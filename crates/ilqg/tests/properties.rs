@@ -1,0 +1,410 @@
+//! Invariants of the solver on nonlinear problems, and its adapters.
+
+mod common;
+use common::*;
+use ilqg::faer::Mat;
+use ilqg::{
+    AffinePolicy, ContinuousDynamics, ContinuousFiniteDiff, Dynamics, Euler, FiniteDiff, Problem,
+    Recorder, Rk4, SemiImplicitEuler, Settings, Solver, Status,
+};
+use proptest::prelude::*;
+
+const DT: f64 = 0.02;
+const K: usize = 150;
+
+fn swing_up(limit: f64) -> Problem<Euler<Pendulum>, SwingUp> {
+    Problem::new(
+        Euler {
+            system: Pendulum,
+            dt: DT,
+        },
+        SwingUp::up(DT),
+        vec![0.0, 0.0],
+        K,
+    )
+    .unwrap()
+    .with_control_bounds(vec![-limit], vec![limit])
+    .unwrap()
+}
+
+#[test]
+fn pendulum_swings_up_under_a_torque_limit() {
+    let problem = swing_up(2.0);
+    let mut solver = Solver::new(&problem, Settings::default()).unwrap();
+    let sol = solver.solve(&problem, &vec![0.0; K], &mut ()).unwrap();
+    assert_eq!(sol.status, Status::Converged);
+    let x = sol.x(K);
+    assert!(
+        (x[0] - std::f64::consts::PI).abs() < 0.02,
+        "final angle {}",
+        x[0]
+    );
+    assert!(x[1].abs() < 0.05, "final velocity {}", x[1]);
+    // the limit is active (m g l = 4.9 > 2): the solution saturates somewhere
+    assert!(sol
+        .u_nominal()
+        .iter()
+        .any(|u| (u.abs() - 2.0).abs() < 1e-12));
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(16))]
+
+    #[test]
+    fn accepted_cost_never_increases_and_bounds_hold(
+        limit in 1.5..6.0f64,
+        guess in prop::collection::vec(-3.0..3.0f64, K),
+    ) {
+        let problem = swing_up(limit);
+        let mut solver = Solver::new(&problem, Settings::default()).unwrap();
+        let mut rec = Recorder::default();
+        let sol = solver.solve(&problem, &guess, &mut rec).unwrap();
+        for w in sol.cost_history.windows(2) {
+            prop_assert!(w[1] <= w[0], "cost rose from {} to {}", w[0], w[1]);
+        }
+        for s in rec.iterations.iter().filter(|s| s.accepted) {
+            prop_assert!(s.actual_reduction > 0.0);
+        }
+        for &u in sol.u_nominal() {
+            prop_assert!(u >= -limit && u <= limit, "u = {} outside ±{}", u, limit);
+        }
+        // Rows of L for controls clamped at a bound are zero.
+        if sol.status == Status::Converged {
+            for k in 0..K {
+                let u = sol.u(k)[0];
+                if (u.abs() - limit).abs() < 1e-12 {
+                    let l = sol.feedback_gain(k);
+                    prop_assert!(l[(0, 0)] == 0.0 && l[(0, 1)] == 0.0, "knot {} clamped but L = {:?}", k, l);
+                }
+            }
+        }
+        // The policy evaluated on the nominal reproduces the nominal controls.
+        let policy = AffinePolicy::from_solution(sol, problem.bounds());
+        let mut u = [0.0];
+        for k in 0..K {
+            policy.control(k, sol.x(k), &mut u);
+            prop_assert!((u[0] - sol.u(k)[0]).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn finite_difference_adapters_agree_with_analytic_jacobians(
+        x in prop::collection::vec(-3.0..3.0f64, 2),
+        u in -5.0..5.0f64,
+    ) {
+        let u = [u];
+        let (mut an_x, mut an_u) = (Mat::<f64>::zeros(2, 2), Mat::<f64>::zeros(2, 1));
+        let (mut fd_x, mut fd_u) = (Mat::<f64>::zeros(2, 2), Mat::<f64>::zeros(2, 1));
+        let mut xd = [0.0; 2];
+        Pendulum.jacobians(&mut (), &x, &u, &mut xd, an_x.as_mut(), an_u.as_mut());
+        let fdc = ContinuousFiniteDiff::new(Pendulum);
+        let mut ws = fdc.workspace();
+        fdc.jacobians(&mut ws, &x, &u, &mut xd, fd_x.as_mut(), fd_u.as_mut());
+        for i in 0..2 {
+            for j in 0..2 {
+                prop_assert!((an_x[(i, j)] - fd_x[(i, j)]).abs() < 1e-6);
+            }
+            prop_assert!((an_u[(i, 0)] - fd_u[(i, 0)]).abs() < 1e-6);
+        }
+        // Discrete adapters: each integrator's analytic linearisation vs central
+        // differences of its own step.
+        fn compare<D: Dynamics + Clone>(d: D, x: &[f64], u: &[f64]) -> Result<(), TestCaseError> {
+            let (mut ax, mut au) = (Mat::<f64>::zeros(2, 2), Mat::<f64>::zeros(2, 1));
+            let (mut bx, mut bu) = (Mat::<f64>::zeros(2, 2), Mat::<f64>::zeros(2, 1));
+            let (mut n1, mut n2) = ([0.0; 2], [0.0; 2]);
+            let mut w = d.workspace();
+            d.linearize(&mut w, 0, x, u, &mut n1, ax.as_mut(), au.as_mut());
+            let fd = FiniteDiff::new(d);
+            let mut w2 = fd.workspace();
+            fd.linearize(&mut w2, 0, x, u, &mut n2, bx.as_mut(), bu.as_mut());
+            prop_assert_eq!(n1, n2);
+            for i in 0..2 {
+                for j in 0..2 {
+                    prop_assert!((ax[(i, j)] - bx[(i, j)]).abs() < 1e-7, "A[{},{}] {} vs {}", i, j, ax[(i, j)], bx[(i, j)]);
+                }
+                prop_assert!((au[(i, 0)] - bu[(i, 0)]).abs() < 1e-7);
+            }
+            Ok(())
+        }
+        compare(Euler { system: Pendulum, dt: 0.01 }, &x, &u)?;
+        compare(SemiImplicitEuler { system: Pendulum, dt: 0.01 }, &x, &u)?;
+        compare(Rk4 { system: Pendulum, dt: 0.01 }, &x, &u)?;
+    }
+}
+
+/// Dynamics that return NaN once the angle passes 1 rad.
+#[derive(Clone)]
+struct Exploding;
+
+impl ContinuousDynamics for Exploding {
+    type Workspace = ();
+    fn nx(&self) -> usize {
+        2
+    }
+    fn nu(&self) -> usize {
+        1
+    }
+    fn workspace(&self) {}
+    fn derivative(&self, ws: &mut (), x: &[f64], u: &[f64], xdot: &mut [f64]) {
+        Pendulum.derivative(ws, x, u, xdot);
+        if x[0].abs() > 1.0 {
+            xdot[1] = f64::NAN;
+        }
+    }
+    fn jacobians(
+        &self,
+        ws: &mut (),
+        x: &[f64],
+        u: &[f64],
+        xdot: &mut [f64],
+        fx: ilqg::faer::MatMut<'_, f64>,
+        fu: ilqg::faer::MatMut<'_, f64>,
+    ) {
+        Pendulum.jacobians(ws, x, u, xdot, fx, fu);
+        if x[0].abs() > 1.0 {
+            xdot[1] = f64::NAN;
+        }
+    }
+}
+
+#[test]
+fn non_finite_dynamics_end_with_a_status_not_a_panic() {
+    // From an initial guess that already leaves the valid region: NonFinite at once.
+    let problem = Problem::new(
+        Euler {
+            system: Exploding,
+            dt: DT,
+        },
+        SwingUp::up(DT),
+        vec![0.0, 0.0],
+        K,
+    )
+    .unwrap();
+    let mut solver = Solver::new(&problem, Settings::default()).unwrap();
+    let sol = solver.solve(&problem, &vec![3.0; K], &mut ()).unwrap();
+    assert_eq!(sol.status, Status::NonFinite);
+    // From a valid guess the line search rejects the NaN trials and stops cleanly,
+    // keeping a finite iterate.
+    let sol = solver.solve(&problem, &vec![0.0; K], &mut ()).unwrap();
+    assert!(sol.cost.is_finite());
+    assert!(
+        matches!(
+            sol.status,
+            Status::LineSearchFailed | Status::Converged | Status::RegularizationLimit
+        ),
+        "{:?}",
+        sol.status
+    );
+    assert!(sol.x_nominal().iter().all(|v| v.is_finite()));
+}
+
+#[test]
+fn bad_inputs_are_errors() {
+    let problem = swing_up(2.0);
+    let mut solver = Solver::new(&problem, Settings::default()).unwrap();
+    assert!(solver.solve(&problem, &[0.0; 3], &mut ()).is_err());
+    let mut nan = vec![0.0; K];
+    nan[7] = f64::NAN;
+    let e = solver.solve(&problem, &nan, &mut ()).unwrap_err();
+    assert!(e.to_string().contains("u_init[7]"), "{e}");
+    assert!(Problem::new(
+        Euler {
+            system: Pendulum,
+            dt: DT
+        },
+        SwingUp::up(DT),
+        vec![0.0],
+        K
+    )
+    .is_err());
+    assert!(Problem::new(
+        Euler {
+            system: Pendulum,
+            dt: DT
+        },
+        SwingUp::up(DT),
+        vec![0.0, 0.0],
+        0
+    )
+    .is_err());
+    let e = Problem::new(
+        Euler {
+            system: Pendulum,
+            dt: DT,
+        },
+        SwingUp::up(DT),
+        vec![0.0, 0.0],
+        K,
+    )
+    .unwrap()
+    .with_control_bounds(vec![1.0], vec![-1.0])
+    .unwrap_err();
+    assert!(e.to_string().contains("lower 1"), "{e}");
+    let bad = Settings {
+        step_factor: 1.5,
+        ..Settings::default()
+    };
+    let e = Solver::new(&problem, bad).err().unwrap();
+    assert!(e.to_string().contains("step_factor"), "{e}");
+}
+
+#[test]
+fn observer_can_stop_the_solve() {
+    let problem = swing_up(2.0);
+    let mut solver = Solver::new(&problem, Settings::default()).unwrap();
+    let mut stop_at_3 = |s: &ilqg::IterStats| {
+        if s.iteration >= 3 {
+            ilqg::Control::Stop
+        } else {
+            ilqg::Control::Continue
+        }
+    };
+    let sol = solver
+        .solve(&problem, &vec![0.0; K], &mut stop_at_3)
+        .unwrap();
+    assert_eq!(sol.status, Status::StoppedByObserver);
+    assert_eq!(sol.iterations, 3);
+}
+
+#[test]
+fn iteration_limit_is_reported() {
+    let problem = swing_up(2.0);
+    let mut solver = Solver::new(
+        &problem,
+        Settings {
+            max_iterations: 2,
+            ..Settings::default()
+        },
+    )
+    .unwrap();
+    let sol = solver.solve(&problem, &vec![0.0; K], &mut ()).unwrap();
+    assert_eq!(sol.status, Status::IterationLimit);
+    assert_eq!(sol.iterations, 2);
+}
+
+#[test]
+fn settings_and_policy_round_trip_through_serde() {
+    let s = Settings {
+        max_iterations: 77,
+        time_limit_s: Some(2.5),
+        ..Settings::default()
+    };
+    let text = serde_json::to_string(&s).unwrap();
+    assert_eq!(serde_json::from_str::<Settings>(&text).unwrap(), s);
+    assert!(serde_json::from_str::<Settings>(r#"{"max_iteration": 3}"#).is_err());
+
+    let problem = swing_up(2.0);
+    let mut solver = Solver::new(&problem, Settings::default()).unwrap();
+    let sol = solver.solve(&problem, &vec![0.0; K], &mut ()).unwrap();
+    let policy = AffinePolicy::from_solution(sol, None);
+    policy.validate().unwrap();
+    let json = serde_json::to_string(&policy).unwrap();
+    assert!(
+        json.contains("null"),
+        "unbounded limits are written as null"
+    );
+    let back: AffinePolicy = serde_json::from_str(&json).unwrap();
+    assert_eq!(back, policy);
+    let mut broken = policy.clone();
+    broken.feedback_gains.pop();
+    assert!(broken.validate().is_err());
+}
+
+#[test]
+fn coarse_policy_resampled_warm_starts_a_fine_solve() {
+    // Paper Sec. IV-C: solve coarse, resample, refine. The pendulum is unstable at
+    // the top, so the coarse solution is replayed closed loop (with its gains).
+    let bounded = |dt: f64, k: usize| {
+        Problem::new(
+            Euler {
+                system: Pendulum,
+                dt,
+            },
+            SwingUp::up(dt),
+            vec![0.0, 0.0],
+            k,
+        )
+        .unwrap()
+        .with_control_bounds(vec![-2.0], vec![2.0])
+        .unwrap()
+    };
+    let coarse = bounded(0.05, 60);
+    let mut s1 = Solver::new(&coarse, Settings::default()).unwrap();
+    let sol = s1.solve(&coarse, &vec![0.0; 60], &mut ()).unwrap();
+    assert!(sol.status.is_converged());
+    let fine_guess = AffinePolicy::from_solution(sol, coarse.bounds()).resample(0.05, 0.01, 300);
+    fine_guess.validate().unwrap();
+    let fine = bounded(0.01, 300);
+    let mut s2 = Solver::new(&fine, Settings::default()).unwrap();
+    // Iterations until the cost is within 1e-4 of the optimum (the long, flat tail
+    // of the swing-up is the same for both starts).
+    let near =
+        |hist: &[f64], best: f64| hist.iter().position(|&j| j <= best * (1.0 + 1e-4)).unwrap();
+    let cold = s2.solve(&fine, &vec![0.0; 300], &mut ()).unwrap();
+    assert!(cold.status.is_converged());
+    let cold_cost = cold.cost;
+    let cold_hist = cold.cost_history.clone();
+    let warm = s2.solve_from_policy(&fine, &fine_guess, &mut ()).unwrap();
+    assert!(warm.status.is_converged());
+    assert!(
+        warm.cost <= cold_cost * (1.0 + 1e-6),
+        "warm cost {} vs cold {}",
+        warm.cost,
+        cold_cost
+    );
+    let best = warm.cost.min(cold_cost);
+    let (nc, nw) = (near(&cold_hist, best), near(&warm.cost_history, best));
+    assert!(nw < nc, "iterations to within 1e-4: warm {nw} vs cold {nc}");
+    assert!(
+        warm.cost_history[0] < cold_hist[0],
+        "initial cost warm {} vs cold {}",
+        warm.cost_history[0],
+        cold_hist[0]
+    );
+}
+
+#[test]
+fn coarse_controls_resampled_warm_start_a_stable_reach() {
+    // A reach to θ = 1 rad (damped, below the horizontal): replaying the coarse
+    // controls open loop (zero-order hold) is a good start, as on the WAM.
+    let reach = |dt: f64, k: usize| {
+        Problem::new(
+            Euler {
+                system: Pendulum,
+                dt,
+            },
+            SwingUp { dt, target: 1.0 },
+            vec![0.0, 0.0],
+            k,
+        )
+        .unwrap()
+    };
+    let coarse = reach(0.05, 30);
+    let mut s1 = Solver::new(&coarse, Settings::default()).unwrap();
+    let sol = s1.solve(&coarse, &vec![0.0; 30], &mut ()).unwrap();
+    assert!(sol.status.is_converged());
+    let mut guess = vec![0.0; 150];
+    ilqg::resample_controls(
+        sol.u_nominal(),
+        1,
+        0.05,
+        0.01,
+        150,
+        ilqg::Interpolation::ZeroOrderHold,
+        &mut guess,
+    );
+    let fine = reach(0.01, 150);
+    let mut s2 = Solver::new(&fine, Settings::default()).unwrap();
+    let cold = s2.solve(&fine, &vec![0.0; 150], &mut ()).unwrap();
+    assert!(cold.status.is_converged());
+    let (cold_iters, cold_cost) = (cold.iterations, cold.cost);
+    let warm = s2.solve(&fine, &guess, &mut ()).unwrap();
+    assert!(warm.status.is_converged());
+    assert!((warm.cost - cold_cost).abs() <= 1e-6 * cold_cost);
+    assert!(
+        warm.iterations < cold_iters,
+        "warm {} vs cold {} iterations",
+        warm.iterations,
+        cold_iters
+    );
+}
