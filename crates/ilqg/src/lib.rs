@@ -151,6 +151,6 @@ pub use observer::{Control, IterStats, Observer, Recorder, TablePrinter};
 pub use policy::{AffinePolicy, PolicyError};
 pub use problem::{ControlBounds, Problem, ProblemError};
 pub use resample::{resample_controls, Interpolation};
-pub use settings::{Settings, SettingsError};
+pub use settings::{BoundsStrategy, Regularization, Settings, SettingsError};
 pub use solver::{Solution, Solver, Status, Timings};
 pub use traits::{ContinuousDynamics, Cost, Dynamics, StageDerivatives};

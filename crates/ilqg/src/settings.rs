@@ -2,6 +2,32 @@
 
 use serde::{Deserialize, Serialize};
 
+/// Where the Levenberg–Marquardt term μ enters the backward pass
+/// (Tassa, Erez & Todorov, IROS 2012, Sec. II-F).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Regularization {
+    /// `Q̃_uu = Q_uu + μ I`: damps the feedforward step only.
+    Control,
+    /// `Q̃_uu = Q_uu + μ f_uᵀ f_u`, `Q̃_ux = Q_ux + μ f_uᵀ f_x` (μ added to V'_xx):
+    /// also makes the feedback gains conservative, keeping the new trajectory
+    /// close to the old one. Default.
+    State,
+}
+
+/// How control bounds are handled.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BoundsStrategy {
+    /// The box QP at every knot from the first iteration (Tassa et al. 2014). Default.
+    BoxQp,
+    /// Solve without bounds first; if the solution leaves the box, clamp it and
+    /// continue with the box QP. Where the bounds are inactive at the optimum (the
+    /// WAM's torque limits), this avoids early clamped iterations steering the
+    /// solve into a worse local minimum.
+    UnconstrainedFirst,
+}
+
 /// Settings of [`crate::Solver`]. `Settings::default()` is a sound start; check a
 /// hand-made one with [`Settings::validate`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -33,6 +59,10 @@ pub struct Settings {
     pub armijo: f64,
     /// Wall-clock limit in seconds (`None`: no limit). Default `None`.
     pub time_limit_s: Option<f64>,
+    /// Where μ enters. Default `State`.
+    pub regularization: Regularization,
+    /// How control bounds are handled. Default `BoxQp`.
+    pub bounds_strategy: BoundsStrategy,
 }
 
 impl Default for Settings {
@@ -49,6 +79,8 @@ impl Default for Settings {
             min_step: 1e-3,
             armijo: 1e-4,
             time_limit_s: None,
+            regularization: Regularization::State,
+            bounds_strategy: BoundsStrategy::BoxQp,
         }
     }
 }

@@ -8,7 +8,7 @@ use crate::linalg::{gemm, view, view_mut, CholeskyScratch};
 use crate::observer::{Control, IterStats, Observer};
 use crate::policy::AffinePolicy;
 use crate::problem::{check_finite, Problem, ProblemError};
-use crate::settings::Settings;
+use crate::settings::{BoundsStrategy, Regularization, Settings};
 use crate::traits::{Cost, Dynamics, StageDerivatives};
 
 /// How a solve ended. Numerical trouble is a status, never a panic or an error.
@@ -169,6 +169,8 @@ pub struct Solver<D: Dynamics, C: Cost> {
     q: Vec<f64>,
     qz: Vec<f64>,
     quu_reg: Vec<f64>,
+    qux_reg: Vec<f64>,
+    zu: Vec<f64>,
     rhs: Vec<f64>,
     t: Vec<f64>,
     tmp_u: Vec<f64>,
@@ -178,6 +180,7 @@ pub struct Solver<D: Dynamics, C: Cost> {
     boxqp: BoxQp,
     chol: CholeskyScratch,
     dv: [f64; 2],
+    bounds_active: bool,
 }
 
 enum Initial<'a> {
@@ -217,6 +220,8 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             q: vec![0.0; nz * nz],
             qz: vec![0.0; nz],
             quu_reg: vec![0.0; nu * nu],
+            qux_reg: vec![0.0; nu * nx],
+            zu: vec![0.0; nu * (nx + nu)],
             rhs: vec![0.0; nu * (1 + nx)],
             t: vec![0.0; nu * nx],
             tmp_u: vec![0.0; nu],
@@ -226,6 +231,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             boxqp: BoxQp::new(nu),
             chol: CholeskyScratch::new(nu, 1 + nx),
             dv: [0.0; 2],
+            bounds_active: true,
         })
     }
 
@@ -372,14 +378,66 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             return Ok(self.finish(Status::NonFinite, start));
         }
 
+        let unconstrained_first =
+            problem.bounds().is_some() && s.bounds_strategy == BoundsStrategy::UnconstrainedFirst;
+        self.bounds_active = !unconstrained_first;
+        let mut status = self.iterate(problem, observer, start);
+        if unconstrained_first
+            && !matches!(
+                status,
+                Status::StoppedByObserver | Status::TimeLimit | Status::NonFinite
+            )
+        {
+            // Phase 2 only if the unconstrained solution leaves the box.
+            let b = problem.bounds().expect("bounded");
+            let outside = (0..kk).any(|k| {
+                let u = &self.sol.u[k * nu..(k + 1) * nu];
+                (0..nu).any(|i| u[i] < b.lower[i] || u[i] > b.upper[i])
+            });
+            if outside {
+                for k in 0..kk {
+                    b.clamp(&mut self.sol.u[k * nu..(k + 1) * nu]);
+                }
+                let t0 = Instant::now();
+                let j = rollout_open_loop(
+                    problem,
+                    &mut self.dyn_ws,
+                    &mut self.cost_ws,
+                    &self.sol.u,
+                    &mut self.sol.x,
+                );
+                self.sol.timings.forward_s += t0.elapsed().as_secs_f64();
+                self.sol.cost = j;
+                self.sol.cost_history.push(j);
+                self.bounds_active = true;
+                status = if j.is_finite() {
+                    self.iterate(problem, observer, start)
+                } else {
+                    Status::NonFinite
+                };
+            }
+        }
+        self.bounds_active = true;
+        Ok(self.finish(status, start))
+    }
+
+    /// The iteration loop from the current nominal trajectory, until a stopping
+    /// criterion or `max_iterations` (counted over the whole solve).
+    fn iterate(
+        &mut self,
+        problem: &Problem<D, C>,
+        observer: &mut dyn Observer,
+        start: Instant,
+    ) -> Status {
+        let s = self.settings.clone();
         let mut mu = s.mu_init;
         let mut delta = 1.0;
         let mut need_linearize = true;
         let alphas_max = 1 + ((s.min_step.ln() / s.step_factor.ln()).floor() as usize);
-        for iter in 1..=s.max_iterations {
+        for iter in (self.sol.iterations + 1)..=s.max_iterations {
             if let Some(limit) = s.time_limit_s {
                 if start.elapsed().as_secs_f64() > limit {
-                    return Ok(self.finish(Status::TimeLimit, start));
+                    return Status::TimeLimit;
                 }
             }
             self.sol.iterations = iter;
@@ -403,7 +461,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
                 stats.linearize_s = t.elapsed().as_secs_f64();
                 self.sol.timings.linearize_s += stats.linearize_s;
                 if !finite {
-                    return Ok(self.finish(Status::NonFinite, start));
+                    return Status::NonFinite;
                 }
                 need_linearize = false;
             }
@@ -417,7 +475,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
                         if mu > s.mu_max {
                             stats.backward_s = t.elapsed().as_secs_f64();
                             self.sol.timings.backward_s += stats.backward_s;
-                            return Ok(self.finish(Status::RegularizationLimit, start));
+                            return Status::RegularizationLimit;
                         }
                     }
                 }
@@ -430,9 +488,9 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             if stats.feedforward_norm < s.tol_step {
                 stats.accepted = false;
                 if observer.observe(&stats) == Control::Stop {
-                    return Ok(self.finish(Status::StoppedByObserver, start));
+                    return Status::StoppedByObserver;
                 }
-                return Ok(self.finish(Status::Converged, start));
+                return Status::Converged;
             }
 
             // Forward line search.
@@ -470,24 +528,24 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
                     stats.expected_reduction = expected;
                     stats.actual_reduction = actual;
                     if observer.observe(&stats) == Control::Stop {
-                        return Ok(self.finish(Status::StoppedByObserver, start));
+                        return Status::StoppedByObserver;
                     }
                     if actual < s.tol_rel_cost * j.abs() {
-                        return Ok(self.finish(Status::Converged, start));
+                        return Status::Converged;
                     }
                 }
                 None => {
                     if observer.observe(&stats) == Control::Stop {
-                        return Ok(self.finish(Status::StoppedByObserver, start));
+                        return Status::StoppedByObserver;
                     }
                     increase(&mut mu, &mut delta, &s);
                     if mu > s.mu_max {
-                        return Ok(self.finish(Status::LineSearchFailed, start));
+                        return Status::LineSearchFailed;
                     }
                 }
             }
         }
-        Ok(self.finish(Status::IterationLimit, start))
+        Status::IterationLimit
     }
 
     /// Benchmark hook: linearise along the current nominal trajectory (after a
@@ -508,6 +566,14 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
         self.sol.status = status;
         self.sol.timings.total_s = start.elapsed().as_secs_f64();
         &self.sol
+    }
+
+    fn active_bounds<'p>(&self, problem: &'p Problem<D, C>) -> Option<&'p crate::ControlBounds> {
+        if self.bounds_active {
+            problem.bounds()
+        } else {
+            None
+        }
     }
 
     fn feedforward_norm(&self) -> f64 {
@@ -573,6 +639,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
 
     /// The Riccati-like backward pass with regularisation μ on Q_uu.
     fn backward(&mut self, problem: &Problem<D, C>, mu: f64) -> Backward {
+        let bounds = self.active_bounds(problem);
         let (nx, nu, kk) = (self.nx, self.nu, self.horizon);
         let nz = nx + nu;
         self.sol.vx[kk * nx..].copy_from_slice(&self.lx[kk * nx..]);
@@ -621,16 +688,41 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             for i in 0..nu {
                 self.qz[nx + i] += self.lu[k * nu + i];
             }
-            // Q_uu + μ I.
+            // Q̃_uu = Q_uu + μ I, or Q_uu + μ f_uᵀ f_u with Q̃_ux = Q_ux + μ f_uᵀ f_x.
+            let state_reg = self.settings.regularization == Regularization::State && mu > 0.0;
+            if state_reg {
+                gemm(
+                    view_mut(&mut self.zu, nu, nz),
+                    false,
+                    z.submatrix(0, nx, nx, nu).transpose(),
+                    z,
+                );
+            }
             for j in 0..nu {
                 for i in 0..nu {
-                    self.quu_reg[i + j * nu] =
-                        q[nx + i + (nx + j) * nz] + if i == j { mu } else { 0.0 };
+                    let reg = if state_reg {
+                        mu * self.zu[i + (nx + j) * nu]
+                    } else if i == j {
+                        mu
+                    } else {
+                        0.0
+                    };
+                    self.quu_reg[i + j * nu] = q[nx + i + (nx + j) * nz] + reg;
+                }
+            }
+            for j in 0..nx {
+                for i in 0..nu {
+                    let reg = if state_reg {
+                        mu * self.zu[i + j * nu]
+                    } else {
+                        0.0
+                    };
+                    self.qux_reg[i + j * nu] = q[nx + i + j * nz] + reg;
                 }
             }
             let kf = &mut self.sol.k_ff[k * nu..(k + 1) * nu];
             let gains = &mut self.sol.gains[k * nu * nx..(k + 1) * nu * nx];
-            match problem.bounds() {
+            match bounds {
                 None => {
                     if self
                         .chol
@@ -643,11 +735,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
                     for i in 0..nu {
                         self.rhs[i] = self.qz[nx + i];
                     }
-                    for j in 0..nx {
-                        for i in 0..nu {
-                            self.rhs[i + (1 + j) * nu] = q[nx + i + j * nz];
-                        }
-                    }
+                    self.rhs[nu..].copy_from_slice(&self.qux_reg);
                     self.chol.solve(
                         view(&self.quu_reg, nu, nu),
                         view_mut(&mut self.rhs, nu, 1 + nx),
@@ -685,7 +773,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
                     let nf = self.boxqp.nfree;
                     for j in 0..nx {
                         for (a, &i) in self.boxqp.free[..nf].iter().enumerate() {
-                            self.tmp_u[a] = q[nx + i + j * nz];
+                            self.tmp_u[a] = self.qux_reg[i + j * nu];
                         }
                         self.boxqp.solve_free(&mut self.tmp_u[..nf]);
                         for (a, &i) in self.boxqp.free[..nf].iter().enumerate() {
@@ -756,6 +844,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
     /// Closed-loop rollout with step α into the trial buffers; returns the cost
     /// (∞ if it is not finite).
     fn forward(&mut self, problem: &Problem<D, C>, alpha: f64) -> f64 {
+        let bounds = self.active_bounds(problem);
         let (nx, nu, kk) = (self.nx, self.nu, self.horizon);
         self.x_trial[..nx].copy_from_slice(problem.x0());
         let mut j = 0.0;
@@ -776,7 +865,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
                     ut[i] += gains[i + jx * nu] * dx;
                 }
             }
-            if let Some(b) = problem.bounds() {
+            if let Some(b) = bounds {
                 b.clamp(ut);
             }
             j += problem.cost.running(&mut self.cost_ws, k, xk, ut);

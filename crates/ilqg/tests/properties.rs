@@ -408,3 +408,54 @@ fn coarse_controls_resampled_warm_start_a_stable_reach() {
         cold_iters
     );
 }
+
+#[test]
+fn unconstrained_first_matches_the_unbounded_optimum_when_bounds_are_inactive() {
+    // A stable reach whose optimal torques stay far inside ±50: both strategies agree
+    // with the unbounded solve; with active bounds (±2, swing-up) the result respects them.
+    let reach = |limit: Option<f64>, strategy: ilqg::BoundsStrategy| {
+        let dt = 0.01;
+        let mut p = Problem::new(
+            Euler {
+                system: Pendulum,
+                dt,
+            },
+            SwingUp { dt, target: 1.0 },
+            vec![0.0, 0.0],
+            150,
+        )
+        .unwrap();
+        if let Some(l) = limit {
+            p = p.with_control_bounds(vec![-l], vec![l]).unwrap();
+        }
+        let mut s = Solver::new(
+            &p,
+            Settings {
+                bounds_strategy: strategy,
+                ..Settings::default()
+            },
+        )
+        .unwrap();
+        s.solve(&p, &vec![0.0; 150], &mut ()).unwrap().clone()
+    };
+    let free = reach(None, ilqg::BoundsStrategy::BoxQp);
+    let first = reach(Some(50.0), ilqg::BoundsStrategy::UnconstrainedFirst);
+    assert!(first.status.is_converged());
+    assert!((first.cost - free.cost).abs() < 1e-9 * free.cost);
+    assert_eq!(first.iterations, free.iterations);
+
+    let problem = swing_up(2.0);
+    let mut solver = Solver::new(
+        &problem,
+        Settings {
+            bounds_strategy: ilqg::BoundsStrategy::UnconstrainedFirst,
+            ..Settings::default()
+        },
+    )
+    .unwrap();
+    let sol = solver.solve(&problem, &vec![0.0; K], &mut ()).unwrap();
+    assert!(sol.u_nominal().iter().all(|u| u.abs() <= 2.0));
+    assert!(sol.status.is_converged(), "{:?}", sol.status);
+    let x = sol.x(K);
+    assert!((x[0] - std::f64::consts::PI).abs() < 0.05, "{}", x[0]);
+}

@@ -1,8 +1,41 @@
 //! # ofc-costs
 //!
-//! The paper's optimal-feedback-control problem for a robot arm (Mitrovic et al.,
-//! ICRA 2010, eq. 3 and 12–15): cost terms (target position, orientation, final
-//! velocity, energy, joint-angle and joint-velocity barriers, soft-start/stop) and
-//! the adapter that turns a `wam-model` robot into an `ilqg` system.
+//! The optimal-feedback-control reaching problem of Mitrovic et al. (ICRA 2010)
+//! for any URDF arm: the cost terms of eq. 3 and 12–15 ([`terms`]), composed into
+//! an `ilqg` [`Cost`](ilqg::Cost) ([`ReachingCost`]), the arm as an `ilqg` system
+//! ([`ArmDynamics`]: x = (q, q̇), u = torques, eq. 11 with the friction of eq. 10,
+//! analytic or finite-difference derivatives), and TOML tasks ([`Task`]).
 //!
-//! Not yet implemented: this crate is filled by the `ofc-costs` issue.
+//! ```
+//! use ofc_costs::Task;
+//! let dir = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs"));
+//! let task = Task::from_toml_str(r#"
+//!     [robot]
+//!     urdf = "wam4.urdf"
+//!     [start]
+//!     q0 = [0.0, -0.89, 0.0, 2.0]
+//!     [target]
+//!     position = [0.55, 0.0, 0.25]
+//!     [horizon]
+//!     duration = 1.6
+//!     steps = 160          # dt = 0.01 for a quick example
+//! "#, dir)?;
+//! let result = task.solve(&mut ());
+//! assert!(result.converged());
+//! assert!(result.error_mm < 5.0);
+//! # Ok::<(), ofc_costs::TaskError>(())
+//! ```
+
+mod arm;
+mod cost;
+pub mod orientation;
+mod task;
+pub mod terms;
+
+pub use arm::{Arm, ArmDynamics, ArmDynamicsWorkspace, ArmWorkspace, Derivatives, Integrator};
+pub use cost::{CostBreakdown, ReachingCost, ReachingCostWorkspace};
+pub use task::{
+    reach_of, task_settings, HorizonConfig, InitialGuess, Limits, LimitsConfig, ReachResult,
+    RobotConfig, SolverConfig, StartConfig, TargetConfig, Task, TaskConfig, TaskError, Weights,
+    DEFAULT_VELOCITY_CAP,
+};

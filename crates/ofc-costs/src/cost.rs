@@ -1,0 +1,328 @@
+//! The paper's cost as an `ilqg` [`Cost`] (eq. 12–15):
+//!
+//! `v* = w_p |r(q_K) − r_tar|² + w_v |q̇_K|² [+ w_o |log(R_tarᵀ R(q_K))|²]
+//!      + dt Σ_{k=0}^{K−1} ( w_e |u_k|² + P(q_k) + V(q̇_k) + w*_v(k) |q̇_k|² )`.
+//!
+//! **Sum bounds.** The paper writes Σ_{k=0}^{K}; a K-step problem has controls
+//! u_0 … u_{K−1} only, so the running sum stops at K−1 (as in Crocoddyl and the
+//! comparison harness). The state part of the k = K term can be added to the
+//! terminal cost with `final_knot_in_running_sum` (it is dominated by w_v anyway).
+//! This is the one place where the running cost is multiplied by dt.
+
+use std::sync::Arc;
+
+use ilqg::faer::reborrow::ReborrowMut;
+use ilqg::faer::MatMut;
+use ilqg::{Cost, StageDerivatives};
+use wam_model::{Data, Model};
+
+use crate::terms::{LimitBarrier, SoftStartStop, SquaredNorm, TargetOrientation, TargetPosition};
+
+/// The composite reaching cost. A term whose weight is 0 (or that is `None`) is off.
+#[derive(Clone, Debug)]
+pub struct ReachingCost {
+    model: Arc<Model>,
+    /// Time step dt multiplying the running cost (s).
+    pub dt: f64,
+    /// Terminal tool position (eq. 3).
+    pub target_position: Option<TargetPosition>,
+    /// Terminal tool orientation (Sec. IV-B2).
+    pub target_orientation: Option<TargetOrientation>,
+    /// Terminal joint velocity, the stopping condition (eq. 3).
+    pub final_velocity: SquaredNorm,
+    /// Energy w_e |u|² (eq. 3).
+    pub energy: SquaredNorm,
+    /// Joint-angle barrier P(q) (eq. 13).
+    pub position_barrier: LimitBarrier,
+    /// Joint-velocity barrier V(q̇) (eq. 14).
+    pub velocity_barrier: LimitBarrier,
+    /// Soft-start / soft-stop (eq. 15).
+    pub soft_start_stop: SoftStartStop,
+    /// Add dt·(P + V + w*_v(K)|q̇|²) at k = K to the terminal cost.
+    pub final_knot_in_running_sum: bool,
+}
+
+/// The cost of a trajectory split by term (the same numbers the solver sees).
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CostBreakdown {
+    /// w_p |r(q_K) − r_tar|².
+    pub target_position: f64,
+    /// w_o |log(R_tarᵀ R)|².
+    pub target_orientation: f64,
+    /// w_v |q̇_K|².
+    pub final_velocity: f64,
+    /// dt Σ w_e |u_k|².
+    pub energy: f64,
+    /// dt Σ P(q_k).
+    pub position_barrier: f64,
+    /// dt Σ V(q̇_k).
+    pub velocity_barrier: f64,
+    /// dt Σ w*_v(k) |q̇_k|².
+    pub soft_start_stop: f64,
+    /// The sum.
+    pub total: f64,
+}
+
+/// Workspace of [`ReachingCost`].
+pub struct ReachingCostWorkspace {
+    data: Data,
+    jac: Vec<f64>,
+    je: Vec<f64>,
+}
+
+impl ReachingCost {
+    /// A cost over `model`'s joints; fill the public fields to configure it.
+    pub fn new(model: Arc<Model>, dt: f64, horizon: usize) -> Self {
+        let n = model.nq();
+        Self {
+            dt,
+            target_position: None,
+            target_orientation: None,
+            final_velocity: SquaredNorm { weight: 0.0 },
+            energy: SquaredNorm { weight: 0.0 },
+            position_barrier: LimitBarrier {
+                weight: 0.0,
+                lower: model.q_min.clone(),
+                upper: model.q_max.clone(),
+            },
+            velocity_barrier: LimitBarrier {
+                weight: 0.0,
+                lower: model.qd_max.iter().map(|v| -v).collect(),
+                upper: model.qd_max.clone(),
+            },
+            soft_start_stop: SoftStartStop {
+                k_s: 0,
+                horizon,
+                scale: 1.0,
+            },
+            final_knot_in_running_sum: false,
+            model,
+        }
+        .with_dimension_check(n)
+    }
+
+    fn with_dimension_check(self, n: usize) -> Self {
+        debug_assert_eq!(self.position_barrier.lower.len(), n);
+        self
+    }
+
+    /// The robot model.
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    /// The running cost split by term at knot k (without dt).
+    fn running_parts(&self, k: usize, q: &[f64], qd: &[f64], u: &[f64]) -> [f64; 4] {
+        [
+            self.energy.value(u),
+            self.position_barrier.value(q),
+            self.velocity_barrier.value(qd),
+            self.soft_start_stop.weight(k) * qd.iter().map(|v| v * v).sum::<f64>(),
+        ]
+    }
+
+    /// The cost of a trajectory (`x`: (K+1)·2n, `u`: K·n, knot-major) by term.
+    pub fn breakdown(&self, x: &[f64], u: &[f64]) -> CostBreakdown {
+        let n = self.model.nq();
+        let kk = u.len() / n;
+        let mut b = CostBreakdown::default();
+        for k in 0..kk {
+            let (q, qd) = x[2 * n * k..2 * n * (k + 1)].split_at(n);
+            let p = self.running_parts(k, q, qd, &u[n * k..n * (k + 1)]);
+            b.energy += self.dt * p[0];
+            b.position_barrier += self.dt * p[1];
+            b.velocity_barrier += self.dt * p[2];
+            b.soft_start_stop += self.dt * p[3];
+        }
+        let (q, qd) = x[2 * n * kk..2 * n * (kk + 1)].split_at(n);
+        let mut data = Data::new(&self.model);
+        wam_model::forward_kinematics(&self.model, &mut data, q);
+        if let Some(t) = &self.target_position {
+            b.target_position = t.value(data.tool_position());
+        }
+        if let Some(t) = &self.target_orientation {
+            b.target_orientation = t.value(&data.tool_rotation());
+        }
+        b.final_velocity = self.final_velocity.value(qd);
+        if self.final_knot_in_running_sum {
+            let p = self.running_parts(kk, q, qd, &[]);
+            b.position_barrier += self.dt * p[1];
+            b.velocity_barrier += self.dt * p[2];
+            b.soft_start_stop += self.dt * p[3];
+        }
+        b.total = b.target_position
+            + b.target_orientation
+            + b.final_velocity
+            + b.energy
+            + b.position_barrier
+            + b.velocity_barrier
+            + b.soft_start_stop;
+        b
+    }
+}
+
+impl Cost for ReachingCost {
+    type Workspace = ReachingCostWorkspace;
+
+    fn workspace(&self) -> ReachingCostWorkspace {
+        let n = self.model.nq();
+        ReachingCostWorkspace {
+            data: Data::new(&self.model),
+            jac: vec![0.0; 6 * n],
+            je: vec![0.0; 3 * n],
+        }
+    }
+
+    fn running(&self, _ws: &mut ReachingCostWorkspace, k: usize, x: &[f64], u: &[f64]) -> f64 {
+        let n = self.model.nq();
+        let (q, qd) = x.split_at(n);
+        self.dt * self.running_parts(k, q, qd, u).iter().sum::<f64>()
+    }
+
+    fn running_derivatives(
+        &self,
+        _ws: &mut ReachingCostWorkspace,
+        k: usize,
+        x: &[f64],
+        u: &[f64],
+        d: StageDerivatives<'_>,
+    ) -> f64 {
+        let n = self.model.nq();
+        let (q, qd) = x.split_at(n);
+        let StageDerivatives {
+            lx,
+            lu,
+            mut lxx,
+            mut luu,
+            mut lux,
+        } = d;
+        lx.fill(0.0);
+        lu.fill(0.0);
+        lxx.fill(0.0);
+        luu.fill(0.0);
+        lux.fill(0.0);
+        let (lq, lqd) = lx.split_at_mut(n);
+        let mut v = self.energy.add_derivatives(u, lu, luu.rb_mut());
+        v += self
+            .position_barrier
+            .add_derivatives(q, lq, lxx.rb_mut().submatrix_mut(0, 0, n, n));
+        v += self
+            .velocity_barrier
+            .add_derivatives(qd, lqd, lxx.rb_mut().submatrix_mut(n, n, n, n));
+        let ws = self.soft_start_stop.weight(k);
+        if ws != 0.0 {
+            v += SquaredNorm { weight: ws }.add_derivatives(
+                qd,
+                lqd,
+                lxx.rb_mut().submatrix_mut(n, n, n, n),
+            );
+        }
+        // × dt, the one place where the running cost meets the time step.
+        let dt = self.dt;
+        for g in lx.iter_mut().chain(lu.iter_mut()) {
+            *g *= dt;
+        }
+        scale(lxx, dt);
+        scale(luu, dt);
+        dt * v
+    }
+
+    fn terminal(&self, ws: &mut ReachingCostWorkspace, x: &[f64]) -> f64 {
+        let n = self.model.nq();
+        let (q, qd) = x.split_at(n);
+        let mut v = self.final_velocity.value(qd);
+        if self.target_position.is_some() || self.target_orientation.is_some() {
+            wam_model::forward_kinematics(&self.model, &mut ws.data, q);
+            if let Some(t) = &self.target_position {
+                v += t.value(ws.data.tool_position());
+            }
+            if let Some(t) = &self.target_orientation {
+                v += t.value(&ws.data.tool_rotation());
+            }
+        }
+        if self.final_knot_in_running_sum {
+            let p = self.running_parts(self.soft_start_stop.horizon, q, qd, &[]);
+            v += self.dt * (p[1] + p[2] + p[3]);
+        }
+        v
+    }
+
+    fn terminal_derivatives(
+        &self,
+        ws: &mut ReachingCostWorkspace,
+        x: &[f64],
+        lx: &mut [f64],
+        mut lxx: MatMut<'_, f64>,
+    ) -> f64 {
+        let n = self.model.nq();
+        let (q, qd) = x.split_at(n);
+        lx.fill(0.0);
+        lxx.fill(0.0);
+        let (lq, lqd) = lx.split_at_mut(n);
+        let mut v =
+            self.final_velocity
+                .add_derivatives(qd, lqd, lxx.rb_mut().submatrix_mut(n, n, n, n));
+        if self.target_position.is_some() || self.target_orientation.is_some() {
+            wam_model::tool_jacobian(&self.model, &mut ws.data, q, &mut ws.jac);
+            if let Some(t) = &self.target_position {
+                v += t.add_derivatives(
+                    ws.data.tool_position(),
+                    &ws.jac,
+                    lq,
+                    lxx.rb_mut().submatrix_mut(0, 0, n, n),
+                );
+            }
+            if let Some(t) = &self.target_orientation {
+                let r = ws.data.tool_rotation();
+                v += t.add_derivatives(
+                    &r,
+                    &ws.jac,
+                    lq,
+                    lxx.rb_mut().submatrix_mut(0, 0, n, n),
+                    &mut ws.je,
+                );
+            }
+        }
+        if self.final_knot_in_running_sum {
+            let dt = self.dt;
+            let kk = self.soft_start_stop.horizon;
+            // Barriers and the soft-stop weight at K, times dt (diagonal Hessians).
+            let pb = &self.position_barrier;
+            let vb = &self.velocity_barrier;
+            let wsoft = self.soft_start_stop.weight(kk);
+            for i in 0..n {
+                let (mut gq, mut hq) = (0.0, 0.0);
+                if q[i] > pb.upper[i] {
+                    gq = 2.0 * pb.weight * (q[i] - pb.upper[i]);
+                    hq = 2.0 * pb.weight;
+                } else if q[i] < pb.lower[i] {
+                    gq = -2.0 * pb.weight * (pb.lower[i] - q[i]);
+                    hq = 2.0 * pb.weight;
+                }
+                let (mut gv, mut hv) = (2.0 * wsoft * qd[i], 2.0 * wsoft);
+                if qd[i] > vb.upper[i] {
+                    gv += 2.0 * vb.weight * (qd[i] - vb.upper[i]);
+                    hv += 2.0 * vb.weight;
+                } else if qd[i] < vb.lower[i] {
+                    gv -= 2.0 * vb.weight * (vb.lower[i] - qd[i]);
+                    hv += 2.0 * vb.weight;
+                }
+                lx[i] += dt * gq;
+                lx[n + i] += dt * gv;
+                lxx[(i, i)] += dt * hq;
+                lxx[(n + i, n + i)] += dt * hv;
+            }
+            let p = self.running_parts(kk, q, qd, &[]);
+            v += dt * (p[1] + p[2] + p[3]);
+        }
+        v
+    }
+}
+
+fn scale(mut m: MatMut<'_, f64>, s: f64) {
+    for j in 0..m.ncols() {
+        for i in 0..m.nrows() {
+            m[(i, j)] *= s;
+        }
+    }
+}

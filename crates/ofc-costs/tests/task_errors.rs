@@ -1,0 +1,82 @@
+//! Bad task files get clear errors naming the key and the value.
+
+use ofc_costs::{Task, TaskError};
+
+fn configs() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs")
+}
+
+const BASE: &str = r#"
+[robot]
+urdf = "wam4.urdf"
+[start]
+q0 = [0.0, -0.89, 0.0, 2.0]
+[target]
+position = [0.55, 0.0, 0.25]
+"#;
+
+fn err(text: &str) -> String {
+    match Task::from_toml_str(text, &configs()) {
+        Ok(_) => panic!("accepted:\n{text}"),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn the_base_task_is_valid() {
+    let t = Task::from_toml_str(BASE, &configs()).unwrap();
+    assert_eq!(t.steps, 800);
+    assert!((t.dt - 0.002).abs() < 1e-15);
+    assert_eq!(t.limits.qd_max, vec![2.39, 3.0, 3.0, 3.0]);
+    assert_eq!(t.limits.u_max, vec![82.1, 109.5, 65.2, 31.2]);
+    let g = t.gravity_compensation();
+    assert!((g[1] - 8.15528).abs() < 1e-4);
+}
+
+#[test]
+fn unknown_and_missing_keys_are_named() {
+    let e = err(&format!("{BASE}\n[weights]\nw_q = 3.0\n"));
+    assert!(e.contains("w_q"), "{e}");
+    let e = err(&BASE.replace("[start]\nq0 = [0.0, -0.89, 0.0, 2.0]\n", ""));
+    assert!(e.contains("start"), "{e}");
+    let e = err(&format!("{BASE}\n[solver]\nintegrator = \"leapfrog\"\n"));
+    assert!(e.contains("leapfrog"), "{e}");
+    let e = err(&format!("{BASE}\n[solver.settings]\nmax_iter = 3\n"));
+    assert!(e.contains("max_iter"), "{e}");
+}
+
+#[test]
+fn bad_values_are_named() {
+    let e = err(&BASE.replace("wam4.urdf", "no_such_arm.urdf"));
+    assert!(e.contains("no_such_arm.urdf"), "{e}");
+    let e = err(&BASE.replace("[0.55, 0.0, 0.25]", "[2.0, 0.0, 0.25]"));
+    assert!(e.contains("beyond its reach"), "{e}");
+    let e = err(&BASE.replace("q0 = [0.0, -0.89, 0.0, 2.0]", "q0 = [0.0, -0.89, 0.0, 3.5]"));
+    assert!(e.contains("start.q0[3]") && e.contains("3.5"), "{e}");
+    let e = err(&BASE.replace("q0 = [0.0, -0.89, 0.0, 2.0]", "q0 = [0.0, -0.89, 0.0]"));
+    assert!(e.contains("start.q0") && e.contains("expected 4"), "{e}");
+    let e = err(&format!(
+        "{BASE}\n[limits]\nq_min = [-1.0, -1.0, -1.0, 2.5]\nq_max = [1.0, 1.0, 1.0, 2.5]\n"
+    ));
+    assert!(e.contains("q_min[3]"), "{e}");
+    let e = err(&format!("{BASE}\n[horizon]\nduration = -1.0\n"));
+    assert!(e.contains("horizon.duration"), "{e}");
+    let e = err(&format!("{BASE}\n[weights]\nw_p = -5.0\n"));
+    assert!(e.contains("weights.w_p") && e.contains("-5"), "{e}");
+    let e = err(&format!("{BASE}\n[solver.settings]\nstep_factor = 2.0\n"));
+    assert!(e.contains("solver.settings.step_factor"), "{e}");
+    let e = err(&format!(
+        "{BASE}\n[limits]\nu_max = [10.0, 0.0, 10.0, 10.0]\n"
+    ));
+    assert!(e.contains("u_max[1]"), "{e}");
+    let bad_pose = BASE.replace(
+        "position = [0.55, 0.0, 0.25]",
+        "pose = [[1.0, 0.5, 0.0, 0.45], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.25], [0.0, 0.0, 0.0, 1.0]]",
+    );
+    let e = err(&bad_pose);
+    assert!(e.contains("not a rotation"), "{e}");
+    let both = BASE.replace("position = [0.55, 0.0, 0.25]", "position = [0.55, 0.0, 0.25]\npose = [[1.0, 0.0, 0.0, 0.45], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.25], [0.0, 0.0, 0.0, 1.0]]");
+    assert!(err(&both).contains("not both"));
+    let e = Task::from_toml_file("/nonexistent/task.toml").unwrap_err();
+    assert!(matches!(e, TaskError::Io { .. }) && e.to_string().contains("/nonexistent/task.toml"));
+}

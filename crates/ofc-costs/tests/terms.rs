@@ -1,0 +1,219 @@
+//! Every cost term against finite differences, near and across the limits; the
+//! barriers vanish inside the limits; the orientation error on known rotations.
+
+use ilqg::faer::Mat;
+use ilqg::{Cost, StageDerivatives};
+use ofc_costs::orientation::{log_so3, transpose_mul};
+use ofc_costs::terms::{LimitBarrier, TargetOrientation};
+use ofc_costs::{ReachingCost, Task};
+use proptest::prelude::*;
+use wam_model::spatial::{axis_angle, Mat3};
+
+fn configs() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs")
+}
+
+/// A 7-DoF task with every term on: pose target, margins, soft start/stop.
+fn full_task() -> Task {
+    Task::from_toml_str(
+        r#"
+        [robot]
+        urdf = "wam7.urdf"
+        [start]
+        q0 = [0.0, -0.89, 0.0, 2.0, 0.0, 0.0, 0.0]
+        [target]
+        pose = [[0.0, 0.0, 1.0, 0.45], [0.0, 1.0, 0.0, 0.0], [-1.0, 0.0, 0.0, 0.25], [0.0, 0.0, 0.0, 1.0]]
+        [horizon]
+        duration = 1.6
+        steps = 100
+        [weights]
+        w_pb = 500.0
+        w_vb = 100.0
+        k_s = 10
+        [limits]
+        position_margin = 0.05
+        velocity_margin = 0.1
+        "#,
+        &configs(),
+    )
+    .unwrap()
+}
+
+fn state_near_limits() -> impl Strategy<Value = (Vec<f64>, Vec<f64>, usize)> {
+    // q and q̇ spread over and beyond the WAM7 limits, knots at the ramps and inside.
+    (
+        prop::collection::vec(-3.5..3.5f64, 7),
+        prop::collection::vec(-5.0..5.0f64, 14),
+        prop::sample::select(vec![0usize, 3, 9, 50, 91, 95, 99]),
+    )
+        .prop_map(|(q, xu, k)| {
+            let mut x = q;
+            x.extend_from_slice(&xu[..7]);
+            (x, xu[7..].iter().map(|v| v * 10.0).collect(), k)
+        })
+}
+
+/// |a − b| within tol, unless the point is within `h` of a barrier kink.
+fn near_kink(cost: &ReachingCost, x: &[f64], h: f64) -> bool {
+    let n = 7;
+    let pb = &cost.position_barrier;
+    let vb = &cost.velocity_barrier;
+    (0..n).any(|i| {
+        (x[i] - pb.upper[i]).abs() < h
+            || (x[i] - pb.lower[i]).abs() < h
+            || (x[n + i] - vb.upper[i]).abs() < h
+            || (x[n + i] - vb.lower[i]).abs() < h
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    #[test]
+    fn running_cost_derivatives_match_central_differences((x, u, k) in state_near_limits()) {
+        let task = full_task();
+        let cost = task.cost();
+        let mut ws = cost.workspace();
+        let h = 1e-6;
+        prop_assume!(!near_kink(&cost, &x, 10.0 * h));
+        let (mut lx, mut lu) = (vec![0.0; 14], vec![0.0; 7]);
+        let (mut lxx, mut luu, mut lux) = (Mat::<f64>::zeros(14, 14), Mat::<f64>::zeros(7, 7), Mat::<f64>::zeros(7, 14));
+        let v = cost.running_derivatives(&mut ws, k, &x, &u, StageDerivatives {
+            lx: &mut lx, lu: &mut lu, lxx: lxx.as_mut(), luu: luu.as_mut(), lux: lux.as_mut(),
+        });
+        prop_assert!((v - cost.running(&mut ws, k, &x, &u)).abs() < 1e-12 * (1.0 + v.abs()));
+        // gradient vs differences of the value; Hessian vs differences of the gradient
+        for j in 0..21 {
+            let (mut xp, mut up, mut xm, mut um) = (x.clone(), u.clone(), x.clone(), u.clone());
+            if j < 14 { xp[j] += h; xm[j] -= h; } else { up[j - 14] += h; um[j - 14] -= h; }
+            let fd = (cost.running(&mut ws, k, &xp, &up) - cost.running(&mut ws, k, &xm, &um)) / (2.0 * h);
+            let an = if j < 14 { lx[j] } else { lu[j - 14] };
+            prop_assert!((fd - an).abs() < 1e-5 * (1.0 + an.abs()), "gradient {}: {} vs {}", j, an, fd);
+            let grad = |xx: &[f64], uu: &[f64]| {
+                let mut ws = cost.workspace();
+                let (mut gx, mut gu) = (vec![0.0; 14], vec![0.0; 7]);
+                let (mut a, mut b, mut c) = (Mat::<f64>::zeros(14, 14), Mat::<f64>::zeros(7, 7), Mat::<f64>::zeros(7, 14));
+                cost.running_derivatives(&mut ws, k, xx, uu, StageDerivatives { lx: &mut gx, lu: &mut gu, lxx: a.as_mut(), luu: b.as_mut(), lux: c.as_mut() });
+                gx.extend(gu);
+                gx
+            };
+            let (gp, gm) = (grad(&xp, &up), grad(&xm, &um));
+            for i in 0..21 {
+                let fd = (gp[i] - gm[i]) / (2.0 * h);
+                let an = match (i < 14, j < 14) {
+                    (true, true) => lxx[(i, j)],
+                    (false, false) => luu[(i - 14, j - 14)],
+                    (false, true) => lux[(i - 14, j)],
+                    (true, false) => lux[(j - 14, i)],
+                };
+                prop_assert!((fd - an).abs() < 1e-5 * (1.0 + an.abs()), "hessian ({}, {}): {} vs {}", i, j, an, fd);
+            }
+        }
+    }
+
+    #[test]
+    fn terminal_cost_gradient_and_gauss_newton_hessian((x, _u, _k) in state_near_limits()) {
+        let task = full_task();
+        let cost = task.cost();
+        let mut ws = cost.workspace();
+        let h = 1e-6;
+        let mut lx = vec![0.0; 14];
+        let mut lxx = Mat::<f64>::zeros(14, 14);
+        let v = cost.terminal_derivatives(&mut ws, &x, &mut lx, lxx.as_mut());
+        prop_assert!((v - cost.terminal(&mut ws, &x)).abs() < 1e-9 * (1.0 + v.abs()));
+        // Skip the log map's cut locus (rotation angle near π), where it is not smooth.
+        let mut data = wam_model::Data::new(cost.model());
+        wam_model::forward_kinematics(cost.model(), &mut data, &x[..7]);
+        let e = cost.target_orientation.as_ref().unwrap().error(&data.tool_rotation());
+        prop_assume!((e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt() < 3.0);
+        for j in 0..14 {
+            let (mut xp, mut xm) = (x.clone(), x.clone());
+            xp[j] += h;
+            xm[j] -= h;
+            let fd = (cost.terminal(&mut ws, &xp) - cost.terminal(&mut ws, &xm)) / (2.0 * h);
+            prop_assert!((fd - lx[j]).abs() < 1e-4 * (1.0 + lx[j].abs()), "gradient {}: {} vs {}", j, lx[j], fd);
+        }
+        // Gauss–Newton: lqq = 2 w_p JₚᵀJₚ + 2 w_o J_eᵀJ_e with J from differences of the residuals.
+        let model = cost.model();
+        let residual = |q: &[f64]| {
+            let mut d = wam_model::Data::new(model);
+            wam_model::forward_kinematics(model, &mut d, q);
+            let t = cost.target_position.as_ref().unwrap();
+            let p = d.tool_position();
+            let e = cost.target_orientation.as_ref().unwrap().error(&d.tool_rotation());
+            [p[0] - t.target[0], p[1] - t.target[1], p[2] - t.target[2], e[0], e[1], e[2]]
+        };
+        let mut jr = [[0.0; 7]; 6];
+        for j in 0..7 {
+            let (mut qp, mut qm) = (x[..7].to_vec(), x[..7].to_vec());
+            qp[j] += h;
+            qm[j] -= h;
+            let (rp, rm) = (residual(&qp), residual(&qm));
+            for r in 0..6 {
+                jr[r][j] = (rp[r] - rm[r]) / (2.0 * h);
+            }
+        }
+        let (wp, wo) = (cost.target_position.as_ref().unwrap().weight, cost.target_orientation.as_ref().unwrap().weight);
+        for i in 0..7 {
+            for j in 0..7 {
+                let gn: f64 = (0..3).map(|r| 2.0 * wp * jr[r][i] * jr[r][j]).sum::<f64>()
+                    + (3..6).map(|r| 2.0 * wo * jr[r][i] * jr[r][j]).sum::<f64>();
+                prop_assert!((gn - lxx[(i, j)]).abs() < 1e-4 * (1.0 + gn.abs()), "GN ({}, {}): {} vs {}", i, j, lxx[(i, j)], gn);
+            }
+        }
+    }
+
+    #[test]
+    fn barriers_are_exactly_zero_strictly_inside_the_limits(f in prop::collection::vec(0.001..0.999f64, 7)) {
+        let b = LimitBarrier { weight: 1e6, lower: vec![-2.6, -2.0, -2.8, -0.9, -4.76, -1.6, -3.0], upper: vec![2.6, 2.0, 2.8, 3.1, 1.24, 1.6, 3.0] };
+        let v: Vec<f64> = (0..7).map(|i| b.lower[i] + f[i] * (b.upper[i] - b.lower[i])).collect();
+        prop_assert_eq!(b.value(&v), 0.0);
+        let mut g = vec![0.0; 7];
+        let mut hh = Mat::<f64>::zeros(7, 7);
+        b.add_derivatives(&v, &mut g, hh.as_mut());
+        prop_assert!(g.iter().all(|x| *x == 0.0));
+        prop_assert!((0..7).all(|i| (0..7).all(|j| hh[(i, j)] == 0.0)));
+        prop_assert_eq!(b.violation(&v), 0.0);
+    }
+}
+
+#[test]
+fn orientation_error_is_zero_at_the_target_and_the_angle_of_known_rotations() {
+    let target: Mat3 = [[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]];
+    let term = TargetOrientation {
+        weight: 2.0,
+        rotation: target,
+    };
+    assert_eq!(term.value(&target), 0.0);
+    for (axis, angle) in [
+        ([0.0, 0.0, 1.0], 0.3),
+        ([1.0, 0.0, 0.0], -1.2),
+        ([0.0, 0.6, 0.8], 2.5),
+    ] {
+        // R = R_tar · Rot(axis, angle): the error vector is angle·axis (in the tool frame)
+        let d = axis_angle(axis, angle);
+        let mut r = [[0.0; 3]; 3];
+        for i in 0..3 {
+            for j in 0..3 {
+                r[i][j] = (0..3).map(|k| target[i][k] * d[k][j]).sum();
+            }
+        }
+        let e = term.error(&r);
+        for i in 0..3 {
+            assert!((e[i] - angle * axis[i]).abs() < 1e-12, "{e:?}");
+        }
+        assert!((term.value(&r) - 2.0 * angle * angle).abs() < 1e-12);
+        let back = log_so3(&transpose_mul(&target, &r));
+        assert!((back[0] - e[0]).abs() < 1e-15);
+    }
+    // yaw/pitch/roll of a pure yaw error
+    let yaw = axis_angle([0.0, 0.0, 1.0], 0.01);
+    let mut r = [[0.0; 3]; 3];
+    for i in 0..3 {
+        for j in 0..3 {
+            r[i][j] = (0..3).map(|k| target[i][k] * yaw[k][j]).sum();
+        }
+    }
+    let ypr = ofc_costs::orientation::orientation_error_ypr(&target, &r);
+    assert!((ypr[0] - 0.01).abs() < 1e-12 && ypr[1].abs() < 1e-12 && ypr[2].abs() < 1e-12);
+}
