@@ -1,0 +1,247 @@
+//! How the simulated robot differs from the planning model (TOML, strict).
+
+use serde::{Deserialize, Serialize};
+
+/// The plant's integrator over each control period.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PlantIntegrator {
+    /// Explicit Euler (the planner's, for replay checks).
+    Euler,
+    /// Semi-implicit Euler.
+    SemiImplicitEuler,
+    /// Fourth-order Runge–Kutta (default).
+    Rk4,
+}
+
+/// A compliant sphere on the path ("the balloon", paper Fig. 7): a spring-damper
+/// contact on the tool point, F = max(0, k·δ + c·δ̇) along the outward normal,
+/// δ = radius − |p − centre|.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Obstacle {
+    /// Centre in the base frame (m).
+    pub center: [f64; 3],
+    /// Radius (m).
+    pub radius: f64,
+    /// Stiffness (N/m). Default 2000 (a soft balloon).
+    #[serde(default = "default_stiffness")]
+    pub stiffness: f64,
+    /// Damping (N s/m). Default 20.
+    #[serde(default = "default_damping")]
+    pub damping: f64,
+}
+
+fn default_stiffness() -> f64 {
+    2000.0
+}
+fn default_damping() -> f64 {
+    20.0
+}
+
+/// The true robot: every way it differs from the planning model, the sensors and
+/// the actuators. Defaults are a plausible WAM (see docs/plant-sim.md).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlantConfig {
+    /// Control period (s). Default 0.002 (500 Hz).
+    pub dt: f64,
+    /// Integrator. Default RK4.
+    pub integrator: PlantIntegrator,
+    /// Integrator steps per control period. Default 4.
+    pub substeps: usize,
+    /// True viscous friction = factor × model's B. Default 1.2.
+    pub viscous_factor: f64,
+    /// True Coulomb friction = factor × model's b_c. Default 1.2.
+    pub coulomb_factor: f64,
+    /// Per-trial relative spread (std) of both friction factors. Default 0.05.
+    pub friction_spread: f64,
+    /// Static (stiction) friction the model ignores, as a multiple of b_c:
+    /// τ_s = f_s (2/π) arctan(q̇/v_s) exp(−(q̇/v_s)²). Default 0.3.
+    pub stiction_factor: f64,
+    /// Stiction velocity scale v_s (rad/s). Default 0.02.
+    pub stiction_velocity: f64,
+    /// Mean scale of every link's mass and inertia. Default 1.0.
+    pub mass_bias: f64,
+    /// Per-trial, per-link relative spread (std) of mass and inertia. Default 0.02.
+    pub mass_spread: f64,
+    /// True reflected rotor inertia (kg m²); default: the planning model's.
+    pub armature: Option<Vec<f64>>,
+    /// Per-trial relative spread of the armature. Default 0.05.
+    pub armature_spread: f64,
+    /// Payload mass at the tool (kg). Default 0.
+    pub payload_mass: f64,
+    /// Payload position in the tool frame (m). Default 0.
+    pub payload_position: [f64; 3],
+    /// Encoder quantisation of joint angles (rad). Default 3.7e-5 (4096 counts
+    /// per motor turn through a ~42:1 transmission).
+    pub encoder_resolution: f64,
+    /// Joint-angle measurement noise (std, rad). Default 0.
+    pub position_noise: f64,
+    /// Joint-velocity measurement noise (std, rad/s). Default 0.002.
+    pub velocity_noise: f64,
+    /// Torque noise added to every command (std, N m). Default 0.05.
+    pub torque_noise: f64,
+    /// Saturate applied torques at the model's effort limits. Default true.
+    pub saturate_torques: bool,
+    /// Commands take effect this many periods late (0 or 1). Default 0.
+    pub delay_steps: usize,
+    /// Hold at q0 under gravity compensation before the reach (s). Default 0.2.
+    pub hold_before: f64,
+    /// Hold under gravity compensation at the final posture after it (s). Default 0.4.
+    pub hold_after: f64,
+    /// An obstacle on the path (compliance test), if any.
+    pub obstacle: Option<Obstacle>,
+}
+
+impl Default for PlantConfig {
+    fn default() -> Self {
+        Self {
+            dt: 0.002,
+            integrator: PlantIntegrator::Rk4,
+            substeps: 4,
+            viscous_factor: 1.2,
+            coulomb_factor: 1.2,
+            friction_spread: 0.05,
+            stiction_factor: 0.3,
+            stiction_velocity: 0.02,
+            mass_bias: 1.0,
+            mass_spread: 0.02,
+            armature: None,
+            armature_spread: 0.05,
+            payload_mass: 0.0,
+            payload_position: [0.0; 3],
+            encoder_resolution: 3.7e-5,
+            position_noise: 0.0,
+            velocity_noise: 0.002,
+            torque_noise: 0.05,
+            saturate_torques: true,
+            delay_steps: 0,
+            hold_before: 0.2,
+            hold_after: 0.4,
+            obstacle: None,
+        }
+    }
+}
+
+/// A plant setting out of range.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlantError {
+    /// A value out of range.
+    #[error("plant.{key} = {value}: {reason}")]
+    Invalid {
+        /// The key.
+        key: &'static str,
+        /// The value.
+        value: String,
+        /// What is wrong.
+        reason: &'static str,
+    },
+    /// TOML syntax or an unknown key.
+    #[error("{path}: {message}")]
+    Toml {
+        /// The file.
+        path: String,
+        /// toml's message.
+        message: String,
+    },
+}
+
+impl PlantConfig {
+    /// The plant that *is* the model: no perturbation, no noise, explicit Euler,
+    /// one step per period, no holds (for replay checks).
+    pub fn ideal() -> Self {
+        Self {
+            integrator: PlantIntegrator::Euler,
+            substeps: 1,
+            viscous_factor: 1.0,
+            coulomb_factor: 1.0,
+            friction_spread: 0.0,
+            stiction_factor: 0.0,
+            mass_bias: 1.0,
+            mass_spread: 0.0,
+            armature_spread: 0.0,
+            encoder_resolution: 0.0,
+            velocity_noise: 0.0,
+            torque_noise: 0.0,
+            saturate_torques: false,
+            hold_before: 0.0,
+            hold_after: 0.0,
+            ..Self::default()
+        }
+    }
+
+    /// Parses TOML (unknown keys are errors) and validates.
+    pub fn from_toml_str(text: &str, path: &str) -> Result<Self, PlantError> {
+        let c: PlantConfig = toml_from_str(text).map_err(|message| PlantError::Toml {
+            path: path.to_string(),
+            message,
+        })?;
+        c.validate()?;
+        Ok(c)
+    }
+
+    /// Checks every range.
+    pub fn validate(&self) -> Result<(), PlantError> {
+        let bad = |key, value: f64, reason| {
+            Err(PlantError::Invalid {
+                key,
+                value: value.to_string(),
+                reason,
+            })
+        };
+        if !(self.dt.is_finite() && self.dt > 0.0) {
+            return bad("dt", self.dt, "must be finite and > 0");
+        }
+        if self.substeps == 0 {
+            return bad("substeps", 0.0, "must be at least 1");
+        }
+        for (key, v) in [
+            ("viscous_factor", self.viscous_factor),
+            ("coulomb_factor", self.coulomb_factor),
+            ("friction_spread", self.friction_spread),
+            ("stiction_factor", self.stiction_factor),
+            ("mass_spread", self.mass_spread),
+            ("armature_spread", self.armature_spread),
+            ("payload_mass", self.payload_mass),
+            ("encoder_resolution", self.encoder_resolution),
+            ("position_noise", self.position_noise),
+            ("velocity_noise", self.velocity_noise),
+            ("torque_noise", self.torque_noise),
+            ("hold_before", self.hold_before),
+            ("hold_after", self.hold_after),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return bad(key, v, "must be finite and >= 0");
+            }
+        }
+        if !(self.mass_bias.is_finite() && self.mass_bias > 0.0) {
+            return bad("mass_bias", self.mass_bias, "must be finite and > 0");
+        }
+        if !(self.stiction_velocity.is_finite() && self.stiction_velocity > 0.0) {
+            return bad(
+                "stiction_velocity",
+                self.stiction_velocity,
+                "must be finite and > 0",
+            );
+        }
+        if self.delay_steps > 1 {
+            return bad("delay_steps", self.delay_steps as f64, "must be 0 or 1");
+        }
+        if let Some(o) = &self.obstacle {
+            if !(o.radius > 0.0 && o.stiffness >= 0.0 && o.damping >= 0.0) {
+                return bad(
+                    "obstacle",
+                    o.radius,
+                    "radius must be > 0, stiffness and damping >= 0",
+                );
+            }
+        }
+        Ok(())
+    }
+}
+
+fn toml_from_str(text: &str) -> Result<PlantConfig, String> {
+    // The plant section may stand alone or under [plant] in a larger file.
+    toml::from_str(text).map_err(|e: toml::de::Error| e.to_string())
+}

@@ -1,0 +1,152 @@
+//! A hold–reach–hold episode on the plant at a fixed rate, and its measurements.
+
+use wam_model::{Data, Model};
+
+use crate::controllers::Controller;
+use crate::plant::Plant;
+
+/// Everything that happened in one episode, sample by sample (one sample per
+/// control period; x and torques are stored knot-major).
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
+pub struct Episode {
+    /// Number of joints.
+    pub n: usize,
+    /// Control period (s).
+    pub dt: f64,
+    /// Index of the first reach sample.
+    pub reach_start: usize,
+    /// Index one past the last reach sample (the state there is "the end of the reach").
+    pub reach_end: usize,
+    /// True states (samples + 1 rows of 2n).
+    pub x: Vec<f64>,
+    /// Commanded torques (samples rows of n).
+    pub u_command: Vec<f64>,
+    /// Applied torques (after noise and saturation).
+    pub u_applied: Vec<f64>,
+    /// Tool positions of the true robot (samples + 1).
+    pub tool: Vec<[f64; 3]>,
+    /// Contact force magnitude after each period (N).
+    pub contact_force: Vec<f64>,
+    /// Penetration after each period (m).
+    pub penetration: Vec<f64>,
+}
+
+/// Runs hold (u = g_model(q0)) – reach (the controller, `reach_steps` periods) –
+/// hold (u = g_model at the measured final posture) on `plant`, starting at rest at
+/// `q0`. The holds use the planning model, as the robot's gravity compensation does.
+pub fn run_episode(
+    planning: &Model,
+    plant: &mut Plant,
+    controller: &mut dyn Controller,
+    q0: &[f64],
+    reach_steps: usize,
+    dt: f64,
+    hold_before: f64,
+    hold_after: f64,
+) -> Episode {
+    let n = planning.nq();
+    let nb = (hold_before / dt).round() as usize;
+    let na = (hold_after / dt).round() as usize;
+    let total = nb + reach_steps + na;
+    let mut data = Data::new(planning);
+    let mut g0 = vec![0.0; n];
+    wam_model::gravity(planning, &mut data, q0, &mut g0);
+    plant.reset(q0, &g0);
+    let mut ep = Episode {
+        n,
+        dt,
+        reach_start: nb,
+        reach_end: nb + reach_steps,
+        x: Vec::with_capacity((total + 1) * 2 * n),
+        u_command: Vec::with_capacity(total * n),
+        u_applied: Vec::with_capacity(total * n),
+        tool: Vec::with_capacity(total + 1),
+        contact_force: Vec::with_capacity(total),
+        penetration: Vec::with_capacity(total),
+    };
+    let mut pmodel_data = Data::new(&plant.model);
+    let record_state = |ep: &mut Episode, plant: &Plant, d: &mut Data| {
+        ep.x.extend_from_slice(plant.state());
+        wam_model::forward_kinematics(&plant.model, d, &plant.state()[..n]);
+        ep.tool.push(d.tool_position());
+    };
+    record_state(&mut ep, plant, &mut pmodel_data);
+    let (mut xm, mut u, mut applied, mut g_end) =
+        (vec![0.0; 2 * n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    for s in 0..total {
+        plant.measure(&mut xm);
+        if s < nb {
+            u.copy_from_slice(&g0);
+        } else if s < nb + reach_steps {
+            controller.control(s - nb, &xm, &mut u);
+        } else {
+            if s == nb + reach_steps {
+                wam_model::gravity(planning, &mut data, &xm[..n], &mut g_end);
+            }
+            u.copy_from_slice(&g_end);
+        }
+        plant.step(&u, &mut applied);
+        ep.u_command.extend_from_slice(&u);
+        ep.u_applied.extend_from_slice(&applied);
+        ep.contact_force.push(plant.contact_force);
+        ep.penetration.push(plant.penetration);
+        record_state(&mut ep, plant, &mut pmodel_data);
+    }
+    ep
+}
+
+impl Episode {
+    /// True state at sample s.
+    pub fn state(&self, s: usize) -> &[f64] {
+        &self.x[2 * self.n * s..2 * self.n * (s + 1)]
+    }
+
+    /// Euclidean tool error at the end of the reach (mm).
+    pub fn final_error_mm(&self, target: [f64; 3]) -> f64 {
+        let p = self.tool[self.reach_end];
+        1000.0
+            * ((p[0] - target[0]).powi(2) + (p[1] - target[1]).powi(2) + (p[2] - target[2]).powi(2))
+                .sqrt()
+    }
+
+    /// The paper's energy (Fig. 6): Σ_i Σ_k |u_k(i)| over the reach (N m), commanded.
+    pub fn energy(&self) -> f64 {
+        self.u_command[self.n * self.reach_start..self.n * self.reach_end]
+            .iter()
+            .map(|u| u.abs())
+            .sum()
+    }
+
+    /// |q̇| at the end of the reach (rad/s).
+    pub fn final_velocity(&self) -> f64 {
+        let x = self.state(self.reach_end);
+        x[self.n..].iter().map(|v| v * v).sum::<f64>().sqrt()
+    }
+
+    /// Largest |u| commanded over the episode (N m).
+    pub fn peak_torque(&self) -> f64 {
+        self.u_command.iter().fold(0.0, |m, u| m.max(u.abs()))
+    }
+
+    /// Largest joint-angle and joint-velocity limit violations over the episode.
+    pub fn limit_violations(&self, q_min: &[f64], q_max: &[f64], qd_max: &[f64]) -> (f64, f64) {
+        let n = self.n;
+        let (mut p, mut v) = (0.0f64, 0.0f64);
+        for s in 0..self.x.len() / (2 * n) {
+            let x = self.state(s);
+            for i in 0..n {
+                p = p.max((x[i] - q_max[i]).max(q_min[i] - x[i]));
+                v = v.max(x[n + i].abs() - qd_max[i]);
+            }
+        }
+        (p.max(0.0), v.max(0.0))
+    }
+
+    /// Peak contact force (N) and peak penetration (m).
+    pub fn peak_contact(&self) -> (f64, f64) {
+        (
+            self.contact_force.iter().fold(0.0, |m, f| m.max(*f)),
+            self.penetration.iter().fold(0.0, |m, f| m.max(*f)),
+        )
+    }
+}
