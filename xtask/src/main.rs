@@ -1,11 +1,15 @@
-//! Project tasks: `cargo xtask reproduce-tables [--out DIR]`.
+//! Project tasks:
+//!
+//! - `cargo xtask reproduce-tables [--out DIR] [--trials N]`: the model check of both
+//!   WAMs, then every experiment of `configs/experiments/`, writing `DIR/results.md`
+//!   (default `docs/results/`), raw CSVs, SVG figures and policy files.
 //!
 //! xtask depends on no crate of this workspace: it drives the `ofc` binary of the
-//! `experiments` crate through cargo, so that it builds fast and stays a thin runner.
+//! `experiments` crate through cargo (release build), so it builds in seconds.
 
 use std::process::{Command, ExitCode};
 
-const USAGE: &str = "usage: cargo xtask reproduce-tables [--out DIR]";
+const USAGE: &str = "usage: cargo xtask reproduce-tables [--out DIR] [--trials N]";
 
 fn root() -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -39,7 +43,7 @@ fn ofc(args: &[&str]) -> Result<(), String> {
     }
 }
 
-fn reproduce_tables(_out: Option<&str>) -> Result<(), String> {
+fn reproduce_tables(out: &str, trials: Option<&str>) -> Result<(), String> {
     // The paper's start posture and targets (Sec. IV-A).
     let targets = [
         "--target=left=0.55,0.3,0.25",
@@ -53,7 +57,12 @@ fn reproduce_tables(_out: Option<&str>) -> Result<(), String> {
         ofc(&args)?;
         println!();
     }
-    println!("(the ILQG experiments of Tables II-IV arrive with the experiments issue)");
+    let mut args = vec!["run-all", "configs/experiments", "--out", out, "--force"];
+    if let Some(t) = trials {
+        args.extend(["--trials", t]);
+    }
+    ofc(&args)?;
+    println!("report: {out}/results.md");
     Ok(())
 }
 
@@ -61,18 +70,28 @@ fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let result = match args.first().map(String::as_str) {
         Some("reproduce-tables") => {
-            let mut out = None;
+            let (mut out, mut trials, mut bad) = ("docs/results".to_string(), None, None);
             let mut rest = args[1..].iter();
-            let mut bad = None;
             while let Some(a) = rest.next() {
                 match a.as_str() {
-                    "--out" => out = rest.next().map(String::as_str),
-                    other => bad = Some(other.to_string()),
+                    "--out" => match rest.next() {
+                        Some(v) => out = v.clone(),
+                        None => bad = Some("--out needs a directory".to_string()),
+                    },
+                    "--trials" => match rest.next() {
+                        Some(v) if v.parse::<usize>().is_ok_and(|n| n > 0) => {
+                            trials = Some(v.clone())
+                        }
+                        other => {
+                            bad = Some(format!("--trials needs a positive number, got {other:?}"))
+                        }
+                    },
+                    other => bad = Some(format!("unknown argument {other:?}")),
                 }
             }
             match bad {
-                Some(b) => Err(format!("unknown argument {b:?}\n{USAGE}")),
-                None => reproduce_tables(out),
+                Some(b) => Err(format!("{b}\n{USAGE}")),
+                None => reproduce_tables(&out, trials.as_deref()),
             }
         }
         _ => Err(USAGE.to_string()),

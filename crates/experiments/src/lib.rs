@@ -1,9 +1,9 @@
 //! # experiments
 //!
 //! TOML-configured experiments that regenerate the paper's Tables II–IV and its
-//! figure-level claims, and the `ofc` command-line tool. At this stage it offers
-//! the model check ([`check_model`]); the experiments arrive with the
-//! `experiments` issue.
+//! figure-level claims ([`Experiment`], [`run`], [`run_all`]), the policy file
+//! format ([`PolicyFile`], `ofc-policy/1`), and the `ofc` command-line tool
+//! (`src/bin/ofc.rs`). Also the model check of a URDF arm ([`check_model`]):
 //!
 //! ```
 //! let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs/wam4.urdf");
@@ -11,6 +11,21 @@
 //! assert!(report.contains("0.7267"));
 //! # Ok::<(), wam_model::ModelError>(())
 //! ```
+
+mod config;
+mod error;
+pub mod figures;
+mod policy_file;
+mod report;
+mod runners;
+
+pub use config::{
+    ComplianceConfig, ComputationConfig, Experiment, ExperimentConfig, Kind, MinJerkConfig, TaskRef,
+};
+pub use error::{write_new, ExperimentError};
+pub use policy_file::{PolicyFile, POLICY_FORMAT};
+pub use report::{experiment_files, run_all};
+pub use runners::{mean_std, run, run_trials, Section};
 
 use std::fmt::Write;
 use std::path::Path;

@@ -1,8 +1,18 @@
-//! `ofc`: optimal feedback control for robot arms, from the command line.
+//! `ofc`: optimal feedback control (iLQG) for URDF robot arms, from the command line.
+//!
+//! ```text
+//! ofc solve TASK.toml -o policy.json [--force]
+//! ofc simulate policy.json --task TASK.toml [--plant PLANT.toml] [--trials N]
+//! ofc run EXPERIMENT.toml [--out DIR] [--trials N] [--force]
+//! ofc run-all DIR [--out DIR] [--trials N] [--force]
+//! ofc check-model ROBOT.urdf [--tip LINK] [--q0 ...] [--target name=x,y,z]
+//! ```
 
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
+use experiments::{ExperimentError, PolicyFile};
 
 #[derive(Parser)]
 #[command(
@@ -17,10 +27,69 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Solve one reaching task, print the iteration table and save the policy.
+    Solve {
+        /// The task file (TOML).
+        task: PathBuf,
+        /// Where to write the policy (ofc-policy/1 JSON).
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Overwrite an existing output file.
+        #[arg(long)]
+        force: bool,
+        /// Do not print the iteration table.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Run a saved policy on the simulated plant and print error/energy statistics.
+    Simulate {
+        /// The policy file.
+        policy: PathBuf,
+        /// The task it was solved for (robot model, start, target, limits).
+        #[arg(long)]
+        task: PathBuf,
+        /// Plant file (TOML); default: the default plant.
+        #[arg(long)]
+        plant: Option<PathBuf>,
+        /// Number of seeded trials.
+        #[arg(long, default_value_t = 10)]
+        trials: usize,
+        /// Seed of the first trial.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
+    /// Run one experiment and write its part of the report.
+    Run {
+        /// The experiment file.
+        experiment: PathBuf,
+        /// Output directory.
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+        /// Trials per row (default: the experiment's).
+        #[arg(long)]
+        trials: Option<usize>,
+        /// Overwrite an existing report.
+        #[arg(long)]
+        force: bool,
+    },
+    /// Run every experiment of a directory and write results.md.
+    RunAll {
+        /// The directory of experiment files.
+        dir: PathBuf,
+        /// Output directory.
+        #[arg(long, default_value = "docs/results")]
+        out: PathBuf,
+        /// Trials per row (default: each experiment's).
+        #[arg(long)]
+        trials: Option<usize>,
+        /// Overwrite an existing report.
+        #[arg(long)]
+        force: bool,
+    },
     /// Load a URDF arm and print joints, limits, mass, tool position, g(q0) and diag M(q0).
     CheckModel {
         /// The robot's URDF file.
-        urdf: std::path::PathBuf,
+        urdf: PathBuf,
         /// The tip link (tool frame).
         #[arg(long, default_value = "tool")]
         tip: String,
@@ -33,50 +102,160 @@ enum Command {
     },
 }
 
-fn parse_target(s: &str) -> Result<(String, [f64; 3]), String> {
+fn parse_target(s: &str) -> Result<(String, [f64; 3]), ExperimentError> {
+    let bad = |m: String| ExperimentError::Invalid {
+        what: format!("--target {s:?}"),
+        message: m,
+    };
     let (name, xyz) = s
         .split_once('=')
-        .ok_or_else(|| format!("--target {s:?}: expected name=x,y,z"))?;
+        .ok_or_else(|| bad("expected name=x,y,z".into()))?;
     let v: Vec<f64> = xyz
         .split(',')
         .map(|t| t.trim().parse::<f64>())
         .collect::<Result<_, _>>()
-        .map_err(|e| format!("--target {s:?}: {e}"))?;
+        .map_err(|e| bad(e.to_string()))?;
     if v.len() != 3 || v.iter().any(|x| !x.is_finite()) {
-        return Err(format!("--target {s:?}: expected three finite numbers"));
+        return Err(bad("expected three finite numbers".into()));
     }
     Ok((name.to_string(), [v[0], v[1], v[2]]))
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<(), ExperimentError> {
     match cli.command {
+        Command::Solve {
+            task,
+            output,
+            force,
+            quiet,
+        } => {
+            if output.exists() && !force {
+                return Err(ExperimentError::Exists {
+                    path: output.display().to_string(),
+                });
+            }
+            let t = ofc_costs::Task::from_toml_file(&task)?;
+            let r = if quiet {
+                t.solve(&mut ())
+            } else {
+                t.solve(&mut ilqg::TablePrinter::stderr())
+            };
+            println!(
+                "{}: {:?} after {} iterations in {:.0} ms; cost {:.6}; tool error {:.3} mm; max joint-limit violation {:.4} rad",
+                task.display(),
+                r.solution.status,
+                r.solution.iterations,
+                1e3 * r.solution.timings.total_s,
+                r.cost.total,
+                r.error_mm,
+                r.max_position_violation
+            );
+            experiments::write_new(
+                &output,
+                &PolicyFile::from_task(&t, &r.policy).to_json(),
+                force,
+            )?;
+            println!("wrote {}", output.display());
+            Ok(())
+        }
+        Command::Simulate {
+            policy,
+            task,
+            plant,
+            trials,
+            seed,
+        } => {
+            if trials == 0 {
+                return Err(ExperimentError::Invalid {
+                    what: "--trials".into(),
+                    message: "must be at least 1".into(),
+                });
+            }
+            let pf = PolicyFile::read(&policy)?;
+            let p = pf.policy()?;
+            let t = ofc_costs::Task::from_toml_file(&task)?;
+            if p.horizon() != t.steps || p.nu() != t.nq() || (pf.dt - t.dt).abs() > 1e-12 {
+                return Err(ExperimentError::Invalid {
+                    what: policy.display().to_string(),
+                    message: format!(
+                        "policy (K = {}, n = {}, dt = {}) does not fit task {} (K = {}, n = {}, dt = {})",
+                        p.horizon(), p.nu(), pf.dt, task.display(), t.steps, t.nq(), t.dt
+                    ),
+                });
+            }
+            let cfg = match plant {
+                None => plant_sim::PlantConfig::default(),
+                Some(f) => {
+                    let text = std::fs::read_to_string(&f).map_err(|e| ExperimentError::Io {
+                        path: f.display().to_string(),
+                        message: e.to_string(),
+                    })?;
+                    plant_sim::PlantConfig::from_toml_str(&text, &f.display().to_string())?
+                }
+            };
+            let cfg = plant_sim::PlantConfig { dt: t.dt, ..cfg };
+            let eps = experiments::run_trials(&t, &cfg, trials, seed, || {
+                Box::new(plant_sim::OfcController { policy: &p })
+            });
+            let err: Vec<f64> = eps
+                .iter()
+                .map(|e| e.final_error_mm(t.target_position))
+                .collect();
+            let en: Vec<f64> = eps.iter().map(plant_sim::Episode::energy).collect();
+            let (me, se) = experiments::mean_std(&err);
+            let (mn, sn) = experiments::mean_std(&en);
+            println!("{trials} trials: error {me:.3} ± {se:.3} mm, energy {mn:.0} ± {sn:.0} N m");
+            Ok(())
+        }
+        Command::Run {
+            experiment,
+            out,
+            trials,
+            force,
+        } => {
+            experiments::run_all(&[experiment], &out, trials, force)?;
+            Ok(())
+        }
+        Command::RunAll {
+            dir,
+            out,
+            trials,
+            force,
+        } => {
+            let files = experiments::experiment_files(&dir)?;
+            experiments::run_all(&files, &out, trials, force)?;
+            Ok(())
+        }
         Command::CheckModel {
             urdf,
             tip,
             q0,
             targets,
         } => {
-            let parsed: Result<Vec<_>, _> = targets.iter().map(|t| parse_target(t)).collect();
-            let parsed = match parsed {
-                Ok(p) => p,
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    return ExitCode::from(2);
-                }
-            };
+            let parsed: Vec<(String, [f64; 3])> = targets
+                .iter()
+                .map(|t| parse_target(t))
+                .collect::<Result<_, _>>()?;
             let refs: Vec<(&str, [f64; 3])> =
                 parsed.iter().map(|(n, t)| (n.as_str(), *t)).collect();
-            match experiments::check_model(&urdf, &tip, &q0, &refs) {
-                Ok(report) => {
-                    print!("{report}");
-                    ExitCode::SUCCESS
+            let report = experiments::check_model(&urdf, &tip, &q0, &refs).map_err(|e| {
+                ExperimentError::Invalid {
+                    what: urdf.display().to_string(),
+                    message: e.to_string(),
                 }
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    ExitCode::FAILURE
-                }
-            }
+            })?;
+            print!("{report}");
+            Ok(())
         }
     }
 }

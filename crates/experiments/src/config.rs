@@ -1,0 +1,210 @@
+//! Experiment files (`configs/experiments/*.toml`), strictly parsed.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::ExperimentError;
+
+/// What an experiment measures.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Kind {
+    /// Tables II and III: ILQG reaches on the plant, error and energy.
+    Reaching,
+    /// Table IV: reaches with orientation targets.
+    Orientation,
+    /// Fig. 6: minimum-jerk conditions (a)–(d) against ILQG.
+    MinJerk,
+    /// Fig. 5: the plan, the executed trials and the feedback gains.
+    Gains,
+    /// Fig. 4: with and without the barrier terms.
+    Barriers,
+    /// Fig. 7: contact with an obstacle on the path.
+    Compliance,
+    /// Sec. IV-C: iterations and time; coarse to fine; finite differences.
+    Computation,
+    /// The minimum-intervention principle, OFC vs PD.
+    Intervention,
+}
+
+/// One task of an experiment, with the paper's figures for it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TaskRef {
+    /// Row label (e.g. "t_center").
+    pub name: String,
+    /// The task file, relative to the experiment file.
+    pub file: PathBuf,
+    /// The paper's values for this row (labelled reference values, not computed).
+    #[serde(default)]
+    pub paper: BTreeMap<String, f64>,
+}
+
+/// `[min_jerk]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MinJerkConfig {
+    /// Factory P (paper: 2000).
+    pub factory_p: f64,
+    /// Factory D (paper: 500).
+    pub factory_d: f64,
+    /// D of the sampled-stable high-gain variant (docs/plant-sim.md).
+    pub stable_d: f64,
+}
+
+impl Default for MinJerkConfig {
+    fn default() -> Self {
+        Self {
+            factory_p: 2000.0,
+            factory_d: 500.0,
+            stable_d: 40.0,
+        }
+    }
+}
+
+/// `[compliance]`: the balloon, placed half way along the two routes.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ComplianceConfig {
+    /// Extra radius beyond half the distance between the routes at T/2 (m).
+    pub margin: f64,
+    /// Contact stiffness (N/m).
+    pub stiffness: f64,
+    /// Contact damping (N s/m).
+    pub damping: f64,
+}
+
+impl Default for ComplianceConfig {
+    fn default() -> Self {
+        Self {
+            margin: 0.03,
+            stiffness: 2000.0,
+            damping: 20.0,
+        }
+    }
+}
+
+/// `[computation]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ComputationConfig {
+    /// Coarse steps for coarse-to-fine (paper: 160 at dt = 0.01).
+    pub coarse_steps: usize,
+    /// Iteration cap of the finite-difference solves (they are slow by design).
+    pub fd_max_iterations: usize,
+}
+
+impl Default for ComputationConfig {
+    fn default() -> Self {
+        Self {
+            coarse_steps: 160,
+            fd_max_iterations: 40,
+        }
+    }
+}
+
+/// An experiment file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExperimentConfig {
+    /// Short name (file stem of outputs), e.g. "table2".
+    pub name: String,
+    /// Section title in the report.
+    pub title: String,
+    /// What it measures.
+    pub kind: Kind,
+    /// The tasks (rows).
+    pub tasks: Vec<TaskRef>,
+    /// Plant TOML, relative to the experiment file (default: the default plant).
+    #[serde(default)]
+    pub plant: Option<PathBuf>,
+    /// Trials per row. Default 10.
+    #[serde(default = "default_trials")]
+    pub trials: usize,
+    /// Seed of trial 1 (trial i uses seed + i − 1). Default 1.
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// Notes printed under the table (where and why we differ).
+    #[serde(default)]
+    pub notes: Vec<String>,
+    /// Paper values of the experiment as a whole (e.g. Fig. 6's energy ratio).
+    #[serde(default)]
+    pub paper: BTreeMap<String, f64>,
+    /// Fig. 6 settings.
+    #[serde(default)]
+    pub min_jerk: MinJerkConfig,
+    /// Fig. 7 settings.
+    #[serde(default)]
+    pub compliance: ComplianceConfig,
+    /// Sec. IV-C settings.
+    #[serde(default)]
+    pub computation: ComputationConfig,
+}
+
+fn default_trials() -> usize {
+    10
+}
+fn default_seed() -> u64 {
+    1
+}
+
+/// A loaded experiment: its config, where it lives, tasks and plant resolved.
+#[derive(Clone, Debug)]
+pub struct Experiment {
+    /// The config.
+    pub config: ExperimentConfig,
+    /// The file.
+    pub path: PathBuf,
+    /// The tasks, validated.
+    pub tasks: Vec<(TaskRef, ofc_costs::Task)>,
+    /// The plant.
+    pub plant: plant_sim::PlantConfig,
+}
+
+impl Experiment {
+    /// Reads and validates an experiment file and everything it names.
+    pub fn load(path: &Path) -> Result<Self, ExperimentError> {
+        let text = std::fs::read_to_string(path).map_err(|e| ExperimentError::io(path, e))?;
+        let config: ExperimentConfig =
+            toml::from_str(&text).map_err(|e| ExperimentError::Invalid {
+                what: path.display().to_string(),
+                message: e.to_string(),
+            })?;
+        if config.tasks.is_empty() {
+            return Err(ExperimentError::Invalid {
+                what: format!("{}: tasks", path.display()),
+                message: "at least one task is needed".into(),
+            });
+        }
+        if config.trials == 0 {
+            return Err(ExperimentError::Invalid {
+                what: format!("{}: trials", path.display()),
+                message: "must be at least 1".into(),
+            });
+        }
+        let dir = path.parent().unwrap_or(Path::new("."));
+        let mut tasks = vec![];
+        for t in &config.tasks {
+            tasks.push((
+                t.clone(),
+                ofc_costs::Task::from_toml_file(dir.join(&t.file))?,
+            ));
+        }
+        let plant = match &config.plant {
+            None => plant_sim::PlantConfig::default(),
+            Some(p) => {
+                let pp = dir.join(p);
+                let text = std::fs::read_to_string(&pp).map_err(|e| ExperimentError::io(&pp, e))?;
+                plant_sim::PlantConfig::from_toml_str(&text, &pp.display().to_string())?
+            }
+        };
+        Ok(Self {
+            config,
+            path: path.to_path_buf(),
+            tasks,
+            plant,
+        })
+    }
+}

@@ -1,0 +1,176 @@
+//! The report: `results.md` with every section, raw CSVs, SVG figures and policy
+//! files, plus the machine and commit it ran on.
+
+use std::fmt::Write;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use crate::config::Experiment;
+use crate::error::{write_new, ExperimentError};
+use crate::runners::{run, Section};
+
+/// The experiment files of a directory, sorted by name.
+pub fn experiment_files(dir: &Path) -> Result<Vec<PathBuf>, ExperimentError> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map_err(|e| ExperimentError::io(dir, e))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    v.sort();
+    if v.is_empty() {
+        return Err(ExperimentError::Invalid {
+            what: dir.display().to_string(),
+            message: "no experiment files (*.toml)".into(),
+        });
+    }
+    Ok(v)
+}
+
+fn machine() -> String {
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("model name"))
+                .map(|l| l.split(':').nth(1).unwrap_or("").trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into());
+    let cores = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1);
+    format!(
+        "{cpu}, {cores} cores, {} {}",
+        std::env::consts::OS,
+        std::env::consts::ARCH
+    )
+}
+
+fn commit() -> String {
+    let run = |args: &[&str]| {
+        std::process::Command::new("git")
+            .args(args)
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+    };
+    match run(&["rev-parse", "--short", "HEAD"]) {
+        Some(c) => {
+            let dirty = run(&[
+                "status",
+                "--porcelain",
+                "--untracked-files=no",
+                "--",
+                "crates",
+                "configs",
+                "xtask",
+                "Cargo.toml",
+                "Cargo.lock",
+            ])
+            .is_some_and(|s| !s.is_empty());
+            if dirty {
+                format!("{c} (with uncommitted changes)")
+            } else {
+                c
+            }
+        }
+        None => "unknown (not a git checkout)".into(),
+    }
+}
+
+/// Loads and runs the given experiment files and writes the report into `out`.
+/// Returns the sections.
+pub fn run_all(
+    files: &[PathBuf],
+    out: &Path,
+    trials: Option<usize>,
+    force: bool,
+) -> Result<Vec<Section>, ExperimentError> {
+    let start = Instant::now();
+    // Load everything first: a bad file fails before any work or output.
+    let exps: Vec<Experiment> = files
+        .iter()
+        .map(|f| Experiment::load(f))
+        .collect::<Result<_, _>>()?;
+    let results_md = out.join("results.md");
+    if results_md.exists() && !force {
+        return Err(ExperimentError::Exists {
+            path: results_md.display().to_string(),
+        });
+    }
+    let sections: Vec<Section> = exps.iter().map(|e| run(e, trials)).collect();
+    let mut md = String::new();
+    let _ = writeln!(md, "# Results: Mitrovic et al., ICRA 2010, regenerated\n");
+    let _ = writeln!(
+        md,
+        "Written by `cargo xtask reproduce-tables` from `configs/experiments/`; every figure below is computed on this run \
+         (the paper's values are labelled reference values from the configs).\n"
+    );
+    let _ = writeln!(md, "- machine: {}", machine());
+    let _ = writeln!(md, "- commit: {}", commit());
+    let _ = writeln!(
+        md,
+        "- trials per row: {}",
+        trials.map_or("as configured (10)".to_string(), |t| t.to_string())
+    );
+    let _ = writeln!(
+        md,
+        "- total wall time: {:.1} s\n",
+        start.elapsed().as_secs_f64()
+    );
+    let _ = writeln!(md, "The robot is `plant-sim`'s simulated WAM (perturbed friction, stiction, mass errors, sensor and torque noise; \
+        see docs/plant-sim.md), not the real arm; the planning model includes the WAM's reflected rotor inertia (docs/ofc-costs.md).\n");
+    let _ = writeln!(md, "| experiment | wall time [s] |\n|---|---|");
+    for s in &sections {
+        let _ = writeln!(
+            md,
+            "| [{}](#{}) | {:.1} |",
+            s.title,
+            anchor(&s.title),
+            s.wall_s
+        );
+    }
+    for s in &sections {
+        let _ = writeln!(md, "\n## {}\n\n{}", s.title, s.markdown);
+    }
+    for s in &sections {
+        for (rel, text) in &s.files {
+            write_new(&out.join(rel), text, true)?;
+        }
+    }
+    let mut summary = serde_json::Map::new();
+    for s in &sections {
+        summary.insert(
+            s.name.clone(),
+            serde_json::to_value(&s.headline).unwrap_or_default(),
+        );
+    }
+    write_new(
+        &out.join("headline.json"),
+        &serde_json::to_string_pretty(&summary).unwrap_or_default(),
+        true,
+    )?;
+    write_new(&results_md, &md, true)?;
+    eprintln!(
+        "wrote {} ({:.1} s)",
+        results_md.display(),
+        start.elapsed().as_secs_f64()
+    );
+    Ok(sections)
+}
+
+fn anchor(title: &str) -> String {
+    title
+        .to_lowercase()
+        .chars()
+        .filter_map(|c| {
+            if c.is_alphanumeric() || c == '-' || c == '_' {
+                Some(c)
+            } else if c == ' ' {
+                Some('-')
+            } else {
+                None
+            }
+        })
+        .collect()
+}

@@ -1,0 +1,129 @@
+//! The `ofc` command: solve → policy file → simulate, and clear errors for bad
+//! input without partial or overwritten output.
+
+use std::path::Path;
+use std::process::Command;
+
+fn ofc() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_ofc"));
+    c.current_dir(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../..")));
+    c
+}
+
+fn tmp(name: &str) -> std::path::PathBuf {
+    std::env::temp_dir().join(format!("ofc-cli-{}-{name}", std::process::id()))
+}
+
+#[test]
+fn solve_then_simulate() {
+    let task = tmp("task.toml");
+    let text = std::fs::read_to_string("../../configs/tasks/wam4_center.toml")
+        .unwrap()
+        .replace("steps = 800", "steps = 160")
+        .replace(
+            "../wam4.urdf",
+            &format!("{}/../../configs/wam4.urdf", env!("CARGO_MANIFEST_DIR")),
+        );
+    std::fs::write(&task, text).unwrap();
+    let policy = tmp("policy.json");
+    let _ = std::fs::remove_file(&policy);
+    let out = ofc()
+        .args([
+            "solve",
+            task.to_str().unwrap(),
+            "-o",
+            policy.to_str().unwrap(),
+            "--quiet",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("Converged"));
+    // Existing output is not overwritten without --force.
+    let again = ofc()
+        .args([
+            "solve",
+            task.to_str().unwrap(),
+            "-o",
+            policy.to_str().unwrap(),
+            "--quiet",
+        ])
+        .output()
+        .unwrap();
+    assert!(!again.status.success());
+    assert!(String::from_utf8_lossy(&again.stderr).contains("--force"));
+    let sim = ofc()
+        .args([
+            "simulate",
+            policy.to_str().unwrap(),
+            "--task",
+            task.to_str().unwrap(),
+            "--trials",
+            "3",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        sim.status.success(),
+        "{}",
+        String::from_utf8_lossy(&sim.stderr)
+    );
+    assert!(String::from_utf8_lossy(&sim.stdout).contains("3 trials: error"));
+    let _ = std::fs::remove_file(&policy);
+    let _ = std::fs::remove_file(&task);
+}
+
+#[test]
+fn bad_input_is_a_clear_error_and_leaves_no_file() {
+    let policy = tmp("never.json");
+    let out = ofc()
+        .args([
+            "solve",
+            "/nonexistent/task.toml",
+            "-o",
+            policy.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/task.toml"));
+    assert!(!policy.exists());
+    let bad = tmp("bad.toml");
+    std::fs::write(&bad, "[robot]\nurdf = \"x.urdf\"\ncolour = 3\n").unwrap();
+    let out = ofc()
+        .args([
+            "solve",
+            bad.to_str().unwrap(),
+            "-o",
+            policy.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("colour"), "{err}");
+    assert!(!policy.exists());
+    let garbage = tmp("garbage.json");
+    std::fs::write(&garbage, "{\"format\": \"ofc-policy/1\"}").unwrap();
+    let out = ofc()
+        .args([
+            "simulate",
+            garbage.to_str().unwrap(),
+            "--task",
+            "configs/tasks/wam4_center.toml",
+        ])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("garbage.json"));
+    let out = ofc()
+        .args(["check-model", "configs/wam7.urdf", "--tip", "nope"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("nope"));
+    let _ = std::fs::remove_file(&bad);
+    let _ = std::fs::remove_file(&garbage);
+}

@@ -1,0 +1,119 @@
+//! The whole pipeline on the shipped configs, reduced to 2 trials per row: the
+//! report's structure, sane figures, and golden headline numbers with tolerances.
+
+use std::path::Path;
+
+fn root() -> &'static Path {
+    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
+}
+
+#[test]
+fn reduced_pipeline_writes_a_complete_sane_report() {
+    let out = std::env::temp_dir().join(format!("ofc-pipeline-{}", std::process::id()));
+    let files = experiments::experiment_files(&root().join("configs/experiments")).unwrap();
+    assert_eq!(files.len(), 9, "one experiment file per table/figure");
+    let sections = experiments::run_all(&files, &out, Some(2), true).unwrap();
+    let md = std::fs::read_to_string(out.join("results.md")).unwrap();
+    for title in [
+        "Table II",
+        "Table III",
+        "Table IV",
+        "Fig. 6",
+        "Fig. 5",
+        "Fig. 4",
+        "Fig. 7",
+        "Sec. IV-C",
+        "Minimum intervention",
+    ] {
+        assert!(
+            md.contains(&format!("## {title}")),
+            "missing section {title}"
+        );
+    }
+    assert!(md.contains("machine:") && md.contains("commit:"));
+    for f in [
+        "table2.csv",
+        "table3.csv",
+        "table4.csv",
+        "fig6.csv",
+        "fig6_error.svg",
+        "fig6_energy.svg",
+        "fig5_gains.svg",
+        "fig5_trajectories.svg",
+        "fig4_barriers.svg",
+        "fig7_contact.svg",
+        "headline.json",
+        "policies/table2-t_center.json",
+        "policies/table4-t_down.json",
+    ] {
+        let p = out.join(f);
+        assert!(p.exists(), "missing {f}");
+        assert!(
+            std::fs::metadata(&p).unwrap().len() > 100,
+            "{f} is nearly empty"
+        );
+    }
+    let svg = std::fs::read_to_string(out.join("fig5_gains.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("<polyline"));
+    // Every headline figure is finite.
+    for s in &sections {
+        for (k, v) in &s.headline {
+            assert!(v.is_finite(), "{}.{k} = {v}", s.name);
+        }
+    }
+    let h = |sec: &str, key: &str| -> f64 {
+        sections.iter().find(|s| s.name == sec).unwrap().headline[key]
+    };
+    // Sane bounds.
+    for t in ["t_center", "t_left", "t_right"] {
+        let e = h("table2", &format!("{t}.error_mm"));
+        assert!(e > 0.0 && e < 15.0, "table2 {t}: {e} mm");
+        let en = h("table2", &format!("{t}.energy"));
+        assert!(en > 2000.0 && en < 20000.0, "table2 {t}: energy {en}");
+        assert!(h("table3", &format!("{t}.error_mm")) < 50.0);
+    }
+    // Golden headline numbers (this commit's values; tolerances for platform
+    // rounding and small algorithm changes — a real regression moves them more).
+    let golden = [
+        ("table2", "t_center.error_mm", 2.57, 0.25),
+        ("table2", "t_center.energy", 5012.0, 0.05),
+        ("table2", "t_left.energy", 6736.0, 0.05),
+        ("table3", "t_center.energy", 8543.0, 0.05),
+        ("fig6", "energy_ratio_c_stable", 1.46, 0.10),
+        ("fig7", "pd_over_ilqg_force", 1.5, 0.15),
+    ];
+    for (sec, key, value, tol) in golden {
+        let v = h(sec, key);
+        assert!(
+            (v - value).abs() <= tol * value,
+            "{sec}.{key} = {v}, golden {value} ± {:.0} %",
+            100.0 * tol
+        );
+    }
+    // The paper's qualitative claims, as measured here.
+    assert!(
+        h("fig5", "max_position_gain") < 2000.0,
+        "gains below the factory P"
+    );
+    assert!(
+        h("fig5", "late_over_early") > 2.0,
+        "gains rise towards the end"
+    );
+    assert!(h("fig5", "diagonal_dominance") > 1.0);
+    assert!(
+        h("fig7", "pd_over_ilqg_force") > 1.2,
+        "high-gain PD pushes harder"
+    );
+    assert!(
+        h("fig4", "wam4_center_no_friction.1.plan_violation")
+            < 0.5 * h("fig4", "wam4_center_no_friction.0.plan_violation")
+    );
+    assert_eq!(h("fig4", "wam4_center_no_friction.2.plan_violation"), 0.0);
+    // A written policy reads back and validates.
+    let p = experiments::PolicyFile::read(&out.join("policies/table2-t_center.json")).unwrap();
+    assert_eq!(p.format, "ofc-policy/1");
+    assert_eq!(p.x_nominal.len(), 801);
+    assert_eq!(p.feedback_gains[0].len(), 4);
+    assert_eq!(p.feedback_gains[0][0].len(), 8);
+    let _ = std::fs::remove_dir_all(&out);
+}
