@@ -4,12 +4,15 @@
 //!   WAMs, then every experiment of `configs/experiments/`, writing `DIR/results.md`
 //!   (default `docs/results/`), raw CSVs, SVG figures and policy files.
 //!
+//! - `cargo xtask bench [--json FILE]`: solve times of the WAM problems (see
+//!   docs/performance.md).
+//!
 //! xtask depends on no crate of this workspace: it drives the `ofc` binary of the
 //! `experiments` crate through cargo (release build), so it builds in seconds.
 
 use std::process::{Command, ExitCode};
 
-const USAGE: &str = "usage: cargo xtask reproduce-tables [--out DIR] [--trials N]";
+const USAGE: &str = "usage: cargo xtask reproduce-tables [--out DIR] [--trials N]\n       cargo xtask bench [--json FILE]";
 
 fn root() -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -92,6 +95,23 @@ fn main() -> ExitCode {
             match bad {
                 Some(b) => Err(format!("{b}\n{USAGE}")),
                 None => reproduce_tables(&out, trials.as_deref()),
+            }
+        }
+        Some("bench") => {
+            let mut args2 = vec!["bench".to_string()];
+            let mut rest = args[1..].iter();
+            let mut bad = None;
+            while let Some(a) = rest.next() {
+                match (a.as_str(), rest.next()) {
+                    ("--json", Some(f)) => {
+                        args2.extend(["--json".to_string(), f.clone(), "--force".to_string()])
+                    }
+                    (other, _) => bad = Some(format!("unknown argument {other:?}")),
+                }
+            }
+            match bad {
+                Some(b) => Err(format!("{b}\n{USAGE}")),
+                None => ofc(&args2.iter().map(String::as_str).collect::<Vec<_>>()),
             }
         }
         _ => Err(USAGE.to_string()),

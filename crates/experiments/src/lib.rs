@@ -12,6 +12,7 @@
 //! # Ok::<(), wam_model::ModelError>(())
 //! ```
 
+mod bench;
 mod config;
 mod error;
 pub mod figures;
@@ -19,6 +20,7 @@ mod policy_file;
 mod report;
 mod runners;
 
+pub use bench::{bench_table, run_bench, BenchRow};
 pub use config::{
     ComplianceConfig, ComputationConfig, Experiment, ExperimentConfig, Kind, MinJerkConfig, TaskRef,
 };

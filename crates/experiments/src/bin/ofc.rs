@@ -8,7 +8,7 @@
 //! ofc check-model ROBOT.urdf [--tip LINK] [--q0 ...] [--target name=x,y,z]
 //! ```
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
@@ -83,6 +83,15 @@ enum Command {
         #[arg(long)]
         trials: Option<usize>,
         /// Overwrite an existing report.
+        #[arg(long)]
+        force: bool,
+    },
+    /// Solve the WAM reaching problems (Crocoddyl-comparable and the paper's) and print the timings.
+    Bench {
+        /// Also write the rows as JSON.
+        #[arg(long)]
+        json: Option<PathBuf>,
+        /// Overwrite an existing JSON file.
         #[arg(long)]
         force: bool,
     },
@@ -234,6 +243,26 @@ fn run(cli: Cli) -> Result<(), ExperimentError> {
         } => {
             let files = experiments::experiment_files(&dir)?;
             experiments::run_all(&files, &out, trials, force)?;
+            Ok(())
+        }
+        Command::Bench { json, force } => {
+            if let Some(j) = &json {
+                if j.exists() && !force {
+                    return Err(ExperimentError::Exists {
+                        path: j.display().to_string(),
+                    });
+                }
+            }
+            let rows = experiments::run_bench(Path::new("."))?;
+            print!("{}", experiments::bench_table(&rows));
+            if let Some(j) = json {
+                experiments::write_new(
+                    &j,
+                    &serde_json::to_string_pretty(&rows).unwrap_or_default(),
+                    true,
+                )?;
+                println!("wrote {}", j.display());
+            }
             Ok(())
         }
         Command::CheckModel {

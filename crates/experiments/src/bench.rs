@@ -1,0 +1,122 @@
+//! `ofc bench`: solve times of the WAM reaching problems, printed as a table and
+//! optionally written as JSON (the keys of the Speed issue).
+
+use std::fmt::Write;
+use std::path::Path;
+
+use serde::Serialize;
+
+use crate::error::ExperimentError;
+
+/// One benchmark row.
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchRow {
+    /// "wam4" or "wam7".
+    pub robot: String,
+    /// "left", "center", "right".
+    pub target: String,
+    /// "crocoddyl-comparable", "paper", or a variant of them.
+    pub problem: String,
+    /// Iterations.
+    pub iterations: usize,
+    /// Total solve time (ms).
+    pub solve_ms: f64,
+    /// Solve time per iteration (ms).
+    pub ms_per_iter: f64,
+    /// Final cost.
+    pub final_cost: f64,
+    /// Final tool error of the plan (mm).
+    pub error_mm: f64,
+    /// Linearisation time per iteration (ms).
+    pub linearize_ms_per_iter: f64,
+    /// Backward-pass time per iteration (ms).
+    pub backward_ms_per_iter: f64,
+    /// Forward-pass (line search) time per iteration (ms).
+    pub forward_ms_per_iter: f64,
+    /// Solver status.
+    pub status: String,
+}
+
+fn row(robot: &str, target: &str, problem: &str, r: &ofc_costs::ReachResult) -> BenchRow {
+    let s = &r.solution;
+    let it = s.iterations.max(1) as f64;
+    BenchRow {
+        robot: robot.into(),
+        target: target.into(),
+        problem: problem.into(),
+        iterations: s.iterations,
+        solve_ms: 1e3 * s.timings.total_s,
+        ms_per_iter: 1e3 * s.timings.total_s / it,
+        final_cost: r.cost.total,
+        error_mm: r.error_mm,
+        linearize_ms_per_iter: 1e3 * s.timings.linearize_s / it,
+        backward_ms_per_iter: 1e3 * s.timings.backward_s / it,
+        forward_ms_per_iter: 1e3 * s.timings.forward_s / it,
+        status: format!("{:?}", s.status),
+    }
+}
+
+/// Runs the benchmark from the workspace root `root` and returns the rows.
+pub fn run_bench(root: &Path) -> Result<Vec<BenchRow>, ExperimentError> {
+    let mut rows = vec![];
+    for (dir, problem) in [
+        ("configs/bench", "crocoddyl-comparable"),
+        ("configs/tasks", "paper"),
+    ] {
+        for robot in ["wam4", "wam7"] {
+            for target in ["left", "center", "right"] {
+                let task = ofc_costs::Task::from_toml_file(
+                    root.join(format!("{dir}/{robot}_{target}.toml")),
+                )?;
+                let r = task.solve(&mut ());
+                let b = row(robot, target, problem, &r);
+                eprintln!(
+                    "  {robot} {target} {problem}: {} iterations, {:.0} ms",
+                    b.iterations, b.solve_ms
+                );
+                rows.push(b);
+                if target == "center" && problem == "paper" {
+                    // Finite differences (the paper's derivatives), capped.
+                    let mut cfg = task.config.clone();
+                    cfg.robot.urdf = task.urdf_path.clone();
+                    cfg.solver.derivatives = ofc_costs::Derivatives::FiniteDifference;
+                    cfg.solver.settings.max_iterations = 20;
+                    let fd = ofc_costs::Task::from_config(cfg, root)?;
+                    rows.push(row(
+                        robot,
+                        target,
+                        "paper, finite differences (20 iterations)",
+                        &fd.solve(&mut ()),
+                    ));
+                }
+            }
+        }
+    }
+    Ok(rows)
+}
+
+/// The rows as a markdown table.
+pub fn bench_table(rows: &[BenchRow]) -> String {
+    let mut s = String::from(
+        "| robot | target | problem | iterations | solve ms | ms/iter | linearise | backward | forward | final cost | error mm | status |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for r in rows {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {:.0} | {:.2} | {:.2} | {:.2} | {:.2} | {:.4} | {:.2} | {} |",
+            r.robot,
+            r.target,
+            r.problem,
+            r.iterations,
+            r.solve_ms,
+            r.ms_per_iter,
+            r.linearize_ms_per_iter,
+            r.backward_ms_per_iter,
+            r.forward_ms_per_iter,
+            r.final_cost,
+            r.error_mm,
+            r.status
+        );
+    }
+    s
+}
