@@ -221,6 +221,18 @@ fn reaching(exp: &Experiment, trials: usize) -> Section {
         sec.files.push(policy_file(name, &tr.name, task, &r));
     }
     sec.files.push((format!("{name}.csv"), csv));
+    // Computed comparison with the paper, row by row.
+    let mut ratios = vec![];
+    for (tr, _) in &exp.tasks {
+        if let (Some(pe), Some(pn)) = (tr.paper.get("error_mm"), tr.paper.get("energy")) {
+            let e = sec.headline[&format!("{}.error_mm", tr.name)];
+            let n = sec.headline[&format!("{}.energy", tr.name)];
+            ratios.push(format!("{}: error {:.2}×, energy {:.2}×", tr.name, e / pe, n / pn));
+        }
+    }
+    if !ratios.is_empty() {
+        let _ = writeln!(md, "\nOurs / paper: {}.", ratios.join("; "));
+    }
     let _ = writeln!(md, "\nRaw trials: [`{name}.csv`]({name}.csv).");
     sec.markdown = md;
     sec
