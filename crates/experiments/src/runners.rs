@@ -227,7 +227,12 @@ fn reaching(exp: &Experiment, trials: usize) -> Section {
         if let (Some(pe), Some(pn)) = (tr.paper.get("error_mm"), tr.paper.get("energy")) {
             let e = sec.headline[&format!("{}.error_mm", tr.name)];
             let n = sec.headline[&format!("{}.energy", tr.name)];
-            ratios.push(format!("{}: error {:.2}×, energy {:.2}×", tr.name, e / pe, n / pn));
+            ratios.push(format!(
+                "{}: error {:.2}×, energy {:.2}×",
+                tr.name,
+                e / pe,
+                n / pn
+            ));
         }
     }
     if !ratios.is_empty() {

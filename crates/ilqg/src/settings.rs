@@ -26,6 +26,9 @@ pub enum BoundsStrategy {
     /// WAM's torque limits), this avoids early clamped iterations steering the
     /// solve into a worse local minimum.
     UnconstrainedFirst,
+    /// Both of the above from the same start; the lower final cost wins (a
+    /// two-start for nonconvex problems; twice the work).
+    BestOfBoth,
 }
 
 /// Settings of [`crate::Solver`]. `Settings::default()` is a sound start; check a

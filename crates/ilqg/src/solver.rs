@@ -98,6 +98,21 @@ impl Solution {
             timings: Timings::default(),
         }
     }
+    /// Copies everything into `dst` (same sizes) without allocating.
+    fn copy_into(&self, dst: &mut Solution) {
+        dst.x.copy_from_slice(&self.x);
+        dst.u.copy_from_slice(&self.u);
+        dst.k_ff.copy_from_slice(&self.k_ff);
+        dst.gains.copy_from_slice(&self.gains);
+        dst.vx.copy_from_slice(&self.vx);
+        dst.vxx.copy_from_slice(&self.vxx);
+        dst.cost = self.cost;
+        dst.cost_history.clear();
+        dst.cost_history.extend_from_slice(&self.cost_history);
+        dst.status = self.status;
+        dst.iterations = self.iterations;
+        dst.timings = self.timings;
+    }
     /// State dimension.
     pub fn nx(&self) -> usize {
         self.nx
@@ -181,6 +196,9 @@ pub struct Solver<D: Dynamics, C: Cost> {
     chol: CholeskyScratch,
     dv: [f64; 2],
     bounds_active: bool,
+    best: Solution,
+    u_start: Vec<f64>,
+    x_start: Vec<f64>,
 }
 
 enum Initial<'a> {
@@ -199,6 +217,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
         settings.validate()?;
         let (nx, nu, kk) = (problem.nx(), problem.nu(), problem.horizon());
         let nz = nx + nu;
+        let settings_max_iterations = settings.max_iterations;
         Ok(Self {
             nx,
             nu,
@@ -232,6 +251,9 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             chol: CholeskyScratch::new(nu, 1 + nx),
             dv: [0.0; 2],
             bounds_active: true,
+            best: Solution::new(nx, nu, kk, settings_max_iterations),
+            u_start: vec![0.0; kk * nu],
+            x_start: vec![0.0; (kk + 1) * nx],
         })
     }
 
@@ -378,8 +400,57 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             return Ok(self.finish(Status::NonFinite, start));
         }
 
+        let status = match (s.bounds_strategy, problem.bounds().is_some()) {
+            (BoundsStrategy::BestOfBoth, true) => {
+                // Unconstrained-first, kept aside; then the box QP from the same
+                // start; the lower final cost wins. Iterations and timings add up.
+                self.u_start.copy_from_slice(&self.sol.u);
+                self.x_start.copy_from_slice(&self.sol.x);
+                let first =
+                    self.run_strategy(problem, observer, start, BoundsStrategy::UnconstrainedFirst);
+                let it1 = self.sol.iterations;
+                self.sol.copy_into(&mut self.best);
+                let j0 = self.sol.cost_history[0];
+                self.sol.iterations = 0;
+                self.sol.cost_history.clear();
+                self.sol.cost_history.push(j0);
+                self.sol.u.copy_from_slice(&self.u_start);
+                self.sol.x.copy_from_slice(&self.x_start);
+                self.sol.cost = j0;
+                self.sol.k_ff.fill(0.0);
+                self.sol.gains.fill(0.0);
+                let second = self.run_strategy(problem, observer, start, BoundsStrategy::BoxQp);
+                let total = self.sol.iterations + it1;
+                let timings = self.sol.timings;
+                let first_better = self.best.cost < self.sol.cost || !self.sol.cost.is_finite();
+                if first_better {
+                    std::mem::swap(&mut self.sol, &mut self.best);
+                }
+                self.sol.iterations = total;
+                self.sol.timings = timings;
+                if first_better {
+                    first
+                } else {
+                    second
+                }
+            }
+            (strategy, _) => self.run_strategy(problem, observer, start, strategy),
+        };
+        self.bounds_active = true;
+        Ok(self.finish(status, start))
+    }
+
+    /// The iterations from the initial rollout with one bounds strategy.
+    fn run_strategy(
+        &mut self,
+        problem: &Problem<D, C>,
+        observer: &mut dyn Observer,
+        start: Instant,
+        strategy: BoundsStrategy,
+    ) -> Status {
+        let (nu, kk) = (self.nu, self.horizon);
         let unconstrained_first =
-            problem.bounds().is_some() && s.bounds_strategy == BoundsStrategy::UnconstrainedFirst;
+            problem.bounds().is_some() && strategy == BoundsStrategy::UnconstrainedFirst;
         self.bounds_active = !unconstrained_first;
         let mut status = self.iterate(problem, observer, start);
         if unconstrained_first
@@ -418,7 +489,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             }
         }
         self.bounds_active = true;
-        Ok(self.finish(status, start))
+        status
     }
 
     /// The iteration loop from the current nominal trajectory, until a stopping

@@ -459,3 +459,25 @@ fn unconstrained_first_matches_the_unbounded_optimum_when_bounds_are_inactive() 
     let x = sol.x(K);
     assert!((x[0] - std::f64::consts::PI).abs() < 0.05, "{}", x[0]);
 }
+
+#[test]
+fn best_of_both_keeps_the_lower_of_the_two_strategies() {
+    let solve = |strategy| {
+        let problem = swing_up(2.0);
+        let mut s = Solver::new(
+            &problem,
+            Settings {
+                bounds_strategy: strategy,
+                ..Settings::default()
+            },
+        )
+        .unwrap();
+        s.solve(&problem, &vec![0.0; K], &mut ()).unwrap().clone()
+    };
+    let a = solve(ilqg::BoundsStrategy::UnconstrainedFirst);
+    let b = solve(ilqg::BoundsStrategy::BoxQp);
+    let best = solve(ilqg::BoundsStrategy::BestOfBoth);
+    assert_eq!(best.cost, a.cost.min(b.cost));
+    assert_eq!(best.iterations, a.iterations + b.iterations);
+    assert!(best.u_nominal().iter().all(|u| u.abs() <= 2.0));
+}
