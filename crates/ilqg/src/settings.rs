@@ -66,6 +66,10 @@ pub struct Settings {
     pub regularization: Regularization,
     /// How control bounds are handled. Default `BoxQp`.
     pub bounds_strategy: BoundsStrategy,
+    /// Threads for the linearisation (1: sequential). The knots are split into
+    /// contiguous blocks, each with its own workspaces; results are bit-identical
+    /// to the sequential run. Default 1.
+    pub threads: usize,
 }
 
 impl Default for Settings {
@@ -84,6 +88,7 @@ impl Default for Settings {
             time_limit_s: None,
             regularization: Regularization::State,
             bounds_strategy: BoundsStrategy::BoxQp,
+            threads: 1,
         }
     }
 }
@@ -113,6 +118,9 @@ impl Settings {
         let fin_nonneg = |v: f64| v.is_finite() && v >= 0.0;
         if self.max_iterations == 0 {
             return err("max_iterations", 0.0, "must be at least 1");
+        }
+        if self.threads == 0 || self.threads > 64 {
+            return err("threads", self.threads as f64, "must be between 1 and 64");
         }
         if !fin_nonneg(self.tol_rel_cost) {
             return err("tol_rel_cost", self.tol_rel_cost, "must be finite and >= 0");

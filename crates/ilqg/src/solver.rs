@@ -199,6 +199,7 @@ pub struct Solver<D: Dynamics, C: Cost> {
     best: Solution,
     u_start: Vec<f64>,
     x_start: Vec<f64>,
+    pool: Vec<(D::Workspace, C::Workspace, Vec<f64>)>,
 }
 
 enum Initial<'a> {
@@ -254,6 +255,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             best: Solution::new(nx, nu, kk, settings_max_iterations),
             u_start: vec![0.0; kk * nu],
             x_start: vec![0.0; (kk + 1) * nx],
+            pool: Vec::new(),
         })
     }
 
@@ -661,36 +663,76 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
     }
 
     /// Linearises dynamics and cost along the nominal trajectory; false if any
-    /// value is not finite.
+    /// value is not finite. With `settings.threads > 1` the knots are split into
+    /// contiguous blocks linearised in parallel (rayon), each with its own
+    /// workspaces: the results are bit-identical to the sequential run.
     fn linearize(&mut self, problem: &Problem<D, C>) -> bool {
         let (nx, nu, kk) = (self.nx, self.nu, self.horizon);
         let nz = nx + nu;
+        let threads = self.settings.threads.clamp(1, kk);
         let mut finite = true;
-        for k in 0..kk {
-            let xk = &self.sol.x[k * nx..(k + 1) * nx];
-            let uk = &self.sol.u[k * nu..(k + 1) * nu];
-            let fz = &mut self.fz[k * nx * nz..(k + 1) * nx * nz];
-            let (fx, fu) = fz.split_at_mut(nx * nx);
-            problem.dynamics.linearize(
+        if threads == 1 {
+            finite &= linearize_knots(
+                problem,
+                0,
+                KnotsMut {
+                    x: &self.sol.x[..kk * nx],
+                    u: &self.sol.u,
+                    fz: &mut self.fz,
+                    lx: &mut self.lx[..kk * nx],
+                    lu: &mut self.lu,
+                    lxx: &mut self.lxx[..kk * nx * nx],
+                    luu: &mut self.luu,
+                    lux: &mut self.lux,
+                },
                 &mut self.dyn_ws,
-                k,
-                xk,
-                uk,
+                &mut self.cost_ws,
                 &mut self.x_trial[..nx],
-                view_mut(fx, nx, nx),
-                view_mut(fu, nx, nu),
             );
-            let d = StageDerivatives {
-                lx: &mut self.lx[k * nx..(k + 1) * nx],
-                lu: &mut self.lu[k * nu..(k + 1) * nu],
-                lxx: view_mut(&mut self.lxx[k * nx * nx..(k + 1) * nx * nx], nx, nx),
-                luu: view_mut(&mut self.luu[k * nu * nu..(k + 1) * nu * nu], nu, nu),
-                lux: view_mut(&mut self.lux[k * nu * nx..(k + 1) * nu * nx], nu, nx),
-            };
-            let l = problem
-                .cost
-                .running_derivatives(&mut self.cost_ws, k, xk, uk, d);
-            finite &= l.is_finite() && fz.iter().all(|v| v.is_finite());
+        } else {
+            while self.pool.len() < threads {
+                self.pool.push((
+                    problem.dynamics.workspace(),
+                    problem.cost.workspace(),
+                    vec![0.0; nx],
+                ));
+            }
+            let per = kk.div_ceil(threads);
+            let mut results = [true; 64];
+            let results = &mut results[..threads.min(64)];
+            let chunks = self.sol.x[..kk * nx]
+                .chunks(per * nx)
+                .zip(self.sol.u.chunks(per * nu))
+                .zip(self.fz.chunks_mut(per * nx * nz))
+                .zip(self.lx[..kk * nx].chunks_mut(per * nx))
+                .zip(self.lu.chunks_mut(per * nu))
+                .zip(self.lxx[..kk * nx * nx].chunks_mut(per * nx * nx))
+                .zip(self.luu.chunks_mut(per * nu * nu))
+                .zip(self.lux.chunks_mut(per * nu * nx));
+            let pool = &mut self.pool;
+            rayon::scope(|scope| {
+                for (c, (((((((((x, u), fz), lx), lu), lxx), luu), lux), res), ws)) in chunks
+                    .zip(results.iter_mut())
+                    .zip(pool.iter_mut())
+                    .enumerate()
+                {
+                    let knots = KnotsMut {
+                        x,
+                        u,
+                        fz,
+                        lx,
+                        lu,
+                        lxx,
+                        luu,
+                        lux,
+                    };
+                    let (d, cw, scratch) = ws;
+                    scope.spawn(move |_| {
+                        *res = linearize_knots(problem, c * per, knots, d, cw, scratch)
+                    });
+                }
+            });
+            finite &= results.iter().all(|r| *r);
         }
         let xk = &self.sol.x[kk * nx..];
         let l = problem.cost.terminal_derivatives(
@@ -956,6 +998,58 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             f64::INFINITY
         }
     }
+}
+
+/// Per-knot inputs and outputs of a block of consecutive knots.
+struct KnotsMut<'a> {
+    x: &'a [f64],
+    u: &'a [f64],
+    fz: &'a mut [f64],
+    lx: &'a mut [f64],
+    lu: &'a mut [f64],
+    lxx: &'a mut [f64],
+    luu: &'a mut [f64],
+    lux: &'a mut [f64],
+}
+
+/// Linearises the knots of a block starting at knot `k0`; false if a value is not finite.
+fn linearize_knots<D: Dynamics, C: Cost>(
+    problem: &Problem<D, C>,
+    k0: usize,
+    b: KnotsMut<'_>,
+    dws: &mut D::Workspace,
+    cws: &mut C::Workspace,
+    scratch: &mut [f64],
+) -> bool {
+    let (nx, nu) = (problem.nx(), problem.nu());
+    let nz = nx + nu;
+    let mut finite = true;
+    for i in 0..b.u.len() / nu {
+        let k = k0 + i;
+        let xk = &b.x[i * nx..(i + 1) * nx];
+        let uk = &b.u[i * nu..(i + 1) * nu];
+        let fz = &mut b.fz[i * nx * nz..(i + 1) * nx * nz];
+        let (fx, fu) = fz.split_at_mut(nx * nx);
+        problem.dynamics.linearize(
+            dws,
+            k,
+            xk,
+            uk,
+            scratch,
+            view_mut(fx, nx, nx),
+            view_mut(fu, nx, nu),
+        );
+        let d = StageDerivatives {
+            lx: &mut b.lx[i * nx..(i + 1) * nx],
+            lu: &mut b.lu[i * nu..(i + 1) * nu],
+            lxx: view_mut(&mut b.lxx[i * nx * nx..(i + 1) * nx * nx], nx, nx),
+            luu: view_mut(&mut b.luu[i * nu * nu..(i + 1) * nu * nu], nu, nu),
+            lux: view_mut(&mut b.lux[i * nu * nx..(i + 1) * nu * nx], nu, nx),
+        };
+        let l = problem.cost.running_derivatives(cws, k, xk, uk, d);
+        finite &= l.is_finite() && fz.iter().all(|v| v.is_finite());
+    }
+    finite
 }
 
 fn rollout_open_loop<D: Dynamics, C: Cost>(

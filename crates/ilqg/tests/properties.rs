@@ -481,3 +481,30 @@ fn best_of_both_keeps_the_lower_of_the_two_strategies() {
     assert_eq!(best.iterations, a.iterations + b.iterations);
     assert!(best.u_nominal().iter().all(|u| u.abs() <= 2.0));
 }
+
+#[test]
+fn parallel_linearisation_is_bit_identical_to_the_sequential_run() {
+    let problem = swing_up(2.0);
+    let solve = |threads| {
+        let mut s = Solver::new(
+            &problem,
+            Settings {
+                threads,
+                ..Settings::default()
+            },
+        )
+        .unwrap();
+        s.solve(&problem, &vec![0.0; K], &mut ()).unwrap().clone()
+    };
+    let one = solve(1);
+    for threads in [2, 3, 7] {
+        let many = solve(threads);
+        assert_eq!(many.iterations, one.iterations);
+        assert_eq!(many.x_nominal(), one.x_nominal(), "{threads} threads");
+        assert_eq!(many.u_nominal(), one.u_nominal());
+        for k in 0..K {
+            assert_eq!(many.feedback_gain(k), one.feedback_gain(k));
+        }
+        assert_eq!(many.cost_history, one.cost_history);
+    }
+}
