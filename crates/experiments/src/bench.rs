@@ -92,6 +92,50 @@ pub fn run_bench(root: &Path) -> Result<Vec<BenchRow>, ExperimentError> {
             }
         }
     }
+    // Initialisation library (Sec. IV-C): the paper's three targets stored, new
+    // targets solved cold and from their nearest stored solution.
+    for robot in ["wam4", "wam7"] {
+        let mut lib = ofc_costs::InitLibrary::default();
+        for target in ["left", "center", "right"] {
+            let task = ofc_costs::Task::from_toml_file(
+                root.join(format!("configs/tasks/{robot}_{target}.toml")),
+            )?;
+            let r = task.solve(&mut ());
+            lib.insert(&task, r.solution.u_nominal());
+        }
+        for (name, p) in [
+            ("new1", [0.55, 0.15, 0.25]),
+            ("new2", [0.50, -0.10, 0.30]),
+            ("new3", [0.60, 0.05, 0.20]),
+        ] {
+            let base = ofc_costs::Task::from_toml_file(
+                root.join(format!("configs/tasks/{robot}_center.toml")),
+            )?;
+            let mut cfg = base.config.clone();
+            cfg.robot.urdf = base.urdf_path.clone();
+            cfg.target.position = Some(p);
+            let task = ofc_costs::Task::from_config(cfg, root)?;
+            let cold = task.solve(&mut ());
+            rows.push(row(
+                robot,
+                name,
+                "paper, cold (gravity compensation)",
+                &cold,
+            ));
+            let guess = lib.warm_start(&task).expect("library entry");
+            let warm = task
+                .solve_from(&guess, &mut ())
+                .map_err(|e| ExperimentError::Invalid {
+                    what: "library warm start".into(),
+                    message: e.to_string(),
+                })?;
+            rows.push(row(robot, name, "paper, library warm start", &warm));
+            eprintln!(
+                "  {robot} {name}: cold {} iterations, library {} iterations",
+                cold.solution.iterations, warm.solution.iterations
+            );
+        }
+    }
     Ok(rows)
 }
 

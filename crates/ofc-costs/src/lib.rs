@@ -28,12 +28,14 @@
 
 mod arm;
 mod cost;
+mod library;
 pub mod orientation;
 mod task;
 pub mod terms;
 
 pub use arm::{Arm, ArmDynamics, ArmDynamicsWorkspace, ArmWorkspace, Derivatives, Integrator};
 pub use cost::{CostBreakdown, ReachingCost, ReachingCostWorkspace};
+pub use library::{InitLibrary, LibraryEntry};
 pub use task::{
     reach_of, task_settings, HorizonConfig, InitialGuess, Limits, LimitsConfig, ReachResult,
     RobotConfig, SolverConfig, StartConfig, TargetConfig, Task, TaskConfig, TaskError, Weights,

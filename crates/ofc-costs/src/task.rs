@@ -738,6 +738,19 @@ impl Task {
         self.report(&problem, sol)
     }
 
+    /// Solves the task from the given initial control sequence (K·n), e.g. from an
+    /// [`crate::InitLibrary`] or a coarse solution.
+    pub fn solve_from(
+        &self,
+        guess: &[f64],
+        observer: &mut dyn Observer,
+    ) -> Result<ReachResult, ilqg::ProblemError> {
+        let problem = self.problem();
+        let mut solver = Solver::new(&problem, self.config.solver.settings.clone())?;
+        let sol = solver.solve(&problem, guess, observer)?.clone();
+        Ok(self.report(&problem, sol))
+    }
+
     /// The metrics of a solution of this task's problem.
     pub fn report(
         &self,
