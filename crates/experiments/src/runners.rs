@@ -887,7 +887,6 @@ fn compliance(exp: &Experiment, trials: usize) -> Section {
 
 fn computation(exp: &Experiment) -> Section {
     let mut sec = Section::default();
-    let name = &exp.config.name;
     let cc = &exp.config.computation;
     let mut md = String::from(
         "| task | method | iterations | time [ms] | ms / iteration | linearise ms / iteration | final cost |\n|---|---|---|---|---|---|---|\n",
@@ -995,14 +994,12 @@ fn computation(exp: &Experiment) -> Section {
         );
     }
     let _ = writeln!(md, "\nPaper: refinement 2–4 iterations; analytic derivatives ≥ 10× faster; 2–5 s per 7-DoF solve (2008 laptop, finite differences).");
-    let _ = name;
     sec.markdown = md;
     sec
 }
 
 fn intervention(exp: &Experiment, trials: usize) -> Section {
     let mut sec = Section::default();
-    let name = &exp.config.name;
     let mjc = &exp.config.min_jerk;
     let mut md = String::from(
         "| task | controller | posture variance, task space [rad²] | null space [rad²] | null-space share | tool variance [mm²] |\n|---|---|---|---|---|---|\n",
@@ -1065,7 +1062,6 @@ fn intervention(exp: &Experiment, trials: usize) -> Section {
             );
         }
     }
-    let _ = name;
     sec.markdown = md;
     sec
 }

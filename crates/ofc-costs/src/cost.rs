@@ -73,7 +73,6 @@ pub struct ReachingCostWorkspace {
 impl ReachingCost {
     /// A cost over `model`'s joints; fill the public fields to configure it.
     pub fn new(model: Arc<Model>, dt: f64, horizon: usize) -> Self {
-        let n = model.nq();
         Self {
             dt,
             target_position: None,
@@ -98,12 +97,6 @@ impl ReachingCost {
             final_knot_in_running_sum: false,
             model,
         }
-        .with_dimension_check(n)
-    }
-
-    fn with_dimension_check(self, n: usize) -> Self {
-        debug_assert_eq!(self.position_barrier.lower.len(), n);
-        self
     }
 
     /// The robot model.
