@@ -113,10 +113,15 @@ pub fn bars(title: &str, y_label: &str, bars: &[(String, f64, f64)]) -> String {
             let _ = chart
                 .configure_mesh()
                 .disable_x_mesh()
-                .x_labels(n)
+                .x_labels(4 * n + 1)
                 .x_label_formatter(&|x| {
-                    let i = x.floor() as usize;
-                    labels.get(i).cloned().unwrap_or_default()
+                    // one label under the middle of each bar
+                    let i = x.floor();
+                    if (x - i - 0.5).abs() < 1e-6 {
+                        labels.get(i as usize).cloned().unwrap_or_default()
+                    } else {
+                        String::new()
+                    }
                 })
                 .y_desc(y_label)
                 .draw();
