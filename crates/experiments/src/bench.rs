@@ -92,6 +92,49 @@ pub fn run_bench(root: &Path) -> Result<Vec<BenchRow>, ExperimentError> {
             }
         }
     }
+    // One warm-started iteration at K = 160 (dt = 0.01): the step towards
+    // re-planning on the robot within its 2 ms period.
+    for robot in ["wam4", "wam7"] {
+        let base = ofc_costs::Task::from_toml_file(
+            root.join(format!("configs/tasks/{robot}_center.toml")),
+        )?;
+        let mut cfg = base.config.clone();
+        cfg.robot.urdf = base.urdf_path.clone();
+        cfg.horizon.steps = 160;
+        let task = ofc_costs::Task::from_config(cfg.clone(), root)?;
+        let solved = task.solve(&mut ());
+        cfg.solver.settings.max_iterations = 1;
+        let one = ofc_costs::Task::from_config(cfg, root)?;
+        let problem = one.problem();
+        let mut solver =
+            ilqg::Solver::new(&problem, one.config.solver.settings.clone()).map_err(|e| {
+                ExperimentError::Invalid {
+                    what: "warm iteration".into(),
+                    message: e.to_string(),
+                }
+            })?;
+        let mut best = f64::INFINITY;
+        for _ in 0..20 {
+            let s = solver
+                .solve(&problem, solved.solution.u_nominal(), &mut ())
+                .map_err(|e| ExperimentError::Invalid {
+                    what: "warm iteration".into(),
+                    message: e.to_string(),
+                })?;
+            best = best.min(s.timings.total_s);
+        }
+        let r = one.report(&problem, solver.solution().clone());
+        let mut b = row(
+            robot,
+            "center",
+            "paper, K = 160, one warm-started iteration (best of 20)",
+            &r,
+        );
+        b.solve_ms = 1e3 * best;
+        b.ms_per_iter = 1e3 * best;
+        eprintln!("  {robot} K = 160 warm iteration: {:.2} ms", b.solve_ms);
+        rows.push(b);
+    }
     // Initialisation library (Sec. IV-C): the paper's three targets stored, new
     // targets solved cold and from their nearest stored solution.
     for robot in ["wam4", "wam7"] {
