@@ -624,18 +624,9 @@ fn gains(exp: &Experiment, trials: usize) -> Section {
 fn variant(task: &Task, f: impl FnOnce(&mut ofc_costs::TaskConfig)) -> Task {
     let mut cfg = task.config.clone();
     f(&mut cfg);
-    let dir = task
-        .urdf_path
-        .parent()
-        .map(|p| p.to_path_buf())
-        .unwrap_or_default();
-    let mut cfg2 = cfg;
-    cfg2.robot.urdf = task
-        .urdf_path
-        .file_name()
-        .map(Into::into)
-        .unwrap_or_default();
-    Task::from_config(cfg2, &dir).expect("variant of a valid task")
+    // The resolved URDF path makes the variant independent of the task file's folder.
+    cfg.robot.urdf = task.urdf_path.clone();
+    Task::from_config(cfg, std::path::Path::new(".")).expect("variant of a valid task")
 }
 
 fn barriers(exp: &Experiment, trials: usize) -> Section {

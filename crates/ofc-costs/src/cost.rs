@@ -277,36 +277,25 @@ impl Cost for ReachingCost {
             }
         }
         if self.final_knot_in_running_sum {
+            // The k = K state terms of the running sum, times dt.
             let dt = self.dt;
-            let kk = self.soft_start_stop.horizon;
-            // Barriers and the soft-stop weight at K, times dt (diagonal Hessians).
-            let pb = &self.position_barrier;
-            let vb = &self.velocity_barrier;
-            let wsoft = self.soft_start_stop.weight(kk);
-            for i in 0..n {
-                let (mut gq, mut hq) = (0.0, 0.0);
-                if q[i] > pb.upper[i] {
-                    gq = 2.0 * pb.weight * (q[i] - pb.upper[i]);
-                    hq = 2.0 * pb.weight;
-                } else if q[i] < pb.lower[i] {
-                    gq = -2.0 * pb.weight * (pb.lower[i] - q[i]);
-                    hq = 2.0 * pb.weight;
-                }
-                let (mut gv, mut hv) = (2.0 * wsoft * qd[i], 2.0 * wsoft);
-                if qd[i] > vb.upper[i] {
-                    gv += 2.0 * vb.weight * (qd[i] - vb.upper[i]);
-                    hv += 2.0 * vb.weight;
-                } else if qd[i] < vb.lower[i] {
-                    gv -= 2.0 * vb.weight * (vb.lower[i] - qd[i]);
-                    hv += 2.0 * vb.weight;
-                }
-                lx[i] += dt * gq;
-                lx[n + i] += dt * gv;
-                lxx[(i, i)] += dt * hq;
-                lxx[(n + i, n + i)] += dt * hv;
-            }
-            let p = self.running_parts(kk, q, qd, &[]);
-            v += dt * (p[1] + p[2] + p[3]);
+            let (lq, lqd) = lx.split_at_mut(n);
+            v += self.position_barrier.add_scaled_derivatives(
+                q,
+                dt,
+                lq,
+                lxx.rb_mut().submatrix_mut(0, 0, n, n),
+            );
+            v += self.velocity_barrier.add_scaled_derivatives(
+                qd,
+                dt,
+                lqd,
+                lxx.rb_mut().submatrix_mut(n, n, n, n),
+            );
+            let soft = SquaredNorm {
+                weight: self.soft_start_stop.weight(self.soft_start_stop.horizon),
+            };
+            v += soft.add_scaled_derivatives(qd, dt, lqd, lxx.rb_mut().submatrix_mut(n, n, n, n));
         }
         v
     }

@@ -143,12 +143,23 @@ impl SquaredNorm {
         self.weight * v.iter().map(|x| x * x).sum::<f64>()
     }
     /// Adds `2 w v` to `g` and `2 w I` to `h`; returns the value.
-    pub fn add_derivatives(&self, v: &[f64], g: &mut [f64], mut h: MatMut<'_, f64>) -> f64 {
+    pub fn add_derivatives(&self, v: &[f64], g: &mut [f64], h: MatMut<'_, f64>) -> f64 {
+        self.add_scaled_derivatives(v, 1.0, g, h)
+    }
+    /// Adds `scale` times the gradient and Hessian; returns `scale` times the value.
+    pub fn add_scaled_derivatives(
+        &self,
+        v: &[f64],
+        scale: f64,
+        g: &mut [f64],
+        mut h: MatMut<'_, f64>,
+    ) -> f64 {
+        let w2 = 2.0 * scale * self.weight;
         for i in 0..v.len() {
-            g[i] += 2.0 * self.weight * v[i];
-            h[(i, i)] += 2.0 * self.weight;
+            g[i] += w2 * v[i];
+            h[(i, i)] += w2;
         }
-        self.value(v)
+        scale * self.value(v)
     }
 }
 
@@ -177,19 +188,30 @@ impl LimitBarrier {
         self.weight * s
     }
     /// Adds the gradient and the (diagonal, piecewise constant) Hessian.
-    pub fn add_derivatives(&self, v: &[f64], g: &mut [f64], mut h: MatMut<'_, f64>) -> f64 {
+    pub fn add_derivatives(&self, v: &[f64], g: &mut [f64], h: MatMut<'_, f64>) -> f64 {
+        self.add_scaled_derivatives(v, 1.0, g, h)
+    }
+    /// Adds `scale` times the gradient and Hessian; returns `scale` times the value.
+    pub fn add_scaled_derivatives(
+        &self,
+        v: &[f64],
+        scale: f64,
+        g: &mut [f64],
+        mut h: MatMut<'_, f64>,
+    ) -> f64 {
+        let w2 = 2.0 * scale * self.weight;
         for i in 0..v.len() {
             let over = v[i] - self.upper[i];
             let under = self.lower[i] - v[i];
             if over > 0.0 {
-                g[i] += 2.0 * self.weight * over;
-                h[(i, i)] += 2.0 * self.weight;
+                g[i] += w2 * over;
+                h[(i, i)] += w2;
             } else if under > 0.0 {
-                g[i] -= 2.0 * self.weight * under;
-                h[(i, i)] += 2.0 * self.weight;
+                g[i] -= w2 * under;
+                h[(i, i)] += w2;
             }
         }
-        self.value(v)
+        scale * self.value(v)
     }
     /// The largest violation `max_i max(v_i − upper_i, lower_i − v_i, 0)`.
     pub fn violation(&self, v: &[f64]) -> f64 {

@@ -217,3 +217,32 @@ fn orientation_error_is_zero_at_the_target_and_the_angle_of_known_rotations() {
     let ypr = ofc_costs::orientation::orientation_error_ypr(&target, &r);
     assert!((ypr[0] - 0.01).abs() < 1e-12 && ypr[1].abs() < 1e-12 && ypr[2].abs() < 1e-12);
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(32))]
+
+    #[test]
+    fn final_knot_terms_add_their_gradient((x, _u, _k) in state_near_limits()) {
+        let task = full_task();
+        let mut cost = task.cost();
+        cost.final_knot_in_running_sum = true;
+        let mut ws = cost.workspace();
+        let h = 1e-6;
+        prop_assume!(!near_kink(&cost, &x, 10.0 * h));
+        let mut data = wam_model::Data::new(cost.model());
+        wam_model::forward_kinematics(cost.model(), &mut data, &x[..7]);
+        let e = cost.target_orientation.as_ref().unwrap().error(&data.tool_rotation());
+        prop_assume!((e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt() < 3.0);
+        let mut lx = vec![0.0; 14];
+        let mut lxx = Mat::<f64>::zeros(14, 14);
+        let v = cost.terminal_derivatives(&mut ws, &x, &mut lx, lxx.as_mut());
+        prop_assert!((v - cost.terminal(&mut ws, &x)).abs() < 1e-9 * (1.0 + v.abs()));
+        for j in 0..14 {
+            let (mut xp, mut xm) = (x.clone(), x.clone());
+            xp[j] += h;
+            xm[j] -= h;
+            let fd = (cost.terminal(&mut ws, &xp) - cost.terminal(&mut ws, &xm)) / (2.0 * h);
+            prop_assert!((fd - lx[j]).abs() < 1e-4 * (1.0 + lx[j].abs()), "gradient {}: {} vs {}", j, lx[j], fd);
+        }
+    }
+}

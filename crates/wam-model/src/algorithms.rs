@@ -384,9 +384,6 @@ pub fn rnea_derivatives(
     forward_kinematics(model, data, q);
     crba_from_kinematics(model, data);
     velocity_pass(model, data, qd, Some(qdd));
-    for i in 0..n {
-        tau[i] = 0.0;
-    }
     force_pass(data, tau);
     for i in 0..n {
         tau[i] += model.armature[i] * qdd[i];
