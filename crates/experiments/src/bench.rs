@@ -93,47 +93,14 @@ pub fn run_bench(root: &Path) -> Result<Vec<BenchRow>, ExperimentError> {
         }
     }
     // One warm-started iteration at K = 160 (dt = 0.01): the step towards
-    // re-planning on the robot within its 2 ms period.
+    // re-planning on the robot within its 2 ms period. Twice: at the plan's own
+    // optimum (the iteration only confirms it), and re-planning one knot later
+    // from a perturbed state with the shifted controls (what a receding-horizon
+    // controller does every period).
     for robot in ["wam4", "wam7"] {
-        let base = ofc_costs::Task::from_toml_file(
-            root.join(format!("configs/tasks/{robot}_center.toml")),
-        )?;
-        let mut cfg = base.config.clone();
-        cfg.robot.urdf = base.urdf_path.clone();
-        cfg.horizon.steps = 160;
-        let task = ofc_costs::Task::from_config(cfg.clone(), root)?;
-        let solved = task.solve(&mut ());
-        cfg.solver.settings.max_iterations = 1;
-        let one = ofc_costs::Task::from_config(cfg, root)?;
-        let problem = one.problem();
-        let mut solver =
-            ilqg::Solver::new(&problem, one.config.solver.settings.clone()).map_err(|e| {
-                ExperimentError::Invalid {
-                    what: "warm iteration".into(),
-                    message: e.to_string(),
-                }
-            })?;
-        let mut best = f64::INFINITY;
-        for _ in 0..20 {
-            let s = solver
-                .solve(&problem, solved.solution.u_nominal(), &mut ())
-                .map_err(|e| ExperimentError::Invalid {
-                    what: "warm iteration".into(),
-                    message: e.to_string(),
-                })?;
-            best = best.min(s.timings.total_s);
+        for replan in [false, true] {
+            rows.push(warm_iteration(root, robot, replan)?);
         }
-        let r = one.report(&problem, solver.solution().clone());
-        let mut b = row(
-            robot,
-            "center",
-            "paper, K = 160, one warm-started iteration (best of 20)",
-            &r,
-        );
-        b.solve_ms = 1e3 * best;
-        b.ms_per_iter = 1e3 * best;
-        eprintln!("  {robot} K = 160 warm iteration: {:.2} ms", b.solve_ms);
-        rows.push(b);
     }
     // Initialisation library (Sec. IV-C): the paper's three targets stored, new
     // targets solved cold and from their nearest stored solution.
@@ -180,6 +147,68 @@ pub fn run_bench(root: &Path) -> Result<Vec<BenchRow>, ExperimentError> {
         }
     }
     Ok(rows)
+}
+
+/// One warm-started iteration of the paper's centre reach at K = 160 (best of 20
+/// runs): from the plan's own optimum, or (`replan`) from the state one knot later
+/// perturbed by 5 mrad and 0.05 rad/s per joint (alternating signs), warm-started
+/// from the plan's policy shifted by one knot (its closed loop absorbs the
+/// perturbation).
+pub fn warm_iteration(root: &Path, robot: &str, replan: bool) -> Result<BenchRow, ExperimentError> {
+    let invalid = |e: ilqg::ProblemError| ExperimentError::Invalid {
+        what: "warm iteration".into(),
+        message: e.to_string(),
+    };
+    let base =
+        ofc_costs::Task::from_toml_file(root.join(format!("configs/tasks/{robot}_center.toml")))?;
+    let mut cfg = base.config.clone();
+    cfg.robot.urdf = base.urdf_path.clone();
+    cfg.horizon.steps = 160;
+    let task = ofc_costs::Task::from_config(cfg.clone(), root)?;
+    let solved = task.solve(&mut ());
+    cfg.solver.settings.max_iterations = 1;
+    let one = ofc_costs::Task::from_config(cfg, root)?;
+    let mut problem = one.problem();
+    let n = one.nq();
+    let bounds = problem.bounds().cloned();
+    let mut policy = ilqg::AffinePolicy::from_solution(&solved.solution, bounds.as_ref());
+    if replan {
+        policy = policy.shifted(1);
+        let mut x0 = solved.solution.x(1).to_vec();
+        for (i, v) in x0.iter_mut().enumerate() {
+            let sign = if i % 2 == 0 { 1.0 } else { -1.0 };
+            *v += sign * if i < n { 0.001 } else { 0.01 };
+        }
+        problem.set_x0(&x0).map_err(invalid)?;
+    }
+    let mut solver =
+        ilqg::Solver::new(&problem, one.config.solver.settings.clone()).map_err(invalid)?;
+    let mut best = f64::INFINITY;
+    for _ in 0..20 {
+        let s = solver
+            .solve_from_policy(&problem, &policy, &mut ())
+            .map_err(invalid)?;
+        best = best.min(s.timings.total_s);
+    }
+    let r = one.report(&problem, solver.solution().clone());
+    let what = if replan {
+        "paper, K = 160, one iteration re-planning from a shifted, perturbed start (best of 20)"
+    } else {
+        "paper, K = 160, one warm-started iteration at its own optimum (best of 20)"
+    };
+    let mut b = row(robot, "center", what, &r);
+    b.solve_ms = 1e3 * best;
+    b.ms_per_iter = 1e3 * best;
+    eprintln!(
+        "  {robot} K = 160 {}: {:.2} ms",
+        if replan {
+            "re-planning iteration"
+        } else {
+            "warm iteration"
+        },
+        b.solve_ms
+    );
+    Ok(b)
 }
 
 /// The rows as a markdown table.

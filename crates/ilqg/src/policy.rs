@@ -34,6 +34,27 @@ pub struct AffinePolicy {
 pub struct PolicyError(pub String);
 
 impl AffinePolicy {
+    /// The receding-horizon warm start: the same horizon, `knots` knots later. The
+    /// first `knots` knots are dropped and the last knot (x̄_K, and ū, L of knot
+    /// K − 1) is repeated to fill the end. Warm-start the next solve with it through
+    /// [`crate::Solver::solve_from_policy`], whose closed-loop rollout absorbs the
+    /// deviation of the measured state from x̄.
+    pub fn shifted(&self, knots: usize) -> AffinePolicy {
+        fn shift<T: Clone>(v: &[T], n: usize) -> Vec<T> {
+            let n = n.min(v.len() - 1);
+            let mut out = v[n..].to_vec();
+            out.extend(std::iter::repeat(v[v.len() - 1].clone()).take(n));
+            out
+        }
+        AffinePolicy {
+            x_nominal: shift(&self.x_nominal, knots),
+            u_nominal: shift(&self.u_nominal, knots),
+            feedback_gains: shift(&self.feedback_gains, knots),
+            u_min: self.u_min.clone(),
+            u_max: self.u_max.clone(),
+        }
+    }
+
     /// The policy of a solution, with the problem's control bounds (if any).
     pub fn from_solution(sol: &Solution, bounds: Option<&ControlBounds>) -> Self {
         let (nx, nu, kk) = (sol.nx(), sol.nu(), sol.horizon());

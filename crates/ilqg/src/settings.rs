@@ -39,7 +39,8 @@ pub struct Settings {
     /// Maximum number of iterations (backward + forward pass). Default 500.
     pub max_iterations: usize,
     /// Stop when an accepted step lowers the cost by less than this fraction of
-    /// the cost. Default 1e-9.
+    /// the cost, or (without regularisation) when the local model predicts less.
+    /// Default 1e-9.
     pub tol_rel_cost: f64,
     /// Stop when the feedforward step is this small relative to the controls:
     /// mean_k max_i |k_ki| / (1 + max_i |u_ki|). Default 1e-7.
@@ -52,7 +53,7 @@ pub struct Settings {
     /// `LineSearchFailed` if the forward pass kept failing). Default 1e10.
     pub mu_max: f64,
     /// Factor Δ₀ of the regularisation schedule of Tassa, Erez & Todorov
-    /// (IROS 2012). Default 2.
+    /// (IROS 2012). Default 10.
     pub mu_factor: f64,
     /// Line-search step lengths α are 1, β, β², … down to `min_step`. β default 0.5.
     pub step_factor: f64,
@@ -60,6 +61,15 @@ pub struct Settings {
     pub min_step: f64,
     /// Accept a step when actual / expected cost reduction exceeds this. Default 1e-4.
     pub armijo: f64,
+    /// An accepted step shorter than this raises μ (like a failed one): the local
+    /// model was trusted too far, so the next step is damped instead of cut short
+    /// by the line search. Default 0.25; 0 (with `mu_decrease_from_step` =
+    /// `min_step`) restores the plain schedule of Tassa et al. (μ lowered after
+    /// every accepted step, raised only on failure).
+    pub mu_increase_below_step: f64,
+    /// An accepted step at least this long lowers μ; steps between the two
+    /// thresholds keep it. Default 0.5.
+    pub mu_decrease_from_step: f64,
     /// Wall-clock limit in seconds (`None`: no limit). Default `None`.
     pub time_limit_s: Option<f64>,
     /// Where μ enters. Default `State`.
@@ -81,10 +91,12 @@ impl Default for Settings {
             mu_init: 0.0,
             mu_min: 1e-9,
             mu_max: 1e10,
-            mu_factor: 2.0,
+            mu_factor: 10.0,
             step_factor: 0.5,
             min_step: 1e-3,
             armijo: 1e-4,
+            mu_increase_below_step: 0.25,
+            mu_decrease_from_step: 0.5,
             time_limit_s: None,
             regularization: Regularization::State,
             bounds_strategy: BoundsStrategy::BoxQp,
@@ -148,6 +160,23 @@ impl Settings {
         }
         if !(self.armijo >= 0.0 && self.armijo < 1.0) {
             return err("armijo", self.armijo, "must be in [0, 1)");
+        }
+        if !(self.mu_increase_below_step >= 0.0 && self.mu_increase_below_step <= 1.0) {
+            return err(
+                "mu_increase_below_step",
+                self.mu_increase_below_step,
+                "must be in [0, 1]",
+            );
+        }
+        if !(self.mu_decrease_from_step > 0.0
+            && self.mu_decrease_from_step <= 1.0
+            && self.mu_decrease_from_step >= self.mu_increase_below_step)
+        {
+            return err(
+                "mu_decrease_from_step",
+                self.mu_decrease_from_step,
+                "must be in (0, 1] and >= mu_increase_below_step",
+            );
         }
         if let Some(t) = self.time_limit_s {
             if !(t.is_finite() && t > 0.0) {

@@ -558,7 +558,12 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             stats.mu = mu;
             stats.feedforward_norm = self.feedforward_norm();
             stats.expected_reduction = -(self.dv[0] + self.dv[1]);
-            if stats.feedforward_norm < s.tol_step {
+            // Converged without a line search: the step is negligible, or the
+            // unregularised model predicts less than the cost tolerance (at an
+            // optimum every trial would be rejected: 11 wasted rollouts).
+            let negligible_model =
+                mu == 0.0 && stats.expected_reduction < s.tol_rel_cost * self.sol.cost.abs();
+            if stats.feedforward_norm < s.tol_step || negligible_model {
                 stats.accepted = false;
                 if observer.observe(&stats) == Control::Stop {
                     return Status::StoppedByObserver;
@@ -593,7 +598,11 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
                     std::mem::swap(&mut self.sol.u, &mut self.u_trial);
                     self.sol.cost = jn;
                     self.sol.cost_history.push(jn);
-                    decrease(&mut mu, &mut delta, &s);
+                    if alpha >= s.mu_decrease_from_step {
+                        decrease(&mut mu, &mut delta, &s);
+                    } else if alpha < s.mu_increase_below_step {
+                        increase(&mut mu, &mut delta, &s);
+                    }
                     need_linearize = true;
                     stats.accepted = true;
                     stats.step = alpha;
@@ -633,6 +642,20 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
     #[doc(hidden)]
     pub fn bench_backward(&mut self, problem: &Problem<D, C>, mu: f64) -> bool {
         matches!(self.backward(problem, mu), Backward::Done)
+    }
+
+    /// Diagnostic hook: the closed-loop rollout with step `alpha` from the last
+    /// backward pass (trial buffers only); returns its cost. Not part of the stable API.
+    #[doc(hidden)]
+    pub fn bench_forward(&mut self, problem: &Problem<D, C>, alpha: f64) -> f64 {
+        self.forward(problem, alpha)
+    }
+
+    /// Diagnostic hook: the expected-change coefficients (dv₁, dv₂) of the last
+    /// backward pass (ΔJ(α) ≈ α dv₁ + α² dv₂). Not part of the stable API.
+    #[doc(hidden)]
+    pub fn bench_expected(&self) -> [f64; 2] {
+        self.dv
     }
 
     fn finish(&mut self, status: Status, start: Instant) -> &Solution {

@@ -508,3 +508,89 @@ fn parallel_linearisation_is_bit_identical_to_the_sequential_run() {
         assert_eq!(many.cost_history, one.cost_history);
     }
 }
+
+#[test]
+fn the_regularisation_follows_the_accepted_step_length() {
+    // Trust-region schedule (default): a short accepted step raises μ for the next
+    // backward pass, a long one lowers it (or keeps it at 0), a middle one keeps it.
+    let problem = swing_up(2.0);
+    let s = Settings::default();
+    let mut solver = Solver::new(&problem, s.clone()).unwrap();
+    let mut log = vec![];
+    let mut record = |st: &ilqg::IterStats| {
+        log.push(*st);
+        ilqg::Control::Continue
+    };
+    solver.solve(&problem, &vec![0.0; K], &mut record).unwrap();
+    let mut checked = 0;
+    for w in log.windows(2) {
+        let (a, b) = (&w[0], &w[1]);
+        if !a.accepted {
+            continue;
+        }
+        checked += 1;
+        if a.step < s.mu_increase_below_step {
+            assert!(
+                b.mu > a.mu,
+                "short step {} kept μ {} → {}",
+                a.step,
+                a.mu,
+                b.mu
+            );
+        } else if a.step >= s.mu_decrease_from_step {
+            assert!(
+                b.mu < a.mu || b.mu == 0.0,
+                "long step raised μ {} → {}",
+                a.mu,
+                b.mu
+            );
+        } else {
+            assert_eq!(b.mu, a.mu, "middle step changed μ");
+        }
+    }
+    assert!(checked > 3, "too few accepted steps to check: {checked}");
+    // The plain schedule: every accepted step lowers μ.
+    let plain = Settings {
+        mu_increase_below_step: 0.0,
+        mu_decrease_from_step: s.min_step,
+        ..s
+    };
+    let mut solver = Solver::new(&problem, plain).unwrap();
+    let mut log = vec![];
+    let mut record = |st: &ilqg::IterStats| {
+        log.push(*st);
+        ilqg::Control::Continue
+    };
+    solver.solve(&problem, &vec![0.0; K], &mut record).unwrap();
+    for w in log.windows(2) {
+        if w[0].accepted {
+            assert!(w[1].mu < w[0].mu || w[1].mu == 0.0);
+        }
+    }
+    let bad = Settings {
+        mu_increase_below_step: 0.6,
+        mu_decrease_from_step: 0.5,
+        ..Settings::default()
+    };
+    let e = bad.validate().unwrap_err();
+    assert!(e.to_string().contains("mu_decrease_from_step = 0.5"), "{e}");
+}
+
+#[test]
+fn a_shifted_policy_keeps_its_horizon_and_repeats_the_last_knot() {
+    let problem = swing_up(2.0);
+    let mut solver = Solver::new(&problem, Settings::default()).unwrap();
+    let sol = solver.solve(&problem, &vec![0.0; K], &mut ()).unwrap();
+    let p = AffinePolicy::from_solution(sol, problem.bounds());
+    let s = p.shifted(3);
+    s.validate().unwrap();
+    assert_eq!(s.horizon(), p.horizon());
+    assert_eq!(s.x_nominal[0], p.x_nominal[3]);
+    assert_eq!(s.u_nominal[K - 4], p.u_nominal[K - 1]);
+    assert_eq!(s.u_nominal[K - 1], p.u_nominal[K - 1]);
+    assert_eq!(s.x_nominal[K], p.x_nominal[K]);
+    assert_eq!(s.feedback_gains[0], p.feedback_gains[3]);
+    // Shifting by more than the horizon keeps only the last knot.
+    let all = p.shifted(10 * K);
+    assert!(all.u_nominal.iter().all(|u| *u == p.u_nominal[K - 1]));
+}

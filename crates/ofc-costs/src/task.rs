@@ -250,7 +250,8 @@ pub struct SolverConfig {
     /// Add the k = K state terms of the running sum to the terminal cost. Default false.
     pub final_knot_in_running_sum: bool,
     /// ilqg's settings (`[solver.settings]`). Defaults: ilqg's, except
-    /// `tol_rel_cost = 1e-7`, `max_iterations = 1000`, `bounds_strategy = unconstrained-first` (see [`task_settings`]).
+    /// `tol_rel_cost = 1e-7`, `max_iterations = 1000`, `bounds_strategy = unconstrained-first`
+    /// and the plain regularisation schedule (see [`task_settings`]).
     #[serde(default = "task_settings")]
     pub settings: Settings,
 }
@@ -262,11 +263,20 @@ pub struct SolverConfig {
 /// paper: "control constraints are rarely violated"). With the arctan friction the last
 /// digits of the cost come in steps of 1e-7 relative over hundreds of iterations
 /// that change the trajectory by micrometres (docs/ofc-costs.md).
+///
+/// The regularisation follows the plain schedule of Tassa et al. (μ lowered after
+/// every accepted step, Δ₀ = 2): on the friction-damped paper problem it needs
+/// fewer iterations than ilqg's default trust-region schedule (128/123/162 vs
+/// 396/173/108 on the 7-DoF targets, docs/performance.md); a `[solver.settings]`
+/// table starts from ilqg's defaults instead.
 pub fn task_settings() -> Settings {
     Settings {
         tol_rel_cost: 1e-7,
         max_iterations: 1000,
         bounds_strategy: ilqg::BoundsStrategy::UnconstrainedFirst,
+        mu_factor: 2.0,
+        mu_increase_below_step: 0.0,
+        mu_decrease_from_step: 1e-3,
         ..Settings::default()
     }
 }
