@@ -145,6 +145,9 @@ impl<C: ContinuousDynamics> ContinuousDynamics for ContinuousFiniteDiff<C> {
     fn workspace(&self) -> Self::Workspace {
         fd_workspace(self.inner.workspace(), self.nx(), self.nu())
     }
+    fn is_second_order(&self) -> bool {
+        self.inner.is_second_order()
+    }
     fn derivative(&self, ws: &mut Self::Workspace, x: &[f64], u: &[f64], xdot: &mut [f64]) {
         self.inner.derivative(&mut ws.inner, x, u, xdot);
     }

@@ -6,7 +6,7 @@ use faer::linalg::matmul::matmul;
 use faer::reborrow::ReborrowMut;
 use faer::{Accum, Mat, MatMut, MatRef, Par};
 
-use crate::traits::{ContinuousDynamics, Dynamics};
+use crate::traits::{ContinuousDynamics, Dynamics, SecondOrderStructure};
 
 /// Explicit Euler, the paper's eq. 4: `x' = x + dt f(x, u)`,
 /// `A = I + dt ∂f/∂x`, `B = dt ∂f/∂u`.
@@ -101,6 +101,61 @@ impl<C: ContinuousDynamics> Dynamics for Euler<C> {
         scale_add_identity(fx, dt, 1.0);
         scale(fu, dt);
     }
+    fn second_order_structure(&self) -> Option<SecondOrderStructure> {
+        (self.system.is_second_order() && self.system.nx() % 2 == 0).then_some(
+            SecondOrderStructure {
+                h: self.dt,
+                c_q: 0.0,
+                c_v: self.dt,
+            },
+        )
+    }
+    fn linearize_second_order(
+        &self,
+        ws: &mut Self::Workspace,
+        _k: usize,
+        x: &[f64],
+        u: &[f64],
+        x_next: &mut [f64],
+        g: MatMut<'_, f64>,
+        _fx: MatMut<'_, f64>,
+        _fu: MatMut<'_, f64>,
+    ) {
+        acceleration_jacobian(&self.system, ws, x, u, g);
+        for i in 0..x.len() {
+            x_next[i] = x[i] + self.dt * ws.xdot[i];
+        }
+    }
+}
+
+/// G = [∂a/∂x ∂a/∂u], the velocity rows of the continuous Jacobians, into `g`
+/// (and ẋ into `ws.xdot`).
+fn acceleration_jacobian<C: ContinuousDynamics>(
+    system: &C,
+    ws: &mut IntegratorWorkspace<C::Workspace>,
+    x: &[f64],
+    u: &[f64],
+    mut g: MatMut<'_, f64>,
+) {
+    let IntegratorWorkspace {
+        inner,
+        xdot,
+        jx,
+        ju,
+        ..
+    } = ws;
+    system.jacobians(inner, x, u, xdot, jx[0].as_mut(), ju[0].as_mut());
+    let (nx, n) = (x.len(), x.len() / 2);
+    for j in 0..nx {
+        for i in 0..n {
+            g[(i, j)] = jx[0][(n + i, j)];
+        }
+    }
+    for j in 0..u.len() {
+        for i in 0..n {
+            g[(i, nx + j)] = ju[0][(n + i, j)];
+        }
+    }
 }
 
 impl<C: ContinuousDynamics> Dynamics for SemiImplicitEuler<C> {
@@ -163,6 +218,33 @@ impl<C: ContinuousDynamics> Dynamics for SemiImplicitEuler<C> {
                 fu[(nq + i, j)] = b;
                 fu[(i, j)] = dt * b;
             }
+        }
+    }
+    fn second_order_structure(&self) -> Option<SecondOrderStructure> {
+        Some(SecondOrderStructure {
+            h: self.dt,
+            c_q: self.dt * self.dt,
+            c_v: self.dt,
+        })
+    }
+    fn linearize_second_order(
+        &self,
+        ws: &mut Self::Workspace,
+        _k: usize,
+        x: &[f64],
+        u: &[f64],
+        x_next: &mut [f64],
+        g: MatMut<'_, f64>,
+        _fx: MatMut<'_, f64>,
+        _fu: MatMut<'_, f64>,
+    ) {
+        acceleration_jacobian(&self.system, ws, x, u, g);
+        let nq = x.len() / 2;
+        let dt = self.dt;
+        for i in 0..nq {
+            let v = x[nq + i] + dt * ws.xdot[nq + i];
+            x_next[nq + i] = v;
+            x_next[i] = x[i] + dt * v;
         }
     }
 }

@@ -153,4 +153,4 @@ pub use problem::{ControlBounds, Problem, ProblemError};
 pub use resample::{resample_controls, Interpolation};
 pub use settings::{BoundsStrategy, Regularization, Settings, SettingsError};
 pub use solver::{Solution, Solver, Status, Timings};
-pub use traits::{ContinuousDynamics, Cost, Dynamics, StageDerivatives};
+pub use traits::{ContinuousDynamics, Cost, Dynamics, SecondOrderStructure, StageDerivatives};

@@ -9,7 +9,7 @@ use crate::observer::{Control, IterStats, Observer};
 use crate::policy::AffinePolicy;
 use crate::problem::{check_finite, Problem, ProblemError};
 use crate::settings::{BoundsStrategy, Regularization, Settings};
-use crate::traits::{Cost, Dynamics, StageDerivatives};
+use crate::traits::{Cost, Dynamics, SecondOrderStructure, StageDerivatives};
 
 /// How a solve ended. Numerical trouble is a status, never a panic or an error.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -174,7 +174,17 @@ pub struct Solver<D: Dynamics, C: Cost> {
     x_trial: Vec<f64>,
     u_trial: Vec<f64>,
     u_guess: Vec<f64>,
+    /// Per knot: Z = [f_x f_u] (nx × nz), or G_k (n × nz) with a second-order structure.
     fz: Vec<f64>,
+    fz_stride: usize,
+    structure: Option<SecondOrderStructure>,
+    /// Scratch of the default `linearize_second_order` (nx × nz).
+    lin_scratch: Vec<f64>,
+    s_p: Vec<f64>,
+    s_n: Vec<f64>,
+    s_y: Vec<f64>,
+    s_x: Vec<f64>,
+    s_ev: Vec<f64>,
     lx: Vec<f64>,
     lu: Vec<f64>,
     lxx: Vec<f64>,
@@ -199,6 +209,7 @@ pub struct Solver<D: Dynamics, C: Cost> {
     best: Solution,
     u_start: Vec<f64>,
     x_start: Vec<f64>,
+    /// Per extra thread: workspaces and scratch (x_next, then nx × nz).
     pool: Vec<(D::Workspace, C::Workspace, Vec<f64>)>,
 }
 
@@ -219,6 +230,16 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
         let (nx, nu, kk) = (problem.nx(), problem.nu(), problem.horizon());
         let nz = nx + nu;
         let settings_max_iterations = settings.max_iterations;
+        let structure = problem
+            .dynamics
+            .second_order_structure()
+            .filter(|s| nx % 2 == 0 && nx > 0 && s.c_v != 0.0 && s.c_v.is_finite());
+        let n2 = nx / 2;
+        let fz_stride = if structure.is_some() {
+            n2 * nz
+        } else {
+            nx * nz
+        };
         Ok(Self {
             nx,
             nu,
@@ -230,7 +251,15 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             x_trial: vec![0.0; (kk + 1) * nx],
             u_trial: vec![0.0; kk * nu],
             u_guess: vec![0.0; kk * nu],
-            fz: vec![0.0; kk * nx * nz],
+            fz: vec![0.0; kk * fz_stride],
+            fz_stride,
+            structure,
+            lin_scratch: vec![0.0; nx * nz],
+            s_p: vec![0.0; nx * n2],
+            s_n: vec![0.0; n2 * n2],
+            s_y: vec![0.0; nz * n2],
+            s_x: vec![0.0; n2 * nz],
+            s_ev: vec![0.0; n2],
             lx: vec![0.0; (kk + 1) * nx],
             lu: vec![0.0; kk * nu],
             lxx: vec![0.0; (kk + 1) * nx * nx],
@@ -711,13 +740,15 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
                 &mut self.dyn_ws,
                 &mut self.cost_ws,
                 &mut self.x_trial[..nx],
+                &mut self.lin_scratch,
+                self.structure.is_some(),
             );
         } else {
             while self.pool.len() < threads {
                 self.pool.push((
                     problem.dynamics.workspace(),
                     problem.cost.workspace(),
-                    vec![0.0; nx],
+                    vec![0.0; nx + nx * nz],
                 ));
             }
             let per = kk.div_ceil(threads);
@@ -726,13 +757,14 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             let chunks = self.sol.x[..kk * nx]
                 .chunks(per * nx)
                 .zip(self.sol.u.chunks(per * nu))
-                .zip(self.fz.chunks_mut(per * nx * nz))
+                .zip(self.fz.chunks_mut(per * self.fz_stride))
                 .zip(self.lx[..kk * nx].chunks_mut(per * nx))
                 .zip(self.lu.chunks_mut(per * nu))
                 .zip(self.lxx[..kk * nx * nx].chunks_mut(per * nx * nx))
                 .zip(self.luu.chunks_mut(per * nu * nu))
                 .zip(self.lux.chunks_mut(per * nu * nx));
             let pool = &mut self.pool;
+            let structured = self.structure.is_some();
             rayon::scope(|scope| {
                 for (c, (((((((((x, u), fz), lx), lu), lxx), luu), lux), res), ws)) in chunks
                     .zip(results.iter_mut())
@@ -750,8 +782,10 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
                         lux,
                     };
                     let (d, cw, scratch) = ws;
+                    let (x_next, lin) = scratch.split_at_mut(nx);
                     scope.spawn(move |_| {
-                        *res = linearize_knots(problem, c * per, knots, d, cw, scratch)
+                        *res =
+                            linearize_knots(problem, c * per, knots, d, cw, x_next, lin, structured)
                     });
                 }
             });
@@ -782,25 +816,63 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
         self.sol.vxx[kk * nx * nx..].copy_from_slice(&self.lxx[kk * nx * nx..]);
         self.dv = [0.0; 2];
         for k in (0..kk).rev() {
-            let z = view(&self.fz[k * nx * nz..], nx, nz);
             let (vx_now, vx_next) = self.sol.vx.split_at_mut((k + 1) * nx);
             let (vxx_now, vxx_next) = self.sol.vxx.split_at_mut((k + 1) * nx * nx);
             let vx_next = &vx_next[..nx];
-            let vxx_next = view(vxx_next, nx, nx);
-            // W = V'xx Z, Q = Zᵀ W (+ cost Hessians), q = Zᵀ V'x (+ cost gradients).
-            gemm(view_mut(&mut self.w, nx, nz), false, vxx_next, z);
-            gemm(
-                view_mut(&mut self.q, nz, nz),
-                false,
-                z.transpose(),
-                view(&self.w, nx, nz),
-            );
-            gemm(
-                view_mut(&mut self.qz, nz, 1),
-                false,
-                z.transpose(),
-                view(vx_next, nx, 1),
-            );
+            let vxx_next = &vxx_next[..nx * nx];
+            let fz_k = &self.fz[k * self.fz_stride..(k + 1) * self.fz_stride];
+            let state_reg = self.settings.regularization == Regularization::State && mu > 0.0;
+            match self.structure {
+                None => {
+                    let z = view(fz_k, nx, nz);
+                    // W = V'xx Z, Q = Zᵀ W, q = Zᵀ V'x (cost terms added below).
+                    gemm(
+                        view_mut(&mut self.w, nx, nz),
+                        false,
+                        view(vxx_next, nx, nx),
+                        z,
+                    );
+                    gemm(
+                        view_mut(&mut self.q, nz, nz),
+                        false,
+                        z.transpose(),
+                        view(&self.w, nx, nz),
+                    );
+                    gemm(
+                        view_mut(&mut self.qz, nz, 1),
+                        false,
+                        z.transpose(),
+                        view(vx_next, nx, 1),
+                    );
+                    if state_reg {
+                        // f_uᵀ [f_x f_u] for Q̃ = Q + μ f_uᵀ [f_x f_u].
+                        gemm(
+                            view_mut(&mut self.zu, nu, nz),
+                            false,
+                            z.submatrix(0, nx, nx, nu).transpose(),
+                            z,
+                        );
+                    }
+                }
+                Some(st) => structured_products(
+                    st,
+                    StructuredIo {
+                        nx,
+                        nu,
+                        vxx: vxx_next,
+                        vx: vx_next,
+                        g: fz_k,
+                        q: &mut self.q,
+                        qz: &mut self.qz,
+                        zu: state_reg.then_some(&mut self.zu[..]),
+                        p: &mut self.s_p,
+                        n: &mut self.s_n,
+                        y: &mut self.s_y,
+                        x: &mut self.s_x,
+                        ev: &mut self.s_ev,
+                    },
+                ),
+            }
             let q = &mut self.q;
             let lxx = &self.lxx[k * nx * nx..(k + 1) * nx * nx];
             let luu = &self.luu[k * nu * nu..(k + 1) * nu * nu];
@@ -825,15 +897,6 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
                 self.qz[nx + i] += self.lu[k * nu + i];
             }
             // Q̃_uu = Q_uu + μ I, or Q_uu + μ f_uᵀ f_u with Q̃_ux = Q_ux + μ f_uᵀ f_x.
-            let state_reg = self.settings.regularization == Regularization::State && mu > 0.0;
-            if state_reg {
-                gemm(
-                    view_mut(&mut self.zu, nu, nz),
-                    false,
-                    z.submatrix(0, nx, nx, nu).transpose(),
-                    z,
-                );
-            }
             for j in 0..nu {
                 for i in 0..nu {
                     let reg = if state_reg {
@@ -1036,6 +1099,7 @@ struct KnotsMut<'a> {
 }
 
 /// Linearises the knots of a block starting at knot `k0`; false if a value is not finite.
+#[allow(clippy::too_many_arguments)]
 fn linearize_knots<D: Dynamics, C: Cost>(
     problem: &Problem<D, C>,
     k0: usize,
@@ -1043,25 +1107,42 @@ fn linearize_knots<D: Dynamics, C: Cost>(
     dws: &mut D::Workspace,
     cws: &mut C::Workspace,
     scratch: &mut [f64],
+    lin_scratch: &mut [f64],
+    structured: bool,
 ) -> bool {
     let (nx, nu) = (problem.nx(), problem.nu());
     let nz = nx + nu;
+    let stride = if structured { (nx / 2) * nz } else { nx * nz };
     let mut finite = true;
     for i in 0..b.u.len() / nu {
         let k = k0 + i;
         let xk = &b.x[i * nx..(i + 1) * nx];
         let uk = &b.u[i * nu..(i + 1) * nu];
-        let fz = &mut b.fz[i * nx * nz..(i + 1) * nx * nz];
-        let (fx, fu) = fz.split_at_mut(nx * nx);
-        problem.dynamics.linearize(
-            dws,
-            k,
-            xk,
-            uk,
-            scratch,
-            view_mut(fx, nx, nx),
-            view_mut(fu, nx, nu),
-        );
+        let fz = &mut b.fz[i * stride..(i + 1) * stride];
+        if structured {
+            let (fx, fu) = lin_scratch.split_at_mut(nx * nx);
+            problem.dynamics.linearize_second_order(
+                dws,
+                k,
+                xk,
+                uk,
+                scratch,
+                view_mut(fz, nx / 2, nz),
+                view_mut(fx, nx, nx),
+                view_mut(fu, nx, nu),
+            );
+        } else {
+            let (fx, fu) = fz.split_at_mut(nx * nx);
+            problem.dynamics.linearize(
+                dws,
+                k,
+                xk,
+                uk,
+                scratch,
+                view_mut(fx, nx, nx),
+                view_mut(fu, nx, nu),
+            );
+        }
         let d = StageDerivatives {
             lx: &mut b.lx[i * nx..(i + 1) * nx],
             lu: &mut b.lu[i * nu..(i + 1) * nu],
@@ -1111,4 +1192,131 @@ fn decrease(mu: &mut f64, delta: &mut f64, s: &Settings) {
     *delta = (*delta / s.mu_factor).min(1.0 / s.mu_factor);
     let m = *mu * *delta;
     *mu = if m > s.mu_min { m } else { 0.0 };
+}
+
+/// Inputs, outputs and scratch of [`structured_products`].
+struct StructuredIo<'a> {
+    nx: usize,
+    nu: usize,
+    /// V'_xx (nx × nx) and V'_x (nx) of the next knot.
+    vxx: &'a [f64],
+    vx: &'a [f64],
+    /// G_k (n × nz).
+    g: &'a [f64],
+    /// Out: Q = Zᵀ V'_xx Z (nz × nz), q = Zᵀ V'_x (nz), and if wanted f_uᵀ Z (nu × nz).
+    q: &'a mut [f64],
+    qz: &'a mut [f64],
+    zu: Option<&'a mut [f64]>,
+    /// Scratch: P = V'E (nx × n), N = EᵀV'E (n × n), Y (nz × n), X (n × nz), Eᵀ V'_x (n).
+    p: &'a mut [f64],
+    n: &'a mut [f64],
+    y: &'a mut [f64],
+    x: &'a mut [f64],
+    ev: &'a mut [f64],
+}
+
+/// The products of the backward pass for Z = [S 0] + E G (see
+/// [`SecondOrderStructure`]): with P = V'E, N = EᵀP and Y = [SᵀP; 0] + ½ GᵀN,
+/// `Q = blockdiag(SᵀV'S, 0) + Y G + (Y G)ᵀ` (two n-wide products instead of two
+/// nx-wide ones), `q = [Sᵀ V'_x; 0] + Gᵀ Eᵀ V'_x` and
+/// `f_uᵀ Z = G_uᵀ ([EᵀS 0] + (c_q² + c_v²) G)`.
+fn structured_products(st: SecondOrderStructure, io: StructuredIo<'_>) {
+    let StructuredIo {
+        nx,
+        nu,
+        vxx,
+        vx,
+        g,
+        q,
+        qz,
+        zu,
+        p,
+        n: nmat,
+        y,
+        x,
+        ev,
+    } = io;
+    let n = nx / 2;
+    let nz = nx + nu;
+    let (h, cq, cv) = (st.h, st.c_q, st.c_v);
+    let gv = view(g, n, nz);
+    // P = V'E: column j = c_q V[:, j] + c_v V[:, n + j].
+    for j in 0..n {
+        for i in 0..nx {
+            p[i + j * nx] = cq * vxx[i + j * nx] + cv * vxx[i + (n + j) * nx];
+        }
+    }
+    // N = EᵀP.
+    for j in 0..n {
+        for i in 0..n {
+            nmat[i + j * n] = cq * p[i + j * nx] + cv * p[n + i + j * nx];
+        }
+    }
+    // Y = ½ GᵀN + [SᵀP; 0], SᵀP = [P₁; h P₁ + P₂].
+    gemm(view_mut(y, nz, n), false, gv.transpose(), view(nmat, n, n));
+    for j in 0..n {
+        for i in 0..nz {
+            let sp = if i < n {
+                p[i + j * nx]
+            } else if i < nx {
+                h * p[i - n + j * nx] + p[i + j * nx]
+            } else {
+                0.0
+            };
+            y[i + j * nz] = 0.5 * y[i + j * nz] + sp;
+        }
+    }
+    // Q = Y G + (Y G)ᵀ + blockdiag(SᵀV'S, 0).
+    gemm(view_mut(q, nz, nz), false, view(y, nz, n), gv);
+    for j in 0..nz {
+        for i in 0..=j {
+            let mut v = q[i + j * nz] + q[j + i * nz];
+            if j < nx {
+                // (SᵀV'S)_ij = V_ij + [i ≥ n] h V_{i−n, j} + [j ≥ n] h V_{i, j−n}
+                //              + [i, j ≥ n] h² V_{i−n, j−n}.
+                v += vxx[i + j * nx];
+                if i >= n {
+                    v += h * vxx[i - n + j * nx];
+                }
+                if j >= n {
+                    v += h * vxx[i + (j - n) * nx];
+                    if i >= n {
+                        v += h * h * vxx[i - n + (j - n) * nx];
+                    }
+                }
+            }
+            q[i + j * nz] = v;
+            q[j + i * nz] = v;
+        }
+    }
+    // q = [Sᵀ V'_x; 0] + Gᵀ (Eᵀ V'_x).
+    for i in 0..n {
+        ev[i] = cq * vx[i] + cv * vx[n + i];
+    }
+    gemm(view_mut(qz, nz, 1), false, gv.transpose(), view(ev, n, 1));
+    for i in 0..nx {
+        qz[i] += vx[i] + if i >= n { h * vx[i - n] } else { 0.0 };
+    }
+    // f_uᵀ Z = G_uᵀ X, X = [EᵀS 0] + (c_q² + c_v²) G, EᵀS = [c_q I, (c_q h + c_v) I].
+    if let Some(zu) = zu {
+        let e2 = cq * cq + cv * cv;
+        for j in 0..nz {
+            for i in 0..n {
+                let es = if j == i {
+                    cq
+                } else if j == n + i {
+                    cq * h + cv
+                } else {
+                    0.0
+                };
+                x[i + j * n] = e2 * g[i + j * n] + es;
+            }
+        }
+        gemm(
+            view_mut(zu, nu, nz),
+            false,
+            gv.submatrix(0, nx, n, nu).transpose(),
+            view(x, n, nz),
+        );
+    }
 }

@@ -32,6 +32,58 @@ pub trait Dynamics: Sync {
         fx: MatMut<'_, f64>,
         fu: MatMut<'_, f64>,
     );
+    /// The structure of the linearisation, if it has one. Default `None` (dense).
+    fn second_order_structure(&self) -> Option<SecondOrderStructure> {
+        None
+    }
+    /// With a [`SecondOrderStructure`]: writes `x_next` and `g` = G_k
+    /// (n × (nx + nu)). The default calls [`Dynamics::linearize`] into the scratch
+    /// matrices `fx`, `fu` and recovers G_k from their velocity rows; the Euler
+    /// adapters write G_k directly. Only called when a structure is declared.
+    #[allow(clippy::too_many_arguments)]
+    fn linearize_second_order(
+        &self,
+        ws: &mut Self::Workspace,
+        k: usize,
+        x: &[f64],
+        u: &[f64],
+        x_next: &mut [f64],
+        mut g: MatMut<'_, f64>,
+        mut fx: MatMut<'_, f64>,
+        mut fu: MatMut<'_, f64>,
+    ) {
+        use faer::reborrow::ReborrowMut;
+        self.linearize(ws, k, x, u, x_next, fx.rb_mut(), fu.rb_mut());
+        let c_v = self.second_order_structure().map_or(1.0, |s| s.c_v);
+        let (nx, n) = (x.len(), x.len() / 2);
+        for j in 0..nx {
+            for i in 0..n {
+                let id = if j == n + i { 1.0 } else { 0.0 };
+                g[(i, j)] = (fx[(n + i, j)] - id) / c_v;
+            }
+        }
+        for j in 0..u.len() {
+            for i in 0..n {
+                g[(i, nx + j)] = fu[(n + i, j)] / c_v;
+            }
+        }
+    }
+}
+
+/// The shape of a second-order system's linearisation (x = (q, v), nx = 2n):
+/// `[F_x F_u] = [S 0] + E G_k` with `S = [[I, h I], [0, I]]`, `E = [c_q I; c_v I]`
+/// and a per-knot `G_k` (n × (nx + nu), the acceleration's Jacobian for the Euler
+/// schemes). The solver then stores G_k only and forms `Zᵀ V' Z` in about 40 % of
+/// the dense products. Explicit Euler: `h = c_v = dt, c_q = 0`; semi-implicit
+/// Euler: `h = c_v = dt, c_q = dt²`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SecondOrderStructure {
+    /// Coupling of q' to v in S.
+    pub h: f64,
+    /// Scale of G_k in the position rows.
+    pub c_q: f64,
+    /// Scale of G_k in the velocity rows (non-zero).
+    pub c_v: f64,
 }
 
 /// Continuous-time dynamics `ẋ = f(x, u)` with its Jacobians; turned into
@@ -48,6 +100,11 @@ pub trait ContinuousDynamics: Sync {
     fn workspace(&self) -> Self::Workspace;
     /// Writes `xdot = f(x, u)`.
     fn derivative(&self, ws: &mut Self::Workspace, x: &[f64], u: &[f64], xdot: &mut [f64]);
+    /// True if `x = (q, v)` with `nx = 2 nq` and `ẋ = (v, a(x, u))` exactly: the
+    /// Euler adapters then declare a [`SecondOrderStructure`]. Default false.
+    fn is_second_order(&self) -> bool {
+        false
+    }
     /// Writes `xdot = f(x, u)`, `fx = ∂f/∂x` (nx × nx) and `fu = ∂f/∂u` (nx × nu).
     fn jacobians(
         &self,

@@ -3,7 +3,7 @@
 
 mod common;
 use common::*;
-use ilqg::{Euler, Problem, Settings, Solver};
+use ilqg::{Dynamics, Euler, Problem, SemiImplicitEuler, Settings, Solver};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -23,34 +23,45 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
+fn warm_solve_allocations<D: Dynamics>(dynamics: D, bounded: bool) -> usize {
+    let dt = 0.02;
+    let mut problem = Problem::new(dynamics, SwingUp::up(dt), vec![0.0, 0.0], 150).unwrap();
+    if bounded {
+        problem = problem.with_control_bounds(vec![-2.0], vec![2.0]).unwrap();
+    }
+    let mut solver = Solver::new(&problem, Settings::default()).unwrap();
+    let guess = vec![0.5; 150];
+    let first = solver.solve(&problem, &guess, &mut ()).unwrap().iterations;
+    let before = ALLOCS.load(Ordering::SeqCst);
+    let sol = solver.solve(&problem, &guess, &mut ()).unwrap();
+    let after = ALLOCS.load(Ordering::SeqCst);
+    assert_eq!(sol.iterations, first);
+    after - before
+}
+
 #[test]
 fn second_solve_on_a_warm_workspace_does_not_allocate() {
     let dt = 0.02;
     for bounded in [false, true] {
-        let mut problem = Problem::new(
+        let dense = warm_solve_allocations(
             Euler {
                 system: Pendulum,
                 dt,
             },
-            SwingUp::up(dt),
-            vec![0.0, 0.0],
-            150,
-        )
-        .unwrap();
-        if bounded {
-            problem = problem.with_control_bounds(vec![-2.0], vec![2.0]).unwrap();
-        }
-        let mut solver = Solver::new(&problem, Settings::default()).unwrap();
-        let guess = vec![0.5; 150];
-        let first = solver.solve(&problem, &guess, &mut ()).unwrap().iterations;
-        let before = ALLOCS.load(Ordering::SeqCst);
-        let sol = solver.solve(&problem, &guess, &mut ()).unwrap();
-        let after = ALLOCS.load(Ordering::SeqCst);
-        assert_eq!(sol.iterations, first);
+            bounded,
+        );
+        assert_eq!(dense, 0, "allocations in a warm solve (bounded: {bounded})");
+        // The structured backward pass (semi-implicit Euler declares x = (q, v)).
+        let structured = warm_solve_allocations(
+            SemiImplicitEuler {
+                system: Pendulum,
+                dt,
+            },
+            bounded,
+        );
         assert_eq!(
-            after - before,
-            0,
-            "allocations in a warm solve (bounded: {bounded})"
+            structured, 0,
+            "allocations in a warm structured solve (bounded: {bounded})"
         );
     }
 }

@@ -50,6 +50,9 @@ impl ContinuousDynamics for Arm {
             d: ForwardDynamicsDerivatives::new(&self.model),
         }
     }
+    fn is_second_order(&self) -> bool {
+        true
+    }
     fn derivative(&self, ws: &mut ArmWorkspace, x: &[f64], u: &[f64], xdot: &mut [f64]) {
         let n = self.model.nq();
         let (q, qd) = x.split_at(n);
@@ -243,5 +246,29 @@ impl Dynamics for ArmDynamics {
         fu: MatMut<'_, f64>,
     ) {
         dispatch!(self, ws, |d, w| d.linearize(w, k, x, u, x_next, fx, fu))
+    }
+    fn second_order_structure(&self) -> Option<ilqg::SecondOrderStructure> {
+        match self {
+            Self::Euler(d) => d.second_order_structure(),
+            Self::SemiImplicitEuler(d) => d.second_order_structure(),
+            Self::Rk4(d) => d.second_order_structure(),
+            Self::EulerFd(d) => d.second_order_structure(),
+            Self::SemiImplicitEulerFd(d) => d.second_order_structure(),
+            Self::Rk4Fd(d) => d.second_order_structure(),
+        }
+    }
+    fn linearize_second_order(
+        &self,
+        ws: &mut ArmDynamicsWorkspace,
+        k: usize,
+        x: &[f64],
+        u: &[f64],
+        x_next: &mut [f64],
+        g: MatMut<'_, f64>,
+        fx: MatMut<'_, f64>,
+        fu: MatMut<'_, f64>,
+    ) {
+        dispatch!(self, ws, |d, w| d
+            .linearize_second_order(w, k, x, u, x_next, g, fx, fu))
     }
 }

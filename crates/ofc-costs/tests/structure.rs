@@ -1,0 +1,161 @@
+//! The backward pass that uses the second-order structure of the Euler schemes
+//! (`ilqg::SecondOrderStructure`) computes what the dense one computes: the same
+//! iterates, gains and value functions to rounding, on the 7-DoF arm with both
+//! integrators, with regularisation and with the box QP.
+
+use ilqg::faer::MatMut;
+use ilqg::{BoundsStrategy, Dynamics, Problem, Settings, Solver};
+use ofc_costs::{ArmDynamics, Task};
+
+/// The arm's dynamics without their structure: the solver takes the dense path.
+struct Dense(ArmDynamics);
+
+impl Dynamics for Dense {
+    type Workspace = <ArmDynamics as Dynamics>::Workspace;
+    fn nx(&self) -> usize {
+        self.0.nx()
+    }
+    fn nu(&self) -> usize {
+        self.0.nu()
+    }
+    fn workspace(&self) -> Self::Workspace {
+        self.0.workspace()
+    }
+    fn step(&self, ws: &mut Self::Workspace, k: usize, x: &[f64], u: &[f64], xn: &mut [f64]) {
+        self.0.step(ws, k, x, u, xn)
+    }
+    fn linearize(
+        &self,
+        ws: &mut Self::Workspace,
+        k: usize,
+        x: &[f64],
+        u: &[f64],
+        xn: &mut [f64],
+        fx: MatMut<'_, f64>,
+        fu: MatMut<'_, f64>,
+    ) {
+        self.0.linearize(ws, k, x, u, xn, fx, fu)
+    }
+}
+
+/// The arm's dynamics declaring the structure but leaving G_k to the trait's
+/// default (recovered from the dense linearisation).
+struct Declared(ArmDynamics);
+
+impl Dynamics for Declared {
+    type Workspace = <ArmDynamics as Dynamics>::Workspace;
+    fn nx(&self) -> usize {
+        self.0.nx()
+    }
+    fn nu(&self) -> usize {
+        self.0.nu()
+    }
+    fn workspace(&self) -> Self::Workspace {
+        self.0.workspace()
+    }
+    fn step(&self, ws: &mut Self::Workspace, k: usize, x: &[f64], u: &[f64], xn: &mut [f64]) {
+        self.0.step(ws, k, x, u, xn)
+    }
+    fn linearize(
+        &self,
+        ws: &mut Self::Workspace,
+        k: usize,
+        x: &[f64],
+        u: &[f64],
+        xn: &mut [f64],
+        fx: MatMut<'_, f64>,
+        fu: MatMut<'_, f64>,
+    ) {
+        self.0.linearize(ws, k, x, u, xn, fx, fu)
+    }
+    fn second_order_structure(&self) -> Option<ilqg::SecondOrderStructure> {
+        self.0.second_order_structure()
+    }
+}
+
+fn compare(file: &str, strategy: BoundsStrategy) {
+    let path = format!("{}/../../configs/{file}", env!("CARGO_MANIFEST_DIR"));
+    let task = Task::from_toml_file(path).unwrap();
+    let structured = task.problem();
+    assert!(structured.dynamics.second_order_structure().is_some());
+    let b = structured.bounds().unwrap().clone();
+    let dense = Problem::new(
+        Dense(task.dynamics()),
+        task.cost(),
+        task.x0(),
+        structured.horizon(),
+    )
+    .unwrap()
+    .with_control_bounds(b.lower.clone(), b.upper.clone())
+    .unwrap();
+    let settings = Settings {
+        max_iterations: 8,
+        bounds_strategy: strategy,
+        ..Settings::default()
+    };
+    let guess = task.initial_guess();
+    let mut s1 = Solver::new(&structured, settings.clone()).unwrap();
+    let mut s2 = Solver::new(&dense, settings).unwrap();
+    let mut mus = vec![];
+    let mut record = |st: &ilqg::IterStats| {
+        mus.push(st.mu);
+        ilqg::Control::Continue
+    };
+    let a = s1.solve(&structured, &guess, &mut record).unwrap().clone();
+    let d = s2.solve(&dense, &guess, &mut ()).unwrap().clone();
+    let declared = Problem::new(
+        Declared(task.dynamics()),
+        task.cost(),
+        task.x0(),
+        structured.horizon(),
+    )
+    .unwrap()
+    .with_control_bounds(b.lower.clone(), b.upper.clone())
+    .unwrap();
+    let mut s3 = Solver::new(&declared, s2.settings().clone()).unwrap();
+    let c = s3.solve(&declared, &guess, &mut ()).unwrap();
+    assert_eq!(c.iterations, d.iterations, "{file}");
+    assert!(
+        (c.cost - d.cost).abs() < 1e-9 * d.cost.abs(),
+        "{file}: default G recovery {} vs dense {}",
+        c.cost,
+        d.cost
+    );
+    assert!(
+        mus.iter().any(|&m| m > 0.0),
+        "{file}: no regularised pass tested"
+    );
+    assert_eq!(a.iterations, d.iterations, "{file}");
+    let rel = |x: f64, y: f64| (x - y).abs() / (1.0 + x.abs().max(y.abs()));
+    assert!(
+        rel(a.cost, d.cost) < 1e-9,
+        "{file}: {} vs {}",
+        a.cost,
+        d.cost
+    );
+    let (nx, nu) = (a.nx(), a.nu());
+    let mut worst: f64 = 0.0;
+    for k in (0..a.horizon()).step_by(37) {
+        let (la, ld) = (a.feedback_gain(k), d.feedback_gain(k));
+        let scale = (0..nu)
+            .flat_map(|i| (0..nx).map(move |j| (i, j)))
+            .map(|(i, j)| ld[(i, j)].abs())
+            .fold(1.0, f64::max);
+        for i in 0..nu {
+            for j in 0..nx {
+                worst = worst.max((la[(i, j)] - ld[(i, j)]).abs() / scale);
+            }
+        }
+        for (x, y) in a.value_gradient(k).iter().zip(d.value_gradient(k)) {
+            worst = worst.max(rel(*x, *y));
+        }
+    }
+    assert!(worst < 1e-7, "{file}: gains/value differ by {worst:e}");
+}
+
+#[test]
+fn structured_backward_pass_matches_the_dense_one() {
+    compare("bench/wam7_center.toml", BoundsStrategy::UnconstrainedFirst);
+    compare("bench/wam7_left.toml", BoundsStrategy::BoxQp);
+    compare("tasks/wam7_center.toml", BoundsStrategy::BoxQp);
+}
