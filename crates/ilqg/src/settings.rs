@@ -80,6 +80,14 @@ pub struct Settings {
     /// contiguous blocks, each with its own workspaces; results are bit-identical
     /// to the sequential run. Default 1.
     pub threads: usize,
+    /// Full DDP: add the dynamics' curvature Σᵢ V'_x,ᵢ ∇²F_i to Q (Gauss–Newton
+    /// iLQG leaves it out). Needs a [`crate::SecondOrderStructure`] (ignored
+    /// without one) and an acceleration affine in u; computed by differencing the
+    /// acceleration Jacobian along the 2n state directions: 2n extra
+    /// linearisations per knot, in the (sequential) backward pass. The local model
+    /// becomes exact to second order, but where the problem is not convex Q_uu is
+    /// indefinite and μ must cover it (docs/performance.md). Default false.
+    pub second_order_dynamics: bool,
 }
 
 impl Default for Settings {
@@ -101,6 +109,7 @@ impl Default for Settings {
             regularization: Regularization::State,
             bounds_strategy: BoundsStrategy::BoxQp,
             threads: 1,
+            second_order_dynamics: false,
         }
     }
 }

@@ -185,6 +185,12 @@ pub struct Solver<D: Dynamics, C: Cost> {
     s_y: Vec<f64>,
     s_x: Vec<f64>,
     s_ev: Vec<f64>,
+    /// Full-DDP scratch: G at the base point and perturbed (n × nz), z (nz), x' (nx).
+    h_g0: Vec<f64>,
+    h_g1: Vec<f64>,
+    h_z: Vec<f64>,
+    h_xn: Vec<f64>,
+    h_q: Vec<f64>,
     lx: Vec<f64>,
     lu: Vec<f64>,
     lxx: Vec<f64>,
@@ -260,6 +266,11 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             s_y: vec![0.0; nz * n2],
             s_x: vec![0.0; n2 * nz],
             s_ev: vec![0.0; n2],
+            h_g0: vec![0.0; n2 * nz],
+            h_g1: vec![0.0; n2 * nz],
+            h_z: vec![0.0; nz],
+            h_xn: vec![0.0; nx],
+            h_q: vec![0.0; nz * nz],
             lx: vec![0.0; (kk + 1) * nx],
             lu: vec![0.0; kk * nu],
             lxx: vec![0.0; (kk + 1) * nx * nx],
@@ -687,6 +698,28 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
         self.dv
     }
 
+    /// Test hook: Σᵢ λᵢ ∇²_z F_i (nz × nz, column-major) at the nominal knot k as
+    /// the full-DDP option computes it; `None` without a second-order structure.
+    /// Not part of the stable API.
+    #[doc(hidden)]
+    pub fn bench_dynamics_curvature(
+        &mut self,
+        problem: &Problem<D, C>,
+        k: usize,
+        lambda: &[f64],
+    ) -> Option<&[f64]> {
+        let st = self.structure?;
+        // The stored G_k must belong to the current nominal (after a solve the
+        // last accepted step has moved it).
+        self.linearize(problem);
+        let n = self.nx / 2;
+        for i in 0..n {
+            self.s_ev[i] = st.c_q * lambda[i] + st.c_v * lambda[n + i];
+        }
+        self.curvature_of_acceleration(problem, k);
+        Some(&self.h_q)
+    }
+
     fn finish(&mut self, status: Status, start: Instant) -> &Solution {
         self.sol.status = status;
         self.sol.timings.total_s = start.elapsed().as_secs_f64();
@@ -815,7 +848,11 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
         self.sol.vx[kk * nx..].copy_from_slice(&self.lx[kk * nx..]);
         self.sol.vxx[kk * nx * nx..].copy_from_slice(&self.lxx[kk * nx * nx..]);
         self.dv = [0.0; 2];
+        let full_ddp = self.settings.second_order_dynamics && self.structure.is_some();
         for k in (0..kk).rev() {
+            if let (true, Some(st)) = (full_ddp, self.structure) {
+                self.dynamics_curvature(problem, st, k);
+            }
             let (vx_now, vx_next) = self.sol.vx.split_at_mut((k + 1) * nx);
             let (vxx_now, vxx_next) = self.sol.vxx.split_at_mut((k + 1) * nx * nx);
             let vx_next = &vx_next[..nx];
@@ -872,6 +909,11 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
                         ev: &mut self.s_ev,
                     },
                 ),
+            }
+            if full_ddp {
+                for (a, b) in self.q.iter_mut().zip(&self.h_q) {
+                    *a += b;
+                }
             }
             let q = &mut self.q;
             let lxx = &self.lxx[k * nx * nx..(k + 1) * nx * nx];
@@ -1038,6 +1080,69 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             gemm(view_mut(vx, nx, 1), true, qux.transpose(), view(kf, nu, 1));
         }
         Backward::Done
+    }
+
+    /// Full DDP at knot k: h_q = ∇²_z (λ_aᵀ a(z)) with λ_a = Eᵀ V'_x(k+1), the
+    /// curvature term Σᵢ V'_x,ᵢ ∇²F_i of the structured dynamics. Columns for the
+    /// 2n state directions by forward differences of G_kᵀ λ_a, the state–control
+    /// block from the same rows by symmetry; ∇²_uu (λ_aᵀ a) is taken as zero, i.e.
+    /// the acceleration affine in u (true for torque-driven rigid bodies).
+    fn dynamics_curvature(&mut self, problem: &Problem<D, C>, st: SecondOrderStructure, k: usize) {
+        let nx = self.nx;
+        let n = nx / 2;
+        let vx = &self.sol.vx[(k + 1) * nx..(k + 2) * nx];
+        for i in 0..n {
+            self.s_ev[i] = st.c_q * vx[i] + st.c_v * vx[n + i];
+        }
+        self.curvature_of_acceleration(problem, k);
+    }
+
+    /// h_q = ∇²_z (λ_aᵀ a(z)) at the nominal knot k, λ_a in `s_ev`.
+    fn curvature_of_acceleration(&mut self, problem: &Problem<D, C>, k: usize) {
+        let (nx, nu) = (self.nx, self.nu);
+        let (n, nz) = (nx / 2, nx + nu);
+        let xk = &self.sol.x[k * nx..(k + 1) * nx];
+        let uk = &self.sol.u[k * nu..(k + 1) * nu];
+        self.h_g0
+            .copy_from_slice(&self.fz[k * self.fz_stride..(k + 1) * self.fz_stride]);
+        self.h_z[..nx].copy_from_slice(xk);
+        self.h_z[nx..].copy_from_slice(uk);
+        let (fx, fu) = self.lin_scratch.split_at_mut(nx * nx);
+        self.h_q.fill(0.0);
+        // Column j of the Hessian: (G(z + h e_j) − G(z))ᵀ λ_a / h, j over states.
+        for j in 0..nx {
+            let z0 = self.h_z[j];
+            let h = 1e-6 * (1.0 + z0.abs());
+            self.h_z[j] = z0 + h;
+            let (x, u) = self.h_z.split_at(nx);
+            problem.dynamics.linearize_second_order(
+                &mut self.dyn_ws,
+                k,
+                x,
+                u,
+                &mut self.h_xn,
+                view_mut(&mut self.h_g1, n, nz),
+                view_mut(fx, nx, nx),
+                view_mut(fu, nx, nu),
+            );
+            self.h_z[j] = z0;
+            for r in 0..nz {
+                let mut d = 0.0;
+                for i in 0..n {
+                    d += (self.h_g1[i + r * n] - self.h_g0[i + r * n]) * self.s_ev[i];
+                }
+                // H[r, j] (and H[j, r] for the control rows r ≥ nx).
+                let d = d / h;
+                if r < nx {
+                    // state–state block: average the two differenced entries.
+                    self.h_q[r + j * nz] += 0.5 * d;
+                    self.h_q[j + r * nz] += 0.5 * d;
+                } else {
+                    self.h_q[r + j * nz] += d;
+                    self.h_q[j + r * nz] += d;
+                }
+            }
+        }
     }
 
     /// Closed-loop rollout with step α into the trial buffers; returns the cost

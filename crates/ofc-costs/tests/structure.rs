@@ -159,3 +159,62 @@ fn structured_backward_pass_matches_the_dense_one() {
     compare("bench/wam7_left.toml", BoundsStrategy::BoxQp);
     compare("tasks/wam7_center.toml", BoundsStrategy::BoxQp);
 }
+
+#[test]
+fn full_ddp_curvature_is_the_hessian_of_the_costate_weighted_dynamics() {
+    // Σᵢ λᵢ ∇²F_i as the solver computes it (differenced analytic Jacobians)
+    // against central second differences of λᵀF(x, u) from `step` alone.
+    for file in ["bench/wam7_center.toml", "tasks/wam7_center.toml"] {
+        let path = format!("{}/../../configs/{file}", env!("CARGO_MANIFEST_DIR"));
+        let task = Task::from_toml_file(path).unwrap();
+        let problem = task.problem();
+        let settings = Settings {
+            max_iterations: 3,
+            ..Settings::default()
+        };
+        let mut solver = Solver::new(&problem, settings).unwrap();
+        solver
+            .solve(&problem, &task.initial_guess(), &mut ())
+            .unwrap();
+        let sol = solver.solution().clone();
+        let (nx, nu) = (sol.nx(), sol.nu());
+        let nz = nx + nu;
+        let lambda: Vec<f64> = (0..nx).map(|i| ((i * 7 + 3) % 11) as f64 - 5.0).collect();
+        for k in [311, 640] {
+            let h_solver = solver
+                .bench_dynamics_curvature(&problem, k, &lambda)
+                .unwrap()
+                .to_vec();
+            let z0: Vec<f64> = sol.x(k).iter().chain(sol.u(k)).copied().collect();
+            let dynamics = &problem.dynamics;
+            let mut ws = dynamics.workspace();
+            let mut xn = vec![0.0; nx];
+            let mut phi = |z: &[f64]| {
+                dynamics.step(&mut ws, k, &z[..nx], &z[nx..], &mut xn);
+                xn.iter().zip(&lambda).map(|(a, b)| a * b).sum::<f64>()
+            };
+            let mut worst: f64 = 0.0;
+            let scale = h_solver.iter().fold(1e-12, |m: f64, v| m.max(v.abs()));
+            for i in 0..nz {
+                for j in 0..=i {
+                    let (hi, hj) = (1e-5 * (1.0 + z0[i].abs()), 1e-5 * (1.0 + z0[j].abs()));
+                    let mut z = z0.clone();
+                    let mut f = |di: f64, dj: f64| {
+                        z.copy_from_slice(&z0);
+                        z[i] += di * hi;
+                        z[j] += dj * hj;
+                        phi(&z)
+                    };
+                    let d = (f(1.0, 1.0) - f(1.0, -1.0) - f(-1.0, 1.0) + f(-1.0, -1.0))
+                        / (4.0 * hi * hj);
+                    worst = worst.max((d - h_solver[i + j * nz]).abs() / scale);
+                    assert_eq!(h_solver[i + j * nz], h_solver[j + i * nz], "not symmetric");
+                }
+            }
+            assert!(
+                worst < 1e-3,
+                "{file} knot {k}: curvature off by {worst:e} of its scale {scale:e}"
+            );
+        }
+    }
+}
