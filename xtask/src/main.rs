@@ -4,15 +4,16 @@
 //!   WAMs, then every experiment of `configs/experiments/`, writing `DIR/results.md`
 //!   (default `docs/results/`), raw CSVs, SVG figures and policy files.
 //!
-//! - `cargo xtask bench [--json FILE]`: solve times of the WAM problems (see
-//!   docs/performance.md).
+//! - `cargo xtask bench [--json FILE] [--crocoddyl SUMMARY.json]`: solve times of
+//!   the WAM problems, and with Crocoddyl's summary when our cost reached FDDP's
+//!   (see docs/performance.md).
 //!
 //! xtask depends on no crate of this workspace: it drives the `ofc` binary of the
 //! `experiments` crate through cargo (release build), so it builds in seconds.
 
 use std::process::{Command, ExitCode};
 
-const USAGE: &str = "usage: cargo xtask reproduce-tables [--out DIR] [--trials N]\n       cargo xtask bench [--json FILE]";
+const USAGE: &str = "usage: cargo xtask reproduce-tables [--out DIR] [--trials N]\n       cargo xtask bench [--json FILE] [--crocoddyl SUMMARY.json]";
 
 fn root() -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -105,6 +106,9 @@ fn main() -> ExitCode {
                 match (a.as_str(), rest.next()) {
                     ("--json", Some(f)) => {
                         args2.extend(["--json".to_string(), f.clone(), "--force".to_string()])
+                    }
+                    ("--crocoddyl", Some(f)) => {
+                        args2.extend(["--crocoddyl".to_string(), f.clone()])
                     }
                     (other, _) => bad = Some(format!("unknown argument {other:?}")),
                 }

@@ -35,6 +35,20 @@ pub struct BenchRow {
     pub forward_ms_per_iter: f64,
     /// Solver status.
     pub status: String,
+    /// Crocoddyl FDDP's final cost on the same problem, if a harness summary was
+    /// given (`--crocoddyl`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reference_cost: Option<f64>,
+    /// Wall time (ms, from the call to solve) until our cost first fell to the
+    /// reference cost or below; `None` if it never did (or no reference).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ms_to_reference: Option<f64>,
+    /// Iterations until then.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub iterations_to_reference: Option<usize>,
+    /// (ms since the call to solve, iteration, cost) after every accepted step.
+    #[serde(skip)]
+    pub trace: Vec<(f64, usize, f64)>,
 }
 
 fn row(robot: &str, target: &str, problem: &str, r: &ofc_costs::ReachResult) -> BenchRow {
@@ -53,11 +67,56 @@ fn row(robot: &str, target: &str, problem: &str, r: &ofc_costs::ReachResult) -> 
         backward_ms_per_iter: 1e3 * s.timings.backward_s / it,
         forward_ms_per_iter: 1e3 * s.timings.forward_s / it,
         status: format!("{:?}", s.status),
+        reference_cost: None,
+        ms_to_reference: None,
+        iterations_to_reference: None,
+        trace: vec![],
     }
 }
 
-/// Runs the benchmark from the workspace root `root` and returns the rows.
-pub fn run_bench(root: &Path) -> Result<Vec<BenchRow>, ExperimentError> {
+/// Crocoddyl FDDP final costs by (robot, target) at K = 800, from the summary JSON
+/// that `../shared/bench/run_all.sh` writes (a list of objects with `robot`,
+/// `solver`, `target_name`, `K`, `final_cost`).
+pub fn crocoddyl_costs(path: &Path) -> Result<Vec<(String, String, f64)>, ExperimentError> {
+    let invalid = |message: String| ExperimentError::Invalid {
+        what: format!("Crocoddyl summary {}", path.display()),
+        message,
+    };
+    let text = std::fs::read_to_string(path).map_err(|e| invalid(e.to_string()))?;
+    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| invalid(e.to_string()))?;
+    let list = v
+        .as_array()
+        .ok_or_else(|| invalid("expected a JSON list of runs".into()))?;
+    let mut out = vec![];
+    for r in list {
+        let field = |k: &str| r.get(k).and_then(|x| x.as_str()).unwrap_or_default();
+        let k = r.get("K").and_then(|x| x.as_u64()).unwrap_or(0);
+        if field("solver") == "fddp" && k == 800 {
+            let cost = r
+                .get("final_cost")
+                .and_then(|x| x.as_f64())
+                .filter(|c| c.is_finite())
+                .ok_or_else(|| invalid(format!("run without a finite final_cost: {r}")))?;
+            out.push((
+                field("robot").to_string(),
+                field("target_name").to_string(),
+                cost,
+            ));
+        }
+    }
+    if out.is_empty() {
+        return Err(invalid("no FDDP run with K = 800".into()));
+    }
+    Ok(out)
+}
+
+/// Runs the benchmark from the workspace root `root` and returns the rows. With
+/// `reference` (Crocoddyl FDDP's final costs, [`crocoddyl_costs`]) the
+/// Crocoddyl-comparable rows also say when our cost first reached FDDP's.
+pub fn run_bench(
+    root: &Path,
+    reference: Option<&[(String, String, f64)]>,
+) -> Result<Vec<BenchRow>, ExperimentError> {
     let mut rows = vec![];
     for (dir, problem) in [
         ("configs/bench", "crocoddyl-comparable"),
@@ -68,8 +127,30 @@ pub fn run_bench(root: &Path) -> Result<Vec<BenchRow>, ExperimentError> {
                 let task = ofc_costs::Task::from_toml_file(
                     root.join(format!("{dir}/{robot}_{target}.toml")),
                 )?;
-                let r = task.solve(&mut ());
-                let b = row(robot, target, problem, &r);
+                let t0 = std::time::Instant::now();
+                let mut trace = vec![];
+                let mut record = |st: &ilqg::IterStats| {
+                    if st.accepted {
+                        trace.push((1e3 * t0.elapsed().as_secs_f64(), st.iteration, st.cost));
+                    }
+                    ilqg::Control::Continue
+                };
+                let r = task.solve(&mut record);
+                let mut b = row(robot, target, problem, &r);
+                b.trace = trace;
+                if problem == "crocoddyl-comparable" {
+                    b.reference_cost = reference.and_then(|refs| {
+                        refs.iter()
+                            .find(|(rb, t, _)| rb == robot && t == target)
+                            .map(|r| r.2)
+                    });
+                    if let Some(c) = b.reference_cost {
+                        if let Some(&(ms, it, _)) = b.trace.iter().find(|p| p.2 <= c) {
+                            b.ms_to_reference = Some(ms);
+                            b.iterations_to_reference = Some(it);
+                        }
+                    }
+                }
                 eprintln!(
                     "  {robot} {target} {problem}: {} iterations, {:.0} ms",
                     b.iterations, b.solve_ms
@@ -209,6 +290,35 @@ pub fn warm_iteration(root: &Path, robot: &str, replan: bool) -> Result<BenchRow
         b.solve_ms
     );
     Ok(b)
+}
+
+/// The rows with a Crocoddyl reference as a markdown table: when our cost first
+/// reached FDDP's final cost (empty if no row has a reference).
+pub fn reference_table(rows: &[BenchRow]) -> String {
+    let with: Vec<&BenchRow> = rows.iter().filter(|r| r.reference_cost.is_some()).collect();
+    if with.is_empty() {
+        return String::new();
+    }
+    let mut s = String::from(
+        "| robot | target | FDDP final cost | ours: iterations to reach it | ours: ms to reach it | ours: final cost |\n|---|---|---|---|---|---|\n",
+    );
+    for r in with {
+        let (it, ms) = match (r.iterations_to_reference, r.ms_to_reference) {
+            (Some(i), Some(m)) => (i.to_string(), format!("{m:.0}")),
+            _ => ("not reached".into(), "–".into()),
+        };
+        let _ = writeln!(
+            s,
+            "| {} | {} | {:.4} | {} | {} | {:.4} |",
+            r.robot,
+            r.target,
+            r.reference_cost.unwrap_or(f64::NAN),
+            it,
+            ms,
+            r.final_cost
+        );
+    }
+    s
 }
 
 /// The rows as a markdown table.

@@ -20,7 +20,9 @@ mod policy_file;
 mod report;
 mod runners;
 
-pub use bench::{bench_table, run_bench, warm_iteration, BenchRow};
+pub use bench::{
+    bench_table, crocoddyl_costs, reference_table, run_bench, warm_iteration, BenchRow,
+};
 pub use config::{
     ComplianceConfig, ComputationConfig, Experiment, ExperimentConfig, Kind, MinJerkConfig, TaskRef,
 };

@@ -57,8 +57,15 @@ pub struct Settings {
     pub mu_factor: f64,
     /// Line-search step lengths α are 1, β, β², … down to `min_step`. β default 0.5.
     pub step_factor: f64,
-    /// Smallest step length tried. Default 1e-3 (11 trials).
+    /// Smallest step length tried. Default 1e-3 (at most 11 trials).
     pub min_step: f64,
+    /// After a rejected step, try the minimiser of the quadratic fitted to the cost
+    /// at 0 (value and slope) and at the rejected step when it is shorter than
+    /// β·α (never below α/10): a rollout far above the model is not halved six
+    /// times. Default false: on the 7-DoF problems it halves the rollouts per
+    /// iteration (3.5 → 1.7) but needs more iterations, and on the paper's
+    /// problem it ended in worse minima (docs/performance.md).
+    pub step_interpolation: bool,
     /// Accept a step when actual / expected cost reduction exceeds this. Default 1e-4.
     pub armijo: f64,
     /// An accepted step shorter than this raises μ (like a failed one): the local
@@ -80,6 +87,13 @@ pub struct Settings {
     /// contiguous blocks, each with its own workspaces; results are bit-identical
     /// to the sequential run. Default 1.
     pub threads: usize,
+    /// With a [`crate::SecondOrderStructure`], form Q = Zᵀ V' Z from G_k directly
+    /// (two n-wide products) instead of rebuilding Z and using the dense ones.
+    /// Measured per knot: 9 % faster for the 7-DoF arm, 40 % slower for the 4-DoF
+    /// arm. It rounds differently, and the 7-DoF paper problem is sensitive enough
+    /// that its solves then end in other local minima (docs/performance.md).
+    /// Default false.
+    pub structured_products: bool,
     /// Full DDP: add the dynamics' curvature Σᵢ V'_x,ᵢ ∇²F_i to Q (Gauss–Newton
     /// iLQG leaves it out). Needs a [`crate::SecondOrderStructure`] (ignored
     /// without one) and an acceleration affine in u; computed by differencing the
@@ -102,6 +116,7 @@ impl Default for Settings {
             mu_factor: 10.0,
             step_factor: 0.5,
             min_step: 1e-3,
+            step_interpolation: false,
             armijo: 1e-4,
             mu_increase_below_step: 0.25,
             mu_decrease_from_step: 0.5,
@@ -109,6 +124,7 @@ impl Default for Settings {
             regularization: Regularization::State,
             bounds_strategy: BoundsStrategy::BoxQp,
             threads: 1,
+            structured_products: false,
             second_order_dynamics: false,
         }
     }

@@ -180,9 +180,9 @@ pub struct Solver<D: Dynamics, C: Cost> {
     structure: Option<SecondOrderStructure>,
     /// Scratch of the default `linearize_second_order` (nx × nz).
     lin_scratch: Vec<f64>,
+    /// Z rebuilt from G_k when the dense products are used (nx × nz).
+    z_dense: Vec<f64>,
     s_p: Vec<f64>,
-    s_n: Vec<f64>,
-    s_y: Vec<f64>,
     s_x: Vec<f64>,
     s_ev: Vec<f64>,
     /// Full-DDP scratch: G at the base point and perturbed (n × nz), z (nz), x' (nx).
@@ -261,9 +261,8 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             fz_stride,
             structure,
             lin_scratch: vec![0.0; nx * nz],
+            z_dense: vec![0.0; nx * nz],
             s_p: vec![0.0; nx * n2],
-            s_n: vec![0.0; n2 * n2],
-            s_y: vec![0.0; nz * n2],
             s_x: vec![0.0; n2 * nz],
             s_ev: vec![0.0; n2],
             h_g0: vec![0.0; n2 * nz],
@@ -617,6 +616,9 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             let mut alpha = 1.0;
             let mut accepted = None;
             for trial in 0..alphas_max {
+                if alpha < s.min_step {
+                    break;
+                }
                 stats.line_search_trials = trial + 1;
                 let jn = self.forward(problem, alpha);
                 let expected = -(alpha * self.dv[0] + alpha * alpha * self.dv[1]);
@@ -628,7 +630,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
                     accepted = Some((alpha, jn, expected, actual));
                     break;
                 }
-                alpha *= s.step_factor;
+                alpha = next_step(alpha, j, jn, self.dv[0], &s);
             }
             stats.forward_s = t.elapsed().as_secs_f64();
             self.sol.timings.forward_s += stats.forward_s;
@@ -859,7 +861,16 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             let vxx_next = &vxx_next[..nx * nx];
             let fz_k = &self.fz[k * self.fz_stride..(k + 1) * self.fz_stride];
             let state_reg = self.settings.regularization == Regularization::State && mu > 0.0;
-            match self.structure {
+            let structured = self.structure.filter(|_| self.settings.structured_products);
+            let fz_k = match (self.structure, structured) {
+                (Some(st), None) => {
+                    // Dense products (the default): rebuild Z from G.
+                    dense_from_structure(st, nx, nu, fz_k, &mut self.z_dense);
+                    &self.z_dense[..]
+                }
+                _ => fz_k,
+            };
+            match structured {
                 None => {
                     let z = view(fz_k, nx, nz);
                     // W = V'xx Z, Q = Zᵀ W, q = Zᵀ V'x (cost terms added below).
@@ -902,10 +913,9 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
                         q: &mut self.q,
                         qz: &mut self.qz,
                         zu: state_reg.then_some(&mut self.zu[..]),
+                        w: &mut self.w,
                         p: &mut self.s_p,
-                        n: &mut self.s_n,
-                        y: &mut self.s_y,
-                        x: &mut self.s_x,
+                        r: &mut self.s_x,
                         ev: &mut self.s_ev,
                     },
                 ),
@@ -1286,6 +1296,27 @@ fn rollout_open_loop<D: Dynamics, C: Cost>(
     }
 }
 
+/// The next line-search step after α was rejected with cost `jn` (from `j`):
+/// β·α, or (with `step_interpolation`) the minimiser of the quadratic through
+/// J(0) = j, J'(0) = dv₁ and J(α) = jn when that is shorter, but at least α/10
+/// (Nocedal & Wright, Sec. 3.5). A rollout that blew up goes straight to α/10
+/// instead of halving its way down.
+fn next_step(alpha: f64, j: f64, jn: f64, dv1: f64, s: &Settings) -> f64 {
+    let halved = alpha * s.step_factor;
+    if !s.step_interpolation {
+        return halved;
+    }
+    let floor = 0.1 * alpha;
+    if !jn.is_finite() {
+        return floor.min(halved);
+    }
+    let curvature = (jn - j - dv1 * alpha) / (alpha * alpha);
+    if curvature <= 0.0 || dv1 >= 0.0 {
+        return halved;
+    }
+    (-dv1 / (2.0 * curvature)).clamp(floor.min(halved), halved)
+}
+
 /// Tassa et al. (IROS 2012): Δ ← max(Δ₀, Δ·Δ₀), μ ← max(μ_min, μ·Δ).
 fn increase(mu: &mut f64, delta: &mut f64, s: &Settings) {
     *delta = (*delta * s.mu_factor).max(s.mu_factor);
@@ -1297,6 +1328,25 @@ fn decrease(mu: &mut f64, delta: &mut f64, s: &Settings) {
     *delta = (*delta / s.mu_factor).min(1.0 / s.mu_factor);
     let m = *mu * *delta;
     *mu = if m > s.mu_min { m } else { 0.0 };
+}
+
+/// Z = [S 0] + E G_k (nx × nz, column-major) from G_k (n × nz).
+fn dense_from_structure(st: SecondOrderStructure, nx: usize, nu: usize, g: &[f64], z: &mut [f64]) {
+    let n = nx / 2;
+    for c in 0..nx + nu {
+        let gc = &g[c * n..(c + 1) * n];
+        let zc = &mut z[c * nx..(c + 1) * nx];
+        for i in 0..n {
+            zc[i] = st.c_q * gc[i];
+            zc[n + i] = st.c_v * gc[i];
+        }
+        if c < n {
+            zc[c] += 1.0;
+        } else if c < nx {
+            zc[c] += 1.0;
+            zc[c - n] += st.h;
+        }
+    }
 }
 
 /// Inputs, outputs and scratch of [`structured_products`].
@@ -1312,19 +1362,18 @@ struct StructuredIo<'a> {
     q: &'a mut [f64],
     qz: &'a mut [f64],
     zu: Option<&'a mut [f64]>,
-    /// Scratch: P = V'E (nx × n), N = EᵀV'E (n × n), Y (nz × n), X (n × nz), Eᵀ V'_x (n).
+    /// Scratch: W = V'Z (nx × nz), P = V'E (nx × n), R (n × nz), Eᵀ V'_x (n).
+    w: &'a mut [f64],
     p: &'a mut [f64],
-    n: &'a mut [f64],
-    y: &'a mut [f64],
-    x: &'a mut [f64],
+    r: &'a mut [f64],
     ev: &'a mut [f64],
 }
 
 /// The products of the backward pass for Z = [S 0] + E G (see
-/// [`SecondOrderStructure`]): with P = V'E, N = EᵀP and Y = [SᵀP; 0] + ½ GᵀN,
-/// `Q = blockdiag(SᵀV'S, 0) + Y G + (Y G)ᵀ` (two n-wide products instead of two
-/// nx-wide ones), `q = [Sᵀ V'_x; 0] + Gᵀ Eᵀ V'_x` and
-/// `f_uᵀ Z = G_uᵀ ([EᵀS 0] + (c_q² + c_v²) G)`.
+/// [`SecondOrderStructure`]): `W = V'Z = [V'S 0] + (V'E) G` and
+/// `Q = Zᵀ W = [SᵀW; 0] + Gᵀ (EᵀW)`, two n-wide products instead of two nx-wide
+/// ones, the S and E parts as row and column combinations; `q = [Sᵀ V'_x; 0] +
+/// Gᵀ Eᵀ V'_x` and `f_uᵀ Z = G_uᵀ (EᵀZ)`.
 fn structured_products(st: SecondOrderStructure, io: StructuredIo<'_>) {
     let StructuredIo {
         nx,
@@ -1335,10 +1384,9 @@ fn structured_products(st: SecondOrderStructure, io: StructuredIo<'_>) {
         q,
         qz,
         zu,
+        w,
         p,
-        n: nmat,
-        y,
-        x,
+        r,
         ev,
     } = io;
     let n = nx / 2;
@@ -1347,51 +1395,41 @@ fn structured_products(st: SecondOrderStructure, io: StructuredIo<'_>) {
     let gv = view(g, n, nz);
     // P = V'E: column j = c_q V[:, j] + c_v V[:, n + j].
     for j in 0..n {
-        for i in 0..nx {
-            p[i + j * nx] = cq * vxx[i + j * nx] + cv * vxx[i + (n + j) * nx];
+        let (a, b) = (
+            &vxx[j * nx..(j + 1) * nx],
+            &vxx[(n + j) * nx..(n + j + 1) * nx],
+        );
+        for (pi, (ai, bi)) in p[j * nx..(j + 1) * nx].iter_mut().zip(a.iter().zip(b)) {
+            *pi = cq * ai + cv * bi;
         }
     }
-    // N = EᵀP.
-    for j in 0..n {
+    // W = [V'S 0] + P G; V'S = [V₁, h V₁ + V₂] by column blocks.
+    w[..n * nx].copy_from_slice(&vxx[..n * nx]);
+    for j in n..nx {
+        let (a, b) = (
+            &vxx[(j - n) * nx..(j - n + 1) * nx],
+            &vxx[j * nx..(j + 1) * nx],
+        );
+        for (wi, (ai, bi)) in w[j * nx..(j + 1) * nx].iter_mut().zip(a.iter().zip(b)) {
+            *wi = h * ai + bi;
+        }
+    }
+    w[nx * nx..nx * nz].fill(0.0);
+    gemm(view_mut(w, nx, nz), true, view(p, nx, n), gv);
+    // R = EᵀW (rows: c_q W_q + c_v W_v), Q = Gᵀ R + [SᵀW; 0].
+    for c in 0..nz {
+        let col = &w[c * nx..(c + 1) * nx];
         for i in 0..n {
-            nmat[i + j * n] = cq * p[i + j * nx] + cv * p[n + i + j * nx];
+            r[i + c * n] = cq * col[i] + cv * col[n + i];
         }
     }
-    // Y = ½ GᵀN + [SᵀP; 0], SᵀP = [P₁; h P₁ + P₂].
-    gemm(view_mut(y, nz, n), false, gv.transpose(), view(nmat, n, n));
-    for j in 0..n {
-        for i in 0..nz {
-            let sp = if i < n {
-                p[i + j * nx]
-            } else if i < nx {
-                h * p[i - n + j * nx] + p[i + j * nx]
-            } else {
-                0.0
-            };
-            y[i + j * nz] = 0.5 * y[i + j * nz] + sp;
-        }
-    }
-    // Q = Y G + (Y G)ᵀ + blockdiag(SᵀV'S, 0).
-    gemm(view_mut(q, nz, nz), false, view(y, nz, n), gv);
-    for j in 0..nz {
-        for i in 0..=j {
-            let mut v = q[i + j * nz] + q[j + i * nz];
-            if j < nx {
-                // (SᵀV'S)_ij = V_ij + [i ≥ n] h V_{i−n, j} + [j ≥ n] h V_{i, j−n}
-                //              + [i, j ≥ n] h² V_{i−n, j−n}.
-                v += vxx[i + j * nx];
-                if i >= n {
-                    v += h * vxx[i - n + j * nx];
-                }
-                if j >= n {
-                    v += h * vxx[i + (j - n) * nx];
-                    if i >= n {
-                        v += h * h * vxx[i - n + (j - n) * nx];
-                    }
-                }
-            }
-            q[i + j * nz] = v;
-            q[j + i * nz] = v;
+    gemm(view_mut(q, nz, nz), false, gv.transpose(), view(r, n, nz));
+    for c in 0..nz {
+        let col = &w[c * nx..(c + 1) * nx];
+        let qc = &mut q[c * nz..c * nz + nx];
+        for i in 0..n {
+            qc[i] += col[i];
+            qc[n + i] += col[n + i] + h * col[i];
         }
     }
     // q = [Sᵀ V'_x; 0] + Gᵀ (Eᵀ V'_x).
@@ -1399,29 +1437,49 @@ fn structured_products(st: SecondOrderStructure, io: StructuredIo<'_>) {
         ev[i] = cq * vx[i] + cv * vx[n + i];
     }
     gemm(view_mut(qz, nz, 1), false, gv.transpose(), view(ev, n, 1));
-    for i in 0..nx {
-        qz[i] += vx[i] + if i >= n { h * vx[i - n] } else { 0.0 };
+    for i in 0..n {
+        qz[i] += vx[i];
+        qz[n + i] += vx[n + i] + h * vx[i];
     }
-    // f_uᵀ Z = G_uᵀ X, X = [EᵀS 0] + (c_q² + c_v²) G, EᵀS = [c_q I, (c_q h + c_v) I].
+    // f_uᵀ Z = G_uᵀ (EᵀZ), EᵀZ = [c_q I, (c_q h + c_v) I, 0] + (c_q² + c_v²) G.
     if let Some(zu) = zu {
         let e2 = cq * cq + cv * cv;
-        for j in 0..nz {
-            for i in 0..n {
-                let es = if j == i {
-                    cq
-                } else if j == n + i {
-                    cq * h + cv
-                } else {
-                    0.0
-                };
-                x[i + j * n] = e2 * g[i + j * n] + es;
-            }
+        for (ri, gi) in r.iter_mut().zip(&g[..n * nz]) {
+            *ri = e2 * gi;
+        }
+        for i in 0..n {
+            r[i + i * n] += cq;
+            r[i + (n + i) * n] += cq * h + cv;
         }
         gemm(
             view_mut(zu, nu, nz),
             false,
             gv.submatrix(0, nx, n, nu).transpose(),
-            view(x, n, nz),
+            view(r, n, nz),
         );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_line_search_step_follows_the_fitted_quadratic_within_its_bounds() {
+        let s = Settings {
+            step_interpolation: true,
+            ..Settings::default()
+        };
+        // J(α) = 10 − 2α + cα²: rejected at α = 1 with J(1) = 10 + 0.5 → c = 2.5,
+        // minimiser 0.4 (inside [0.1, 0.5]).
+        assert!((next_step(1.0, 10.0, 10.5, -2.0, &s) - 0.4).abs() < 1e-12);
+        // Far above the model: not below α/10.
+        assert!((next_step(1.0, 10.0, 1e6, -2.0, &s) - 0.1).abs() < 1e-12);
+        assert!((next_step(0.5, 10.0, f64::INFINITY, -2.0, &s) - 0.05).abs() < 1e-12);
+        // Barely above: never longer than β·α.
+        assert!((next_step(1.0, 10.0, 8.5, -2.0, &s) - 0.5).abs() < 1e-12);
+        // Plain backtracking when switched off.
+        let plain = Settings::default();
+        assert!((next_step(1.0, 10.0, 1e6, -2.0, &plain) - 0.5).abs() < 1e-12);
     }
 }

@@ -94,6 +94,10 @@ enum Command {
         /// Overwrite an existing JSON file.
         #[arg(long)]
         force: bool,
+        /// Crocoddyl's summary JSON (from ../shared/bench/run_all.sh): also report
+        /// when our cost first reached FDDP's final cost.
+        #[arg(long)]
+        crocoddyl: Option<PathBuf>,
     },
     /// Load a URDF arm and print joints, limits, mass, tool position, g(q0) and diag M(q0).
     CheckModel {
@@ -245,7 +249,11 @@ fn run(cli: Cli) -> Result<(), ExperimentError> {
             experiments::run_all(&files, &out, trials, force)?;
             Ok(())
         }
-        Command::Bench { json, force } => {
+        Command::Bench {
+            json,
+            force,
+            crocoddyl,
+        } => {
             if let Some(j) = &json {
                 if j.exists() && !force {
                     return Err(ExperimentError::Exists {
@@ -253,8 +261,13 @@ fn run(cli: Cli) -> Result<(), ExperimentError> {
                     });
                 }
             }
-            let rows = experiments::run_bench(Path::new("."))?;
+            let reference = match &crocoddyl {
+                Some(p) => Some(experiments::crocoddyl_costs(p)?),
+                None => None,
+            };
+            let rows = experiments::run_bench(Path::new("."), reference.as_deref())?;
             print!("{}", experiments::bench_table(&rows));
+            print!("{}", experiments::reference_table(&rows));
             if let Some(j) = json {
                 experiments::write_new(
                     &j,
