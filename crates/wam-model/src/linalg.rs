@@ -52,13 +52,29 @@ pub fn cholesky_solve_in_place(l: &[f64], n: usize, b: &mut [f64]) {
 }
 
 /// Writes A⁻¹ (n×n, column-major, full) from the Cholesky factor `l` into `inv`.
+/// Column j solves L Lᵀ x = e_j; the forward substitution starts at row j (the
+/// entries above are zero), with the same arithmetic as
+/// [`cholesky_solve_in_place`] on the rest, so the result is bit-identical.
 #[inline]
 pub fn cholesky_inverse(l: &[f64], n: usize, inv: &mut [f64]) {
     for j in 0..n {
         let col = &mut inv[j * n..(j + 1) * n];
         col.fill(0.0);
         col[j] = 1.0;
-        cholesky_solve_in_place(l, n, col);
+        for i in j..n {
+            let mut s = col[i];
+            for k in j..i {
+                s -= l[i + k * n] * col[k];
+            }
+            col[i] = s / l[i + i * n];
+        }
+        for i in (0..n).rev() {
+            let mut s = col[i];
+            for k in (i + 1)..n {
+                s -= l[k + i * n] * col[k];
+            }
+            col[i] = s / l[i + i * n];
+        }
     }
 }
 
