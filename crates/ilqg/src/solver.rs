@@ -241,11 +241,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             .second_order_structure()
             .filter(|s| nx % 2 == 0 && nx > 0 && s.c_v != 0.0 && s.c_v.is_finite());
         let n2 = nx / 2;
-        let fz_stride = if structure.is_some() {
-            n2 * nz
-        } else {
-            nx * nz
-        };
+        let fz_stride = nx * nz;
         Ok(Self {
             nx,
             nu,
@@ -257,7 +253,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             x_trial: vec![0.0; (kk + 1) * nx],
             u_trial: vec![0.0; kk * nu],
             u_guess: vec![0.0; kk * nu],
-            fz: vec![0.0; kk * fz_stride],
+            fz: vec![0.0; kk * nx * nz],
             fz_stride,
             structure,
             lin_scratch: vec![0.0; nx * nz],
@@ -711,14 +707,18 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
         lambda: &[f64],
     ) -> Option<&[f64]> {
         let st = self.structure?;
-        // The stored G_k must belong to the current nominal (after a solve the
-        // last accepted step has moved it).
+        // G_k must be stored and belong to the current nominal (after a solve the
+        // last accepted step has moved it); the linearisation is restored after.
+        let saved = self.settings.second_order_dynamics;
+        self.settings.second_order_dynamics = true;
         self.linearize(problem);
         let n = self.nx / 2;
         for i in 0..n {
             self.s_ev[i] = st.c_q * lambda[i] + st.c_v * lambda[n + i];
         }
         self.curvature_of_acceleration(problem, k);
+        self.settings.second_order_dynamics = saved;
+        self.linearize(problem);
         Some(&self.h_q)
     }
 
@@ -749,6 +749,15 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
         sum / kk as f64
     }
 
+    /// The structure the linearisation is stored in: G_k (n × nz) per knot when the
+    /// structured products or full DDP use it, else the dense Z (nx × nz), as the
+    /// integrator writes it.
+    fn stored_structure(&self) -> Option<SecondOrderStructure> {
+        let s = &self.settings;
+        self.structure
+            .filter(|_| s.structured_products || s.second_order_dynamics)
+    }
+
     /// Linearises dynamics and cost along the nominal trajectory; false if any
     /// value is not finite. With `settings.threads > 1` the knots are split into
     /// contiguous blocks linearised in parallel (rayon), each with its own
@@ -756,6 +765,12 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
     fn linearize(&mut self, problem: &Problem<D, C>) -> bool {
         let (nx, nu, kk) = (self.nx, self.nu, self.horizon);
         let nz = nx + nu;
+        let stored = self.stored_structure();
+        self.fz_stride = if stored.is_some() {
+            nx / 2 * nz
+        } else {
+            nx * nz
+        };
         let threads = self.settings.threads.clamp(1, kk);
         let mut finite = true;
         if threads == 1 {
@@ -776,7 +791,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
                 &mut self.cost_ws,
                 &mut self.x_trial[..nx],
                 &mut self.lin_scratch,
-                self.structure.is_some(),
+                stored.is_some(),
             );
         } else {
             while self.pool.len() < threads {
@@ -799,7 +814,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
                 .zip(self.luu.chunks_mut(per * nu * nu))
                 .zip(self.lux.chunks_mut(per * nu * nx));
             let pool = &mut self.pool;
-            let structured = self.structure.is_some();
+            let structured = stored.is_some();
             rayon::scope(|scope| {
                 for (c, (((((((((x, u), fz), lx), lu), lxx), luu), lux), res), ws)) in chunks
                     .zip(results.iter_mut())
@@ -850,6 +865,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
         self.sol.vx[kk * nx..].copy_from_slice(&self.lx[kk * nx..]);
         self.sol.vxx[kk * nx * nx..].copy_from_slice(&self.lxx[kk * nx * nx..]);
         self.dv = [0.0; 2];
+        let stored = self.stored_structure();
         let full_ddp = self.settings.second_order_dynamics && self.structure.is_some();
         for k in (0..kk).rev() {
             if let (true, Some(st)) = (full_ddp, self.structure) {
@@ -861,10 +877,10 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             let vxx_next = &vxx_next[..nx * nx];
             let fz_k = &self.fz[k * self.fz_stride..(k + 1) * self.fz_stride];
             let state_reg = self.settings.regularization == Regularization::State && mu > 0.0;
-            let structured = self.structure.filter(|_| self.settings.structured_products);
-            let fz_k = match (self.structure, structured) {
+            let structured = stored.filter(|_| self.settings.structured_products);
+            let fz_k = match (stored, structured) {
                 (Some(st), None) => {
-                    // Dense products (the default): rebuild Z from G.
+                    // Full DDP without structured products: rebuild Z from G.
                     dense_from_structure(st, nx, nu, fz_k, &mut self.z_dense);
                     &self.z_dense[..]
                 }

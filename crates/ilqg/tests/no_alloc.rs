@@ -23,13 +23,13 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-fn warm_solve_allocations<D: Dynamics>(dynamics: D, bounded: bool) -> usize {
+fn warm_solve_allocations<D: Dynamics>(dynamics: D, bounded: bool, settings: Settings) -> usize {
     let dt = 0.02;
     let mut problem = Problem::new(dynamics, SwingUp::up(dt), vec![0.0, 0.0], 150).unwrap();
     if bounded {
         problem = problem.with_control_bounds(vec![-2.0], vec![2.0]).unwrap();
     }
-    let mut solver = Solver::new(&problem, Settings::default()).unwrap();
+    let mut solver = Solver::new(&problem, settings).unwrap();
     let guess = vec![0.5; 150];
     let first = solver.solve(&problem, &guess, &mut ()).unwrap().iterations;
     let before = ALLOCS.load(Ordering::SeqCst);
@@ -49,15 +49,22 @@ fn second_solve_on_a_warm_workspace_does_not_allocate() {
                 dt,
             },
             bounded,
+            Settings::default(),
         );
         assert_eq!(dense, 0, "allocations in a warm solve (bounded: {bounded})");
-        // The structured backward pass (semi-implicit Euler declares x = (q, v)).
+        // The structured backward pass and full DDP (semi-implicit Euler declares
+        // x = (q, v)).
         let structured = warm_solve_allocations(
             SemiImplicitEuler {
                 system: Pendulum,
                 dt,
             },
             bounded,
+            Settings {
+                structured_products: true,
+                second_order_dynamics: true,
+                ..Settings::default()
+            },
         );
         assert_eq!(
             structured, 0,
