@@ -40,7 +40,8 @@ pub struct BenchRow {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub reference_cost: Option<f64>,
     /// Wall time (ms, from the call to solve) until our cost first fell to the
-    /// reference cost or below; `None` if it never did (or no reference).
+    /// reference cost or below (within [`REFERENCE_TOLERANCE`] relative); `None`
+    /// if it never did (or no reference).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub ms_to_reference: Option<f64>,
     /// Iterations until then.
@@ -73,6 +74,9 @@ fn row(robot: &str, target: &str, problem: &str, r: &ofc_costs::ReachResult) -> 
         trace: vec![],
     }
 }
+
+/// Relative margin within which our cost counts as having reached FDDP's.
+pub const REFERENCE_TOLERANCE: f64 = 1e-8;
 
 /// Crocoddyl FDDP final costs by (robot, target) at K = 800, from the summary JSON
 /// that `../shared/bench/run_all.sh` writes (a list of objects with `robot`,
@@ -145,7 +149,10 @@ pub fn run_bench(
                             .map(|r| r.2)
                     });
                     if let Some(c) = b.reference_cost {
-                        if let Some(&(ms, it, _)) = b.trace.iter().find(|p| p.2 <= c) {
+                        // Reached: within 1e-8 relative (both solvers stop on
+                        // tolerances; equal optima differ in the 9th digit).
+                        let reached = c + REFERENCE_TOLERANCE * c.abs();
+                        if let Some(&(ms, it, _)) = b.trace.iter().find(|p| p.2 <= reached) {
                             b.ms_to_reference = Some(ms);
                             b.iterations_to_reference = Some(it);
                         }
@@ -300,7 +307,7 @@ pub fn reference_table(rows: &[BenchRow]) -> String {
         return String::new();
     }
     let mut s = String::from(
-        "| robot | target | FDDP final cost | ours: iterations to reach it | ours: ms to reach it | ours: final cost |\n|---|---|---|---|---|---|\n",
+        "| robot | target | FDDP final cost | ours: iterations to reach it (± 1e-8 relative) | ours: ms to reach it | ours: final cost |\n|---|---|---|---|---|---|\n",
     );
     for r in with {
         let (it, ms) = match (r.iterations_to_reference, r.ms_to_reference) {
@@ -345,4 +352,54 @@ pub fn bench_table(rows: &[BenchRow]) -> String {
         );
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn write(name: &str, text: &str) -> std::path::PathBuf {
+        let p = std::env::temp_dir().join(format!("ofc-bench-{}-{name}", std::process::id()));
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+
+    #[test]
+    fn crocoddyl_summaries_are_read_and_bad_ones_named() {
+        let ok = write(
+            "ok.json",
+            r#"[{"robot": "wam7", "solver": "fddp", "target_name": "center", "K": 800, "final_cost": 143.5},
+                {"robot": "wam7", "solver": "boxfddp", "target_name": "center", "K": 800, "final_cost": 146.0},
+                {"robot": "wam4", "solver": "fddp", "target_name": "left", "K": 160, "final_cost": 50.0}]"#,
+        );
+        let c = crocoddyl_costs(&ok).unwrap();
+        assert_eq!(c, vec![("wam7".into(), "center".into(), 143.5)]);
+        let not_list = write("obj.json", r#"{"robot": "wam7"}"#);
+        let e = crocoddyl_costs(&not_list).unwrap_err().to_string();
+        assert!(e.contains("obj.json") && e.contains("list"), "{e}");
+        let none = write(
+            "none.json",
+            r#"[{"solver": "boxfddp", "K": 800, "final_cost": 1.0}]"#,
+        );
+        assert!(crocoddyl_costs(&none)
+            .unwrap_err()
+            .to_string()
+            .contains("no FDDP run"));
+        let nan = write(
+            "nan.json",
+            r#"[{"robot": "wam7", "solver": "fddp", "target_name": "left", "K": 800, "final_cost": null}]"#,
+        );
+        assert!(crocoddyl_costs(&nan)
+            .unwrap_err()
+            .to_string()
+            .contains("final_cost"));
+        let missing = std::env::temp_dir().join("ofc-bench-no-such-file.json");
+        assert!(crocoddyl_costs(&missing)
+            .unwrap_err()
+            .to_string()
+            .contains("no-such-file"));
+        for p in [ok, not_list, none, nan] {
+            let _ = std::fs::remove_file(p);
+        }
+    }
 }
