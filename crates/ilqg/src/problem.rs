@@ -63,6 +63,14 @@ pub enum ProblemError {
     /// Invalid solver settings.
     #[error(transparent)]
     Settings(#[from] crate::SettingsError),
+    /// A setting this problem's dynamics cannot honour.
+    #[error("setting {setting} = true needs {needs}")]
+    Unsupported {
+        /// The setting.
+        setting: &'static str,
+        /// What the dynamics would have to provide.
+        needs: &'static str,
+    },
 }
 
 /// An optimal control problem: minimise

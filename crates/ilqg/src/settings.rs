@@ -95,8 +95,8 @@ pub struct Settings {
     /// Default false.
     pub structured_products: bool,
     /// Full DDP: add the dynamics' curvature Σᵢ V'_x,ᵢ ∇²F_i to Q (Gauss–Newton
-    /// iLQG leaves it out). Needs a [`crate::SecondOrderStructure`] (ignored
-    /// without one) and an acceleration affine in u; computed by differencing the
+    /// iLQG leaves it out). Needs a [`crate::SecondOrderStructure`] (without one
+    /// `Solver::new` refuses the setting) and an acceleration affine in u; computed by differencing the
     /// acceleration Jacobian along the 2n state directions: 2n extra
     /// linearisations per knot, in the (sequential) backward pass. The local model
     /// becomes exact to second order, but where the problem is not convex Q_uu is

@@ -233,6 +233,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
     /// A solver sized for `problem`, with validated `settings`.
     pub fn new(problem: &Problem<D, C>, settings: Settings) -> Result<Self, ProblemError> {
         settings.validate()?;
+        check_supported(problem, &settings)?;
         let (nx, nu, kk) = (problem.nx(), problem.nu(), problem.horizon());
         let nz = nx + nu;
         let settings_max_iterations = settings.max_iterations;
@@ -303,6 +304,9 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
     /// value the solver was created with without reallocating the history).
     pub fn set_settings(&mut self, settings: Settings) -> Result<(), ProblemError> {
         settings.validate()?;
+        if settings.second_order_dynamics && self.structure.is_none() {
+            return Err(unsupported_ddp());
+        }
         if settings.max_iterations + 1 > self.sol.cost_history.capacity() {
             self.sol.cost_history.reserve(settings.max_iterations + 1);
         }
@@ -1215,6 +1219,30 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             f64::INFINITY
         }
     }
+}
+
+fn unsupported_ddp() -> ProblemError {
+    ProblemError::Unsupported {
+        setting: "second_order_dynamics",
+        needs: "dynamics that declare a SecondOrderStructure (x = (q, v), Euler-integrated)",
+    }
+}
+
+/// Full DDP is computed from the second-order structure: without it the setting
+/// would silently do nothing, so it is an error.
+fn check_supported<D: Dynamics, C: Cost>(
+    problem: &Problem<D, C>,
+    settings: &Settings,
+) -> Result<(), ProblemError> {
+    let nx = problem.nx();
+    let structured = problem
+        .dynamics
+        .second_order_structure()
+        .is_some_and(|s| nx % 2 == 0 && nx > 0 && s.c_v != 0.0 && s.c_v.is_finite());
+    if settings.second_order_dynamics && !structured {
+        return Err(unsupported_ddp());
+    }
+    Ok(())
 }
 
 /// Per-knot inputs and outputs of a block of consecutive knots.

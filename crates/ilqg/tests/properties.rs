@@ -594,3 +594,18 @@ fn a_shifted_policy_keeps_its_horizon_and_repeats_the_last_knot() {
     let all = p.shifted(10 * K);
     assert!(all.u_nominal.iter().all(|u| *u == p.u_nominal[K - 1]));
 }
+
+#[test]
+fn full_ddp_without_a_second_order_structure_is_refused() {
+    // Euler<Pendulum> does not declare x = (q, v) structure: the setting would do
+    // nothing, so the solver says so instead.
+    let problem = swing_up(2.0);
+    let s = Settings {
+        second_order_dynamics: true,
+        ..Settings::default()
+    };
+    let e = Solver::new(&problem, s.clone()).err().unwrap();
+    assert!(e.to_string().contains("second_order_dynamics"), "{e}");
+    let mut solver = Solver::new(&problem, Settings::default()).unwrap();
+    assert!(solver.set_settings(s).is_err());
+}
