@@ -36,6 +36,31 @@
 //! ([`Status::Converged`]) and reports numerical trouble as a [`Status`], never
 //! as a panic.
 //!
+//! ## When the full step is useless: the regularisation schedule
+//! On badly conditioned problems (a light, cheap-to-move link; stiff dynamics)
+//! the Gauss–Newton step can be good in some directions and far too long in
+//! others, and a line search only shortens all of them alike. By default μ is
+//! therefore also raised after an accepted step shorter than
+//! `mu_increase_below_step` and lowered only after one of at least
+//! `mu_decrease_from_step` (a trust region on V'_xx): the damped directions shrink,
+//! the others keep near-Newton steps. The plain schedule of Tassa et al. (μ lowered
+//! after every accepted step) is `mu_increase_below_step = 0.0` with
+//! `mu_decrease_from_step = min_step`:
+//! ```
+//! let plain = ilqg::Settings {
+//!     mu_increase_below_step: 0.0,
+//!     mu_decrease_from_step: 1e-3,
+//!     mu_factor: 2.0,
+//!     ..ilqg::Settings::default()
+//! };
+//! plain.validate().unwrap();
+//! ```
+//! Mechanical systems integrated by Euler schemes can declare their structure
+//! ([`SecondOrderStructure`]); two options build on it: `structured_products` (the
+//! backward pass on `[f_x f_u] = [S 0] + E G_k`) and `second_order_dynamics` (full
+//! DDP, the dynamics' curvature in Q). Both are off by default; when they pay is
+//! measured in the project's docs/performance.md.
+//!
 //! ## Example: pendulum swing-up with a torque limit
 //! ```
 //! use ilqg::faer::MatMut;
