@@ -186,8 +186,10 @@ pub fn run_bench(
     // from a perturbed state with the shifted controls (what a receding-horizon
     // controller does every period).
     for robot in ["wam4", "wam7"] {
-        for replan in [false, true] {
-            rows.push(warm_iteration(root, robot, replan)?);
+        for trust_region in [false, true] {
+            for replan in [false, true] {
+                rows.push(warm_iteration(root, robot, replan, trust_region)?);
+            }
         }
     }
     // Initialisation library (Sec. IV-C): the paper's three targets stored, new
@@ -242,7 +244,17 @@ pub fn run_bench(
 /// perturbed by 5 mrad and 0.05 rad/s per joint (alternating signs), warm-started
 /// from the plan's policy shifted by one knot (its closed loop absorbs the
 /// perturbation).
-pub fn warm_iteration(root: &Path, robot: &str, replan: bool) -> Result<BenchRow, ExperimentError> {
+///
+/// With `trust_region` the K = 160 problem is solved with ilqg's default
+/// (trust-region) regularisation schedule instead of the paper tasks' plain one,
+/// and the iteration starts from the μ that solve ended with
+/// ([`ilqg::Solution::mu`]), as a receding-horizon controller would carry it.
+pub fn warm_iteration(
+    root: &Path,
+    robot: &str,
+    replan: bool,
+    trust_region: bool,
+) -> Result<BenchRow, ExperimentError> {
     let invalid = |e: ilqg::ProblemError| ExperimentError::Invalid {
         what: "warm iteration".into(),
         message: e.to_string(),
@@ -252,9 +264,19 @@ pub fn warm_iteration(root: &Path, robot: &str, replan: bool) -> Result<BenchRow
     let mut cfg = base.config.clone();
     cfg.robot.urdf = base.urdf_path.clone();
     cfg.horizon.steps = 160;
+    if trust_region {
+        let d = ilqg::Settings::default();
+        let s = &mut cfg.solver.settings;
+        s.mu_factor = d.mu_factor;
+        s.mu_increase_below_step = d.mu_increase_below_step;
+        s.mu_decrease_from_step = d.mu_decrease_from_step;
+    }
     let task = ofc_costs::Task::from_config(cfg.clone(), root)?;
     let solved = task.solve(&mut ());
     cfg.solver.settings.max_iterations = 1;
+    if trust_region {
+        cfg.solver.settings.mu_init = solved.solution.mu;
+    }
     let one = ofc_costs::Task::from_config(cfg, root)?;
     let mut problem = one.problem();
     let n = one.nq();
@@ -279,16 +301,22 @@ pub fn warm_iteration(root: &Path, robot: &str, replan: bool) -> Result<BenchRow
         best = best.min(s.timings.total_s);
     }
     let r = one.report(&problem, solver.solution().clone());
-    let what = if replan {
-        "paper, K = 160, one iteration re-planning from a shifted, perturbed start (best of 20)"
+    let case = if replan {
+        "one iteration re-planning from a shifted, perturbed start (best of 20)"
     } else {
-        "paper, K = 160, one warm-started iteration at its own optimum (best of 20)"
+        "one warm-started iteration at its own optimum (best of 20)"
     };
-    let mut b = row(robot, "center", what, &r);
+    let schedule = if trust_region {
+        "trust-region schedule, μ carried over"
+    } else {
+        "plain schedule"
+    };
+    let what = format!("paper, K = 160 ({schedule}), {case}");
+    let mut b = row(robot, "center", &what, &r);
     b.solve_ms = 1e3 * best;
     b.ms_per_iter = 1e3 * best;
     eprintln!(
-        "  {robot} K = 160 {}: {:.2} ms",
+        "  {robot} K = 160 {} ({schedule}): {:.2} ms",
         if replan {
             "re-planning iteration"
         } else {

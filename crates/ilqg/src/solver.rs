@@ -77,6 +77,10 @@ pub struct Solution {
     pub iterations: usize,
     /// Time per phase.
     pub timings: Timings,
+    /// The regularisation μ the next iteration would have used (after the
+    /// schedule's last update): pass it as `Settings::mu_init` to warm-start a
+    /// re-plan with the trust region this solve ended with.
+    pub mu: f64,
 }
 
 impl Solution {
@@ -96,6 +100,7 @@ impl Solution {
             status: Status::IterationLimit,
             iterations: 0,
             timings: Timings::default(),
+            mu: 0.0,
         }
     }
     /// Copies everything into `dst` (same sizes) without allocating.
@@ -112,6 +117,7 @@ impl Solution {
         dst.status = self.status;
         dst.iterations = self.iterations;
         dst.timings = self.timings;
+        dst.mu = self.mu;
     }
     /// State dimension.
     pub fn nx(&self) -> usize {
@@ -541,8 +547,21 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
         observer: &mut dyn Observer,
         start: Instant,
     ) -> Status {
+        let mut mu = self.settings.mu_init;
+        let status = self.iterate_with(problem, observer, start, &mut mu);
+        self.sol.mu = mu;
+        status
+    }
+
+    /// [`Self::iterate`] with the regularisation in `mu` (left at its last value).
+    fn iterate_with(
+        &mut self,
+        problem: &Problem<D, C>,
+        observer: &mut dyn Observer,
+        start: Instant,
+        mu: &mut f64,
+    ) -> Status {
         let s = self.settings.clone();
-        let mut mu = s.mu_init;
         let mut delta = 1.0;
         let mut need_linearize = true;
         let alphas_max = 1 + ((s.min_step.ln() / s.step_factor.ln()).floor() as usize);
@@ -560,7 +579,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
                 actual_reduction: 0.0,
                 step: 0.0,
                 line_search_trials: 0,
-                mu,
+                mu: *mu,
                 feedforward_norm: 0.0,
                 accepted: false,
                 linearize_s: 0.0,
@@ -580,11 +599,11 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             // Backward pass, raising μ until Q_uu is positive definite.
             let t = Instant::now();
             loop {
-                match self.backward(problem, mu) {
+                match self.backward(problem, *mu) {
                     Backward::Done => break,
                     Backward::NotPositiveDefinite => {
-                        increase(&mut mu, &mut delta, &s);
-                        if mu > s.mu_max {
+                        increase(mu, &mut delta, &s);
+                        if *mu > s.mu_max {
                             stats.backward_s = t.elapsed().as_secs_f64();
                             self.sol.timings.backward_s += stats.backward_s;
                             return Status::RegularizationLimit;
@@ -594,14 +613,14 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             }
             stats.backward_s = t.elapsed().as_secs_f64();
             self.sol.timings.backward_s += stats.backward_s;
-            stats.mu = mu;
+            stats.mu = *mu;
             stats.feedforward_norm = self.feedforward_norm();
             stats.expected_reduction = -(self.dv[0] + self.dv[1]);
             // Converged without a line search: the step is negligible, or the
             // unregularised model predicts less than the cost tolerance (at an
             // optimum every trial would be rejected: 11 wasted rollouts).
             let negligible_model =
-                mu == 0.0 && stats.expected_reduction < s.tol_rel_cost * self.sol.cost.abs();
+                *mu == 0.0 && stats.expected_reduction < s.tol_rel_cost * self.sol.cost.abs();
             if stats.feedforward_norm < s.tol_step || negligible_model {
                 stats.accepted = false;
                 if observer.observe(&stats) == Control::Stop {
@@ -641,9 +660,9 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
                     self.sol.cost = jn;
                     self.sol.cost_history.push(jn);
                     if alpha >= s.mu_decrease_from_step {
-                        decrease(&mut mu, &mut delta, &s);
+                        decrease(mu, &mut delta, &s);
                     } else if alpha < s.mu_increase_below_step {
-                        increase(&mut mu, &mut delta, &s);
+                        increase(mu, &mut delta, &s);
                     }
                     need_linearize = true;
                     stats.accepted = true;
@@ -662,8 +681,8 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
                     if observer.observe(&stats) == Control::Stop {
                         return Status::StoppedByObserver;
                     }
-                    increase(&mut mu, &mut delta, &s);
-                    if mu > s.mu_max {
+                    increase(mu, &mut delta, &s);
+                    if *mu > s.mu_max {
                         return Status::LineSearchFailed;
                     }
                 }

@@ -609,3 +609,32 @@ fn full_ddp_without_a_second_order_structure_is_refused() {
     let mut solver = Solver::new(&problem, Settings::default()).unwrap();
     assert!(solver.set_settings(s).is_err());
 }
+
+#[test]
+fn the_solution_reports_the_regularisation_the_next_iteration_would_use() {
+    // Stopped after each of the first iterations, the reported μ follows the
+    // schedule from the last iteration's μ and step, so a warm start can carry it.
+    let problem = swing_up(2.0);
+    for stop in 1..6 {
+        let s = Settings {
+            max_iterations: stop,
+            ..Settings::default()
+        };
+        let mut solver = Solver::new(&problem, s.clone()).unwrap();
+        let mut last = None;
+        let mut record = |st: &ilqg::IterStats| {
+            last = Some(*st);
+            ilqg::Control::Continue
+        };
+        let sol = solver.solve(&problem, &vec![0.0; K], &mut record).unwrap();
+        let last = last.unwrap();
+        assert!(sol.mu.is_finite() && sol.mu >= 0.0);
+        if !last.accepted || last.step < s.mu_increase_below_step {
+            assert!(sol.mu > last.mu, "stop {stop}: {} -> {}", last.mu, sol.mu);
+        } else if last.step >= s.mu_decrease_from_step {
+            assert!(sol.mu < last.mu || sol.mu == 0.0);
+        } else {
+            assert_eq!(sol.mu, last.mu);
+        }
+    }
+}
