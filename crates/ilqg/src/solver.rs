@@ -871,13 +871,10 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             &mut self.lx[kk * nx..],
             view_mut(&mut self.lxx[kk * nx * nx..], nx, nx),
         );
-        finite &= l.is_finite();
+        finite &= l.is_finite()
+            && all_finite(&self.lx[kk * nx..])
+            && all_finite(&self.lxx[kk * nx * nx..]);
         finite
-            && self.lx.iter().all(|v| v.is_finite())
-            && self.lu.iter().all(|v| v.is_finite())
-            && self.lxx.iter().all(|v| v.is_finite())
-            && self.luu.iter().all(|v| v.is_finite())
-            && self.lux.iter().all(|v| v.is_finite())
     }
 
     /// The Riccati-like backward pass with regularisation μ on Q_uu.
@@ -1329,9 +1326,22 @@ fn linearize_knots<D: Dynamics, C: Cost>(
             lux: view_mut(&mut b.lux[i * nu * nx..(i + 1) * nu * nx], nu, nx),
         };
         let l = problem.cost.running_derivatives(cws, k, xk, uk, d);
-        finite &= l.is_finite() && fz.iter().all(|v| v.is_finite());
+        // Checked per knot while the outputs are still in cache.
+        finite &= l.is_finite()
+            && all_finite(fz)
+            && all_finite(&b.lx[i * nx..(i + 1) * nx])
+            && all_finite(&b.lu[i * nu..(i + 1) * nu])
+            && all_finite(&b.lxx[i * nx * nx..(i + 1) * nx * nx])
+            && all_finite(&b.luu[i * nu * nu..(i + 1) * nu * nu])
+            && all_finite(&b.lux[i * nu * nx..(i + 1) * nu * nx]);
     }
     finite
+}
+
+/// True if no entry is NaN or ±∞.
+#[inline]
+fn all_finite(v: &[f64]) -> bool {
+    v.iter().all(|x| x.is_finite())
 }
 
 fn rollout_open_loop<D: Dynamics, C: Cost>(
