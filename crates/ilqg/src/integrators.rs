@@ -78,9 +78,7 @@ impl<C: ContinuousDynamics> Dynamics for Euler<C> {
     }
     fn step(&self, ws: &mut Self::Workspace, _k: usize, x: &[f64], u: &[f64], x_next: &mut [f64]) {
         self.system.derivative(&mut ws.inner, x, u, &mut ws.xdot);
-        for i in 0..x.len() {
-            x_next[i] = x[i] + self.dt * ws.xdot[i];
-        }
+        euler_update(self.dt, x, &ws.xdot, x_next);
     }
     fn linearize(
         &self,
@@ -95,9 +93,7 @@ impl<C: ContinuousDynamics> Dynamics for Euler<C> {
         self.system
             .jacobians(&mut ws.inner, x, u, &mut ws.xdot, fx.rb_mut(), fu.rb_mut());
         let dt = self.dt;
-        for i in 0..x.len() {
-            x_next[i] = x[i] + dt * ws.xdot[i];
-        }
+        euler_update(dt, x, &ws.xdot, x_next);
         scale_add_identity(fx, dt, 1.0);
         scale(fu, dt);
     }
@@ -122,9 +118,24 @@ impl<C: ContinuousDynamics> Dynamics for Euler<C> {
         _fu: MatMut<'_, f64>,
     ) {
         acceleration_jacobian(&self.system, ws, x, u, g);
-        for i in 0..x.len() {
-            x_next[i] = x[i] + self.dt * ws.xdot[i];
-        }
+        euler_update(self.dt, x, &ws.xdot, x_next);
+    }
+}
+
+/// `x' = x + dt ẋ` (explicit Euler).
+fn euler_update(dt: f64, x: &[f64], xdot: &[f64], x_next: &mut [f64]) {
+    for i in 0..x.len() {
+        x_next[i] = x[i] + dt * xdot[i];
+    }
+}
+
+/// `v' = v + dt a`, `q' = q + dt v'` for x = (q, v) (semi-implicit Euler).
+fn semi_implicit_update(dt: f64, x: &[f64], xdot: &[f64], x_next: &mut [f64]) {
+    let nq = x.len() / 2;
+    for i in 0..nq {
+        let v = x[nq + i] + dt * xdot[nq + i];
+        x_next[nq + i] = v;
+        x_next[i] = x[i] + dt * v;
     }
 }
 
@@ -175,18 +186,12 @@ impl<C: ContinuousDynamics> Dynamics for SemiImplicitEuler<C> {
     }
     fn step(&self, ws: &mut Self::Workspace, _k: usize, x: &[f64], u: &[f64], x_next: &mut [f64]) {
         self.system.derivative(&mut ws.inner, x, u, &mut ws.xdot);
-        let nq = x.len() / 2;
-        let dt = self.dt;
-        for i in 0..nq {
-            let v = x[nq + i] + dt * ws.xdot[nq + i];
-            x_next[nq + i] = v;
-            x_next[i] = x[i] + dt * v;
-        }
+        semi_implicit_update(self.dt, x, &ws.xdot, x_next);
     }
     fn linearize(
         &self,
         ws: &mut Self::Workspace,
-        k: usize,
+        _k: usize,
         x: &[f64],
         u: &[f64],
         x_next: &mut [f64],
@@ -195,14 +200,8 @@ impl<C: ContinuousDynamics> Dynamics for SemiImplicitEuler<C> {
     ) {
         self.system
             .jacobians(&mut ws.inner, x, u, &mut ws.xdot, fx.rb_mut(), fu.rb_mut());
-        let _ = k;
-        let nq = x.len() / 2;
-        let dt = self.dt;
-        for i in 0..nq {
-            let v = x[nq + i] + dt * ws.xdot[nq + i];
-            x_next[nq + i] = v;
-            x_next[i] = x[i] + dt * v;
-        }
+        semi_implicit_update(self.dt, x, &ws.xdot, x_next);
+        let (nq, dt) = (x.len() / 2, self.dt);
         // bottom rows: [dt a_q, I + dt a_v]; top rows: [I, 0] + dt · bottom.
         let nx = x.len();
         for j in 0..nx {
@@ -239,13 +238,7 @@ impl<C: ContinuousDynamics> Dynamics for SemiImplicitEuler<C> {
         _fu: MatMut<'_, f64>,
     ) {
         acceleration_jacobian(&self.system, ws, x, u, g);
-        let nq = x.len() / 2;
-        let dt = self.dt;
-        for i in 0..nq {
-            let v = x[nq + i] + dt * ws.xdot[nq + i];
-            x_next[nq + i] = v;
-            x_next[i] = x[i] + dt * v;
-        }
+        semi_implicit_update(self.dt, x, &ws.xdot, x_next);
     }
 }
 

@@ -243,10 +243,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
         let (nx, nu, kk) = (problem.nx(), problem.nu(), problem.horizon());
         let nz = nx + nu;
         let settings_max_iterations = settings.max_iterations;
-        let structure = problem
-            .dynamics
-            .second_order_structure()
-            .filter(|s| nx % 2 == 0 && nx > 0 && s.c_v != 0.0 && s.c_v.is_finite());
+        let structure = usable_structure(problem);
         let n2 = nx / 2;
         let fz_stride = nx * nz;
         Ok(Self {
@@ -431,18 +428,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
         self.sol.k_ff.fill(0.0);
         self.sol.gains.fill(0.0);
 
-        // Initial rollout.
-        let t0 = Instant::now();
-        let j0 = rollout_open_loop(
-            problem,
-            &mut self.dyn_ws,
-            &mut self.cost_ws,
-            &self.sol.u,
-            &mut self.sol.x,
-        );
-        self.sol.timings.forward_s += t0.elapsed().as_secs_f64();
-        self.sol.cost = j0;
-        self.sol.cost_history.push(j0);
+        let j0 = self.rollout_nominal(problem);
         if !j0.is_finite() {
             return Ok(self.finish(Status::NonFinite, start));
         }
@@ -516,17 +502,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
                 for k in 0..kk {
                     b.clamp(&mut self.sol.u[k * nu..(k + 1) * nu]);
                 }
-                let t0 = Instant::now();
-                let j = rollout_open_loop(
-                    problem,
-                    &mut self.dyn_ws,
-                    &mut self.cost_ws,
-                    &self.sol.u,
-                    &mut self.sol.x,
-                );
-                self.sol.timings.forward_s += t0.elapsed().as_secs_f64();
-                self.sol.cost = j;
-                self.sol.cost_history.push(j);
+                let j = self.rollout_nominal(problem);
                 self.bounds_active = true;
                 status = if j.is_finite() {
                     self.iterate(problem, observer, start)
@@ -537,6 +513,23 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
         }
         self.bounds_active = true;
         status
+    }
+
+    /// Open-loop rollout of the nominal controls into the nominal states; the cost
+    /// becomes the solution's and enters its history (timed as forward pass).
+    fn rollout_nominal(&mut self, problem: &Problem<D, C>) -> f64 {
+        let t0 = Instant::now();
+        let j = rollout_open_loop(
+            problem,
+            &mut self.dyn_ws,
+            &mut self.cost_ws,
+            &self.sol.u,
+            &mut self.sol.x,
+        );
+        self.sol.timings.forward_s += t0.elapsed().as_secs_f64();
+        self.sol.cost = j;
+        self.sol.cost_history.push(j);
+        j
     }
 
     /// The iteration loop from the current nominal trajectory, until a stopping
@@ -1244,18 +1237,23 @@ fn unsupported_ddp() -> ProblemError {
     }
 }
 
+/// The dynamics' declared second-order structure, if its shape can hold it
+/// (x = (q, v) with nx even, c_v usable as a divisor).
+fn usable_structure<D: Dynamics, C: Cost>(problem: &Problem<D, C>) -> Option<SecondOrderStructure> {
+    let nx = problem.nx();
+    problem
+        .dynamics
+        .second_order_structure()
+        .filter(|s| nx % 2 == 0 && nx > 0 && s.c_v != 0.0 && s.c_v.is_finite())
+}
+
 /// Full DDP is computed from the second-order structure: without it the setting
 /// would silently do nothing, so it is an error.
 fn check_supported<D: Dynamics, C: Cost>(
     problem: &Problem<D, C>,
     settings: &Settings,
 ) -> Result<(), ProblemError> {
-    let nx = problem.nx();
-    let structured = problem
-        .dynamics
-        .second_order_structure()
-        .is_some_and(|s| nx % 2 == 0 && nx > 0 && s.c_v != 0.0 && s.c_v.is_finite());
-    if settings.second_order_dynamics && !structured {
+    if settings.second_order_dynamics && usable_structure(problem).is_none() {
         return Err(unsupported_ddp());
     }
     Ok(())

@@ -8,54 +8,41 @@ use ilqg::faer::MatMut;
 use ilqg::{BoundsStrategy, Dynamics, Problem, Settings, Solver};
 use ofc_costs::{ArmDynamics, Task};
 
-/// The arm's dynamics without their structure: the solver takes the dense path.
-struct Dense(ArmDynamics);
+/// The arm's dynamics through the trait's defaults only: without their structure
+/// (`declared = false`: the solver takes the dense path), or declaring it but
+/// leaving G_k to the trait's default recovery from the dense linearisation.
+struct Forwarded {
+    arm: ArmDynamics,
+    declared: bool,
+}
 
-impl Dynamics for Dense {
-    type Workspace = <ArmDynamics as Dynamics>::Workspace;
-    fn nx(&self) -> usize {
-        self.0.nx()
-    }
-    fn nu(&self) -> usize {
-        self.0.nu()
-    }
-    fn workspace(&self) -> Self::Workspace {
-        self.0.workspace()
-    }
-    fn step(&self, ws: &mut Self::Workspace, k: usize, x: &[f64], u: &[f64], xn: &mut [f64]) {
-        self.0.step(ws, k, x, u, xn)
-    }
-    fn linearize(
-        &self,
-        ws: &mut Self::Workspace,
-        k: usize,
-        x: &[f64],
-        u: &[f64],
-        xn: &mut [f64],
-        fx: MatMut<'_, f64>,
-        fu: MatMut<'_, f64>,
-    ) {
-        self.0.linearize(ws, k, x, u, xn, fx, fu)
+fn dense(arm: ArmDynamics) -> Forwarded {
+    Forwarded {
+        arm,
+        declared: false,
     }
 }
 
-/// The arm's dynamics declaring the structure but leaving G_k to the trait's
-/// default (recovered from the dense linearisation).
-struct Declared(ArmDynamics);
+fn declared(arm: ArmDynamics) -> Forwarded {
+    Forwarded {
+        arm,
+        declared: true,
+    }
+}
 
-impl Dynamics for Declared {
+impl Dynamics for Forwarded {
     type Workspace = <ArmDynamics as Dynamics>::Workspace;
     fn nx(&self) -> usize {
-        self.0.nx()
+        self.arm.nx()
     }
     fn nu(&self) -> usize {
-        self.0.nu()
+        self.arm.nu()
     }
     fn workspace(&self) -> Self::Workspace {
-        self.0.workspace()
+        self.arm.workspace()
     }
     fn step(&self, ws: &mut Self::Workspace, k: usize, x: &[f64], u: &[f64], xn: &mut [f64]) {
-        self.0.step(ws, k, x, u, xn)
+        self.arm.step(ws, k, x, u, xn)
     }
     fn linearize(
         &self,
@@ -67,10 +54,10 @@ impl Dynamics for Declared {
         fx: MatMut<'_, f64>,
         fu: MatMut<'_, f64>,
     ) {
-        self.0.linearize(ws, k, x, u, xn, fx, fu)
+        self.arm.linearize(ws, k, x, u, xn, fx, fu)
     }
     fn second_order_structure(&self) -> Option<ilqg::SecondOrderStructure> {
-        self.0.second_order_structure()
+        self.arm.second_order_structure().filter(|_| self.declared)
     }
 }
 
@@ -87,7 +74,7 @@ fn compare_with(file: &str, strategy: BoundsStrategy, structured_products: bool)
     assert!(structured.dynamics.second_order_structure().is_some());
     let b = structured.bounds().unwrap().clone();
     let dense = Problem::new(
-        Dense(task.dynamics()),
+        dense(task.dynamics()),
         task.cost(),
         task.x0(),
         structured.horizon(),
@@ -112,7 +99,7 @@ fn compare_with(file: &str, strategy: BoundsStrategy, structured_products: bool)
     let a = s1.solve(&structured, &guess, &mut record).unwrap().clone();
     let d = s2.solve(&dense, &guess, &mut ()).unwrap().clone();
     let declared = Problem::new(
-        Declared(task.dynamics()),
+        declared(task.dynamics()),
         task.cost(),
         task.x0(),
         structured.horizon(),
