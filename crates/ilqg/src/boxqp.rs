@@ -19,6 +19,10 @@ pub(crate) struct BoxQp {
     /// Cholesky factor of H restricted to the free set (nfree × nfree, column-major).
     pub chol: Vec<f64>,
     clamped: Vec<bool>,
+    /// The clamped set `chol` was factored for, while `factor_valid`: H does not
+    /// change within one solve, so the same free set gives the same factor.
+    factored: Vec<bool>,
+    factor_valid: bool,
 }
 
 const MAX_ITER: usize = 100;
@@ -52,6 +56,8 @@ impl BoxQp {
             nfree: 0,
             chol: vec![0.0; n * n],
             clamped: vec![false; n],
+            factored: vec![false; n],
+            factor_valid: false,
         }
     }
 
@@ -66,17 +72,64 @@ impl BoxQp {
             }
         }
         self.nfree = nf;
+        if self.factor_valid && self.factored == self.clamped {
+            return true;
+        }
         for (b, &j) in self.free[..nf].iter().enumerate() {
             for (a, &i) in self.free[..nf].iter().enumerate() {
                 self.chol[a + b * nf] = h[i + j * n];
             }
         }
-        cholesky(&mut self.chol[..nf * nf], nf)
+        self.factor_valid = cholesky(&mut self.chol[..nf * nf], nf);
+        self.factored.copy_from_slice(&self.clamped);
+        self.factor_valid
     }
 
     /// Solves `L Lᵀ y = b` on the free set (b of length nfree).
     pub(crate) fn solve_free(&self, b: &mut [f64]) {
         chol_solve(&self.chol[..self.nfree * self.nfree], self.nfree, b);
+    }
+
+    /// Solves `L Lᵀ Y = B` on the free set for `cols` right-hand sides at once,
+    /// B stored transposed (row a of B at `bt[a·cols..(a+1)·cols]`). Each column
+    /// goes through exactly the operations of [`Self::solve_free`] (bit-identical),
+    /// but the columns' dependency chains run side by side instead of one after
+    /// the other.
+    pub(crate) fn solve_free_rows(&self, bt: &mut [f64], cols: usize) {
+        let nf = self.nfree;
+        let l = &self.chol[..nf * nf];
+        let bt = &mut bt[..nf * cols];
+        for i in 0..nf {
+            let (done, rest) = bt.split_at_mut(i * cols);
+            let row = &mut rest[..cols];
+            for k in 0..i {
+                let lik = l[i + k * nf];
+                for (r, d) in row.iter_mut().zip(&done[k * cols..(k + 1) * cols]) {
+                    *r -= lik * d;
+                }
+            }
+            let lii = l[i + i * nf];
+            for r in row.iter_mut() {
+                *r /= lii;
+            }
+        }
+        for i in (0..nf).rev() {
+            let (head, tail) = bt.split_at_mut((i + 1) * cols);
+            let row = &mut head[i * cols..];
+            for k in (i + 1)..nf {
+                let lki = l[k + i * nf];
+                for (r, d) in row
+                    .iter_mut()
+                    .zip(&tail[(k - i - 1) * cols..(k - i) * cols])
+                {
+                    *r -= lki * d;
+                }
+            }
+            let lii = l[i + i * nf];
+            for r in row.iter_mut() {
+                *r /= lii;
+            }
+        }
     }
 
     fn set_clamped(&mut self, x: &[f64], lower: &[f64], upper: &[f64]) {
@@ -109,6 +162,7 @@ impl BoxQp {
         x: &mut [f64],
     ) -> bool {
         let n = self.n;
+        self.factor_valid = false;
         for i in 0..n {
             x[i] = x[i].clamp(lower[i], upper[i]);
         }
@@ -238,6 +292,99 @@ mod tests {
         assert!((2.0 * x[0] + 0.5 * x[1] + g[0]).abs() < 1e-12);
         assert!((0.5 * x[0] + 1.0 * x[1] + g[1]).abs() < 1e-12);
         assert_eq!(qp.nfree, 2);
+    }
+
+    /// A deterministic SPD matrix and gradient of dimension n.
+    fn random_qp(n: usize, seed: u64) -> (Vec<f64>, Vec<f64>) {
+        let mut st = seed;
+        let mut rnd = || {
+            st = st
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((st >> 11) as f64) / (1u64 << 53) as f64 - 0.5
+        };
+        let b: Vec<f64> = (0..n * n).map(|_| rnd()).collect();
+        let mut h = vec![0.0; n * n];
+        for j in 0..n {
+            for i in 0..n {
+                for k in 0..n {
+                    h[i + j * n] += b[k + i * n] * b[k + j * n];
+                }
+            }
+            h[j + j * n] += 0.1;
+        }
+        let g = (0..n).map(|_| 3.0 * rnd()).collect();
+        (h, g)
+    }
+
+    #[test]
+    fn multi_column_solve_is_bit_identical_to_single_solves() {
+        let (n, cols) = (7, 14);
+        let (h, g) = random_qp(n, 3);
+        let mut qp = BoxQp::new(n);
+        let mut x = vec![0.0; n];
+        assert!(qp.solve(&h, &g, &[-0.4; 7], &[0.4; 7], &mut x));
+        let nf = qp.nfree;
+        assert!(
+            nf > 0 && nf < n,
+            "want a partly clamped solution, nfree = {nf}"
+        );
+        let b: Vec<f64> = (0..nf * cols).map(|i| (i as f64 * 0.37).sin()).collect();
+        let mut rows = b.clone(); // row a of B at rows[a·cols..]
+        qp.solve_free_rows(&mut rows, cols);
+        for c in 0..cols {
+            let mut col: Vec<f64> = (0..nf).map(|a| b[c + a * cols]).collect();
+            qp.solve_free(&mut col);
+            for a in 0..nf {
+                assert_eq!(rows[c + a * cols].to_bits(), col[a].to_bits());
+            }
+        }
+    }
+
+    #[test]
+    fn factor_at_the_solution_is_of_its_free_set() {
+        // The factor is reused while the clamped set is unchanged; at the end it
+        // must be the factor of H on the final free set, also across solves.
+        let n = 7;
+        let mut qp = BoxQp::new(n);
+        let mut x = vec![0.0; n];
+        for seed in 0..40 {
+            // Every other QP is the previous one scaled by 2, warm-started at its
+            // solution: same clamped set from the start, different factor.
+            let (mut h, mut g) = random_qp(n, seed / 2);
+            if seed % 2 == 1 {
+                h.iter_mut().chain(g.iter_mut()).for_each(|v| *v *= 2.0);
+            } else {
+                x.fill(0.0);
+            }
+            assert!(qp.solve(&h, &g, &[-0.3; 7], &[0.5; 7], &mut x));
+            let nf = qp.nfree;
+            let mut fresh = vec![0.0; nf * nf];
+            for (b, &j) in qp.free[..nf].iter().enumerate() {
+                for (a, &i) in qp.free[..nf].iter().enumerate() {
+                    fresh[a + b * nf] = h[i + j * n];
+                }
+            }
+            assert!(cholesky(&mut fresh, nf));
+            for j in 0..nf {
+                for i in j..nf {
+                    assert_eq!(fresh[i + j * nf], qp.chol[i + j * nf], "seed {seed}");
+                }
+            }
+            // KKT: free gradient zero, clamped ones pointing out of the box.
+            for i in 0..n {
+                let gi: f64 = g[i] + (0..n).map(|j| h[i + j * n] * x[j]).sum::<f64>();
+                if qp.free[..nf].contains(&i) {
+                    assert!(gi.abs() < 1e-9, "seed {seed}: free gradient {gi}");
+                } else {
+                    assert!(
+                        (x[i] <= -0.3 && gi >= 0.0) || (x[i] >= 0.5 && gi <= 0.0),
+                        "seed {seed}: clamped x{i} = {} with gradient {gi}",
+                        x[i]
+                    );
+                }
+            }
+        }
     }
 
     #[test]

@@ -211,6 +211,8 @@ pub struct Solver<D: Dynamics, C: Cost> {
     rhs: Vec<f64>,
     t: Vec<f64>,
     tmp_u: Vec<f64>,
+    /// Free rows of Q_ux, row-major (nu·nx), for the box-QP feedback gains.
+    gains_rhs: Vec<f64>,
     lo: Vec<f64>,
     hi: Vec<f64>,
     col: Vec<f64>,
@@ -284,6 +286,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             rhs: vec![0.0; nu * (1 + nx)],
             t: vec![0.0; nu * nx],
             tmp_u: vec![0.0; nu],
+            gains_rhs: vec![0.0; nu * nx],
             lo: vec![0.0; nu],
             hi: vec![0.0; nu],
             col: vec![0.0; nu],
@@ -958,46 +961,41 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             let lxx = &self.lxx[k * nx * nx..(k + 1) * nx * nx];
             let luu = &self.luu[k * nu * nu..(k + 1) * nu * nu];
             let lux = &self.lux[k * nu * nx..(k + 1) * nu * nx];
+            // Element-wise loops over column slices (no index checks in the
+            // inner loops; the same operations in the same order).
+            fn add_to(dst: &mut [f64], src: &[f64]) {
+                for (a, b) in dst.iter_mut().zip(src) {
+                    *a += b;
+                }
+            }
             for j in 0..nx {
-                for i in 0..nx {
-                    q[i + j * nz] += lxx[i + j * nx];
-                }
-                for i in 0..nu {
-                    q[nx + i + j * nz] += lux[i + j * nu];
-                }
+                let qj = &mut q[j * nz..(j + 1) * nz];
+                add_to(&mut qj[..nx], &lxx[j * nx..(j + 1) * nx]);
+                add_to(&mut qj[nx..], &lux[j * nu..(j + 1) * nu]);
             }
             for j in 0..nu {
-                for i in 0..nu {
-                    q[nx + i + (nx + j) * nz] += luu[i + j * nu];
-                }
+                let qj = &mut q[(nx + j) * nz + nx..(nx + j + 1) * nz];
+                add_to(qj, &luu[j * nu..(j + 1) * nu]);
             }
-            for i in 0..nx {
-                self.qz[i] += self.lx[k * nx + i];
-            }
-            for i in 0..nu {
-                self.qz[nx + i] += self.lu[k * nu + i];
-            }
+            add_to(&mut self.qz[..nx], &self.lx[k * nx..(k + 1) * nx]);
+            add_to(&mut self.qz[nx..], &self.lu[k * nu..(k + 1) * nu]);
             // Q̃_uu = Q_uu + μ I, or Q_uu + μ f_uᵀ f_u with Q̃_ux = Q_ux + μ f_uᵀ f_x.
-            for j in 0..nu {
-                for i in 0..nu {
-                    let reg = if state_reg {
-                        mu * self.zu[i + (nx + j) * nu]
-                    } else if i == j {
-                        mu
-                    } else {
-                        0.0
-                    };
-                    self.quu_reg[i + j * nu] = q[nx + i + (nx + j) * nz] + reg;
-                }
-            }
-            for j in 0..nx {
-                for i in 0..nu {
-                    let reg = if state_reg {
-                        mu * self.zu[i + j * nu]
-                    } else {
-                        0.0
-                    };
-                    self.qux_reg[i + j * nu] = q[nx + i + j * nz] + reg;
+            for j in 0..nz {
+                let qj = &q[j * nz + nx..(j + 1) * nz];
+                let dst = if j < nx {
+                    &mut self.qux_reg[j * nu..(j + 1) * nu]
+                } else {
+                    &mut self.quu_reg[(j - nx) * nu..(j - nx + 1) * nu]
+                };
+                if state_reg {
+                    let zj = &self.zu[j * nu..(j + 1) * nu];
+                    for ((d, a), z) in dst.iter_mut().zip(qj).zip(zj) {
+                        *d = a + mu * z;
+                    }
+                } else {
+                    for (i, (d, a)) in dst.iter_mut().zip(qj).enumerate() {
+                        *d = a + if j >= nx && i == j - nx { mu } else { 0.0 };
+                    }
                 }
             }
             let kf = &mut self.sol.k_ff[k * nu..(k + 1) * nu];
@@ -1051,13 +1049,16 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
                     // Clamped rows of L are zero; free rows −Q_ff⁻¹ Q_fx.
                     gains.fill(0.0);
                     let nf = self.boxqp.nfree;
-                    for j in 0..nx {
-                        for (a, &i) in self.boxqp.free[..nf].iter().enumerate() {
-                            self.tmp_u[a] = self.qux_reg[i + j * nu];
+                    // All nx columns at once, rows of Q_fx stored contiguously.
+                    for (a, &i) in self.boxqp.free[..nf].iter().enumerate() {
+                        for j in 0..nx {
+                            self.gains_rhs[j + a * nx] = self.qux_reg[i + j * nu];
                         }
-                        self.boxqp.solve_free(&mut self.tmp_u[..nf]);
-                        for (a, &i) in self.boxqp.free[..nf].iter().enumerate() {
-                            gains[i + j * nu] = -self.tmp_u[a];
+                    }
+                    self.boxqp.solve_free_rows(&mut self.gains_rhs, nx);
+                    for (a, &i) in self.boxqp.free[..nf].iter().enumerate() {
+                        for j in 0..nx {
+                            gains[i + j * nu] = -self.gains_rhs[j + a * nx];
                         }
                     }
                 }
@@ -1083,15 +1084,14 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             // T = Q_uu L + Q_ux; V_xx = Q_xx + Lᵀ T + Q_uxᵀ L.
             gemm(view_mut(&mut self.t, nu, nx), false, quu, lmat);
             for j in 0..nx {
-                for i in 0..nu {
-                    self.t[i + j * nu] += q[nx + i + j * nz];
-                }
+                add_to(
+                    &mut self.t[j * nu..(j + 1) * nu],
+                    &q[j * nz + nx..(j + 1) * nz],
+                );
             }
             let vxx = &mut vxx_now[k * nx * nx..];
             for j in 0..nx {
-                for i in 0..nx {
-                    vxx[i + j * nx] = q[i + j * nz];
-                }
+                vxx[j * nx..(j + 1) * nx].copy_from_slice(&q[j * nz..j * nz + nx]);
             }
             gemm(
                 view_mut(vxx, nx, nx),

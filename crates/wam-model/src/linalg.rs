@@ -55,25 +55,36 @@ pub fn cholesky_solve_in_place(l: &[f64], n: usize, b: &mut [f64]) {
 /// Column j solves L Lᵀ x = e_j; the forward substitution starts at row j (the
 /// entries above are zero), with the same arithmetic as
 /// [`cholesky_solve_in_place`] on the rest, so the result is bit-identical.
+/// The n columns are advanced row by row together: each column's chain of
+/// dependent divisions is the same, but the chains overlap instead of running
+/// one after the other.
 #[inline]
 pub fn cholesky_inverse(l: &[f64], n: usize, inv: &mut [f64]) {
-    for j in 0..n {
-        let col = &mut inv[j * n..(j + 1) * n];
-        col.fill(0.0);
-        col[j] = 1.0;
-        for i in j..n {
-            let mut s = col[i];
+    let inv = &mut inv[..n * n];
+    let l = &l[..n * n];
+    inv.fill(0.0);
+    // Forward: L y_j = e_j, rows i ≥ j of column j.
+    for i in 0..n {
+        let lii = l[i + i * n];
+        for j in 0..=i {
+            let col = &mut inv[j * n..(j + 1) * n];
+            let mut s = if i == j { 1.0 } else { 0.0 };
             for k in j..i {
                 s -= l[i + k * n] * col[k];
             }
-            col[i] = s / l[i + i * n];
+            col[i] = s / lii;
         }
-        for i in (0..n).rev() {
+    }
+    // Backward: Lᵀ x_j = y_j, every row.
+    for i in (0..n).rev() {
+        let lii = l[i + i * n];
+        for j in 0..n {
+            let col = &mut inv[j * n..(j + 1) * n];
             let mut s = col[i];
             for k in (i + 1)..n {
                 s -= l[k + i * n] * col[k];
             }
-            col[i] = s / l[i + i * n];
+            col[i] = s / lii;
         }
     }
 }
@@ -112,6 +123,35 @@ mod tests {
             for j in 0..n {
                 let e = if i == j { 1.0 } else { 0.0 };
                 assert!((prod[i + j * n] - e).abs() < 1e-14);
+            }
+        }
+    }
+
+    #[test]
+    fn inverse_columns_are_bit_identical_to_single_solves() {
+        // A 7×7 SPD matrix BᵀB + D with a spread of scales (like the WAM's
+        // mass matrix).
+        let n = 7;
+        let b: Vec<f64> = (0..n * n).map(|i| (i as f64 * 0.73).sin()).collect();
+        let mut a = vec![0.0; n * n];
+        for j in 0..n {
+            for i in 0..n {
+                for k in 0..n {
+                    a[i + j * n] += b[k + i * n] * b[k + j * n];
+                }
+            }
+            a[j + j * n] += 10f64.powi(-(j as i32));
+        }
+        let mut l = a.clone();
+        cholesky_in_place(&mut l, n).unwrap();
+        let mut inv = vec![0.0; n * n];
+        cholesky_inverse(&l, n, &mut inv);
+        for j in 0..n {
+            let mut e = vec![0.0; n];
+            e[j] = 1.0;
+            cholesky_solve_in_place(&l, n, &mut e);
+            for i in 0..n {
+                assert_eq!(inv[i + j * n].to_bits(), e[i].to_bits(), "({i}, {j})");
             }
         }
     }
