@@ -236,7 +236,160 @@ pub fn run_bench(
             );
         }
     }
+    for robot in ["wam4", "wam7"] {
+        rows.extend(dense_library(root, robot)?);
+    }
     Ok(rows)
+}
+
+/// Spacing of the dense library's grid of targets (m).
+pub const DENSE_LIBRARY_SPACING: f64 = 0.03;
+/// The time budget of the budgeted library solve (s): a re-planning rate of 10 Hz.
+pub const LIBRARY_BUDGET_S: f64 = 0.1;
+/// Candidates the screened library warm start rolls out (the corners of a grid cell).
+pub const LIBRARY_CANDIDATES: usize = 8;
+
+/// A dense initialisation library (memory of motion): the paper's problem solved
+/// for a 3 × 3 × 3 grid of targets [`DENSE_LIBRARY_SPACING`] apart around the
+/// centre target, then four targets inside the grid (not on it) solved four
+/// ways (problems "paper, dense library: …"): `cold` (gravity compensation),
+/// `nearest` (from the nearest stored solution, to the task's tolerance),
+/// `screened` (from the cheapest rollout of the [`LIBRARY_CANDIDATES`] nearest,
+/// [`ofc_costs::InitLibrary::screened_warm_start`]; the screening's time is
+/// counted) and `screened, 100 ms budget` (the same within [`LIBRARY_BUDGET_S`]
+/// including the screening, by `time_limit_s`: the last iteration may overrun
+/// it). [`library_table`] puts them side by side.
+pub fn dense_library(root: &Path, robot: &str) -> Result<Vec<BenchRow>, ExperimentError> {
+    let base =
+        ofc_costs::Task::from_toml_file(root.join(format!("configs/tasks/{robot}_center.toml")))?;
+    let centre = base.target_position;
+    let task_at = |p: [f64; 3], budget: Option<f64>| {
+        let mut cfg = base.config.clone();
+        cfg.robot.urdf = base.urdf_path.clone();
+        cfg.target.position = Some(p);
+        cfg.solver.settings.time_limit_s = budget;
+        ofc_costs::Task::from_config(cfg, root)
+    };
+    let h = DENSE_LIBRARY_SPACING;
+    let t0 = std::time::Instant::now();
+    let mut lib = ofc_costs::InitLibrary::default();
+    for i in -1..=1 {
+        for j in -1..=1 {
+            for k in -1..=1 {
+                let d = [i as f64, j as f64, k as f64];
+                let task = task_at(std::array::from_fn(|a| centre[a] + h * d[a]), None)?;
+                let r = task.solve(&mut ());
+                lib.insert(&task, r.solution.u_nominal());
+            }
+        }
+    }
+    eprintln!(
+        "  {robot} dense library: 27 targets {:.0} mm apart solved in {:.1} s",
+        1e3 * h,
+        t0.elapsed().as_secs_f64()
+    );
+    let invalid = |e: ilqg::ProblemError| ExperimentError::Invalid {
+        what: "dense library warm start".into(),
+        message: e.to_string(),
+    };
+    let mut rows = vec![];
+    // Offsets in units of the spacing: inside the grid, none on a grid point.
+    for (n, d) in [
+        [0.26, 0.42, -0.34],
+        [-0.62, 0.16, 0.44],
+        [0.48, -0.54, 0.22],
+        [-0.24, -0.70, -0.58],
+    ]
+    .iter()
+    .enumerate()
+    {
+        let p: [f64; 3] = std::array::from_fn(|a| centre[a] + h * d[a]);
+        let name = format!("grid{}", n + 1);
+        let task = task_at(p, None)?;
+        let cold = task.solve(&mut ());
+        rows.push(row(robot, &name, "paper, dense library: cold", &cold));
+        let guess = lib.warm_start(&task).expect("library entry");
+        let warm = task.solve_from(&guess, &mut ()).map_err(invalid)?;
+        rows.push(row(robot, &name, "paper, dense library: nearest", &warm));
+        // Screened: the cheapest rollout of the 8 nearest (the enclosing cell);
+        // the screening's time is counted in the solve's.
+        let t = std::time::Instant::now();
+        let screened = lib
+            .screened_warm_start(&task, LIBRARY_CANDIDATES)
+            .expect("library entry");
+        let screen_ms = 1e3 * t.elapsed().as_secs_f64();
+        let with_screening = |mut b: BenchRow| {
+            b.solve_ms += screen_ms;
+            b.ms_per_iter = b.solve_ms / b.iterations.max(1) as f64;
+            b
+        };
+        let warm = task.solve_from(&screened, &mut ()).map_err(invalid)?;
+        rows.push(with_screening(row(
+            robot,
+            &name,
+            "paper, dense library: screened",
+            &warm,
+        )));
+        let budgeted = task_at(p, Some(LIBRARY_BUDGET_S - 1e-3 * screen_ms))?;
+        let quick = budgeted.solve_from(&screened, &mut ()).map_err(invalid)?;
+        rows.push(with_screening(row(
+            robot,
+            &name,
+            "paper, dense library: screened, 100 ms budget",
+            &quick,
+        )));
+        eprintln!(
+            "  {robot} {name}: cold {} iterations ({:.0} ms), screened library {} ({:.0} ms), budget: cost {:+.3} % vs cold",
+            cold.solution.iterations,
+            1e3 * cold.solution.timings.total_s,
+            warm.solution.iterations,
+            1e3 * warm.solution.timings.total_s + screen_ms,
+            100.0 * (quick.cost.total / cold.cost.total - 1.0)
+        );
+    }
+    Ok(rows)
+}
+
+/// The dense-library rows ([`dense_library`]) side by side, with the budgeted
+/// solve's cost relative to the cold solve's (empty if there are none).
+pub fn library_table(rows: &[BenchRow]) -> String {
+    let find = |c: &BenchRow, suffix: &str| {
+        rows.iter().find(|r| {
+            r.robot == c.robot
+                && r.target == c.target
+                && r.problem == format!("paper, dense library: {suffix}")
+        })
+    };
+    let cell = |r: &BenchRow| format!("{} / {:.0} / {:.3}", r.iterations, r.solve_ms, r.final_cost);
+    let mut s = String::new();
+    for c in rows
+        .iter()
+        .filter(|r| r.problem == "paper, dense library: cold")
+    {
+        let (Some(n), Some(w), Some(b)) = (
+            find(c, "nearest"),
+            find(c, "screened"),
+            find(c, "screened, 100 ms budget"),
+        ) else {
+            continue;
+        };
+        if s.is_empty() {
+            s.push_str("| robot | target | cold: iterations / ms / cost | nearest | screened | screened, 100 ms budget | budget vs cold | budget: error mm |\n|---|---|---|---|---|---|---|---|\n");
+        }
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} | {} | {} | {:+.2} % | {:.2} |",
+            c.robot,
+            c.target,
+            cell(c),
+            cell(n),
+            cell(w),
+            cell(b),
+            100.0 * (b.final_cost / c.final_cost - 1.0),
+            b.error_mm
+        );
+    }
+    s
 }
 
 /// One warm-started iteration of the paper's centre reach at K = 160 (best of 20
@@ -390,6 +543,50 @@ mod tests {
         let p = std::env::temp_dir().join(format!("ofc-bench-{}-{name}", std::process::id()));
         std::fs::write(&p, text).unwrap();
         p
+    }
+
+    fn fake(target: &str, problem: &str, iterations: usize, ms: f64, cost: f64) -> BenchRow {
+        BenchRow {
+            robot: "wam7".into(),
+            target: target.into(),
+            problem: problem.into(),
+            iterations,
+            solve_ms: ms,
+            ms_per_iter: ms / iterations as f64,
+            final_cost: cost,
+            error_mm: 2.5,
+            linearize_ms_per_iter: 0.0,
+            backward_ms_per_iter: 0.0,
+            forward_ms_per_iter: 0.0,
+            status: "Converged".into(),
+            reference_cost: None,
+            ms_to_reference: None,
+            iterations_to_reference: None,
+            trace: vec![],
+        }
+    }
+
+    #[test]
+    fn library_table_compares_the_budgeted_solve_with_the_cold_one() {
+        let rows = vec![
+            fake("grid1", "paper, dense library: cold", 120, 1000.0, 200.0),
+            fake("grid1", "paper, dense library: nearest", 40, 350.0, 200.1),
+            fake("grid1", "paper, dense library: screened", 30, 300.0, 199.9),
+            fake(
+                "grid1",
+                "paper, dense library: screened, 100 ms budget",
+                11,
+                104.0,
+                201.0,
+            ),
+            // A cold row without its partners is left out.
+            fake("grid2", "paper, dense library: cold", 90, 800.0, 150.0),
+        ];
+        let t = library_table(&rows);
+        assert_eq!(t.lines().count(), 3, "{t}");
+        assert!(t.contains("| wam7 | grid1 | 120 / 1000 / 200.000 | 40 / 350 / 200.100 | 30 / 300 / 199.900 | 11 / 104 / 201.000 | +0.50 % | 2.50 |"), "{t}");
+        assert!(!t.contains("grid2"));
+        assert_eq!(library_table(&rows[4..]), "");
     }
 
     #[test]

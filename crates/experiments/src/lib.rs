@@ -21,7 +21,8 @@ mod report;
 mod runners;
 
 pub use bench::{
-    bench_table, crocoddyl_costs, reference_table, run_bench, warm_iteration, BenchRow,
+    bench_table, crocoddyl_costs, dense_library, library_table, reference_table, run_bench,
+    warm_iteration, BenchRow,
 };
 pub use config::{
     ComplianceConfig, ComputationConfig, Experiment, ExperimentConfig, Kind, MinJerkConfig, TaskRef,

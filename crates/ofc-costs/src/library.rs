@@ -49,23 +49,30 @@ impl InitLibrary {
 
     /// The nearest stored solution with the same K, dt and joint count, and its distance.
     pub fn nearest(&self, task: &Task) -> Option<(&LibraryEntry, f64)> {
-        let k = key(task);
+        self.k_nearest(task, 1).into_iter().next()
+    }
+
+    /// The `k` nearest stored solutions with the same K, dt and joint count, with
+    /// their distances, nearest first.
+    pub fn k_nearest(&self, task: &Task, k: usize) -> Vec<(&LibraryEntry, f64)> {
+        let key = key(task);
         let n = task.nq();
         let s = if self.target_scale > 0.0 {
             self.target_scale
         } else {
             1.0
         };
-        self.entries
+        let mut found: Vec<(&LibraryEntry, f64)> = self
+            .entries
             .iter()
             .filter(|e| {
-                e.steps == task.steps && (e.dt - task.dt).abs() < 1e-12 && e.key.len() == k.len()
+                e.steps == task.steps && (e.dt - task.dt).abs() < 1e-12 && e.key.len() == key.len()
             })
             .map(|e| {
                 let d: f64 = e
                     .key
                     .iter()
-                    .zip(&k)
+                    .zip(&key)
                     .enumerate()
                     .map(|(i, (a, b))| {
                         if i < n {
@@ -77,12 +84,39 @@ impl InitLibrary {
                     .sum();
                 (e, d.sqrt())
             })
-            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .collect();
+        found.sort_by(|a, b| a.1.total_cmp(&b.1));
+        found.truncate(k);
+        found
     }
 
     /// The initial control sequence for `task`: the nearest entry's controls, or
     /// `None` if the library has none that fits.
     pub fn warm_start(&self, task: &Task) -> Option<Vec<f64>> {
         self.nearest(task).map(|(e, _)| e.u.clone())
+    }
+
+    /// The initial control sequence for `task` screened by cost: of the
+    /// `candidates` nearest entries, the one whose rollout (controls clamped into
+    /// the task's torque limits) costs least on `task`; `None` if none fits. One
+    /// rollout per candidate (about 0.7 ms for the 7-DoF arm at K = 800). A
+    /// neighbour can sit in a much worse local minimum than the new task's (on the
+    /// 4-DoF arm some targets 3 cm apart differ by 2× in cost), and the nearest
+    /// one then leads the solve there; the rollout cost sees that.
+    pub fn screened_warm_start(&self, task: &Task, candidates: usize) -> Option<Vec<f64>> {
+        let problem = task.problem();
+        let mut x = vec![0.0; (problem.horizon() + 1) * problem.nx()];
+        let mut best: Option<(f64, Vec<f64>)> = None;
+        for (e, _) in self.k_nearest(task, candidates.max(1)) {
+            let mut u = e.u.clone();
+            if let Some(b) = problem.bounds() {
+                u.chunks_mut(problem.nu()).for_each(|uk| b.clamp(uk));
+            }
+            let j = problem.rollout(&u, &mut x);
+            if j.is_finite() && best.as_ref().map_or(true, |(jb, _)| j < *jb) {
+                best = Some((j, u));
+            }
+        }
+        best.map(|(_, u)| u)
     }
 }

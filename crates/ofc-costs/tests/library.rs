@@ -56,3 +56,29 @@ fn nearest_neighbour_warm_start_saves_iterations() {
     .unwrap();
     assert!(lib.nearest(&other).is_none());
 }
+
+#[test]
+fn screening_passes_over_a_nearer_entry_that_costs_more() {
+    let mut lib = InitLibrary::default();
+    let solved = task([0.55, 0.0, 0.25]);
+    let r = solved.solve(&mut ());
+    lib.insert(&solved, r.solution.u_nominal());
+    // A nearer entry whose controls are poor (zero torque: the arm falls).
+    let near = task([0.53, 0.05, 0.27]);
+    lib.insert(&near, &vec![0.0; r.solution.u_nominal().len()]);
+    let query = task([0.535, 0.045, 0.265]);
+    let (nearest, _) = lib.nearest(&query).unwrap();
+    assert_eq!(&nearest.key[4..], &[0.53, 0.05, 0.27]);
+    assert!(lib.warm_start(&query).unwrap().iter().all(|&u| u == 0.0));
+    let two = lib.k_nearest(&query, 5);
+    assert_eq!(two.len(), 2, "only two entries stored");
+    assert!(two[0].1 <= two[1].1, "nearest first");
+    let screened = lib.screened_warm_start(&query, 2).unwrap();
+    assert_eq!(screened, r.solution.u_nominal(), "the solved entry wins");
+    // With one candidate, screening is the nearest entry.
+    assert!(lib
+        .screened_warm_start(&query, 1)
+        .unwrap()
+        .iter()
+        .all(|&u| u == 0.0));
+}

@@ -268,6 +268,7 @@ fn run(cli: Cli) -> Result<(), ExperimentError> {
             let rows = experiments::run_bench(Path::new("."), reference.as_deref())?;
             print!("{}", experiments::bench_table(&rows));
             print!("{}", experiments::reference_table(&rows));
+            print!("{}", experiments::library_table(&rows));
             if let Some(j) = json {
                 experiments::write_new(
                     &j,
