@@ -1336,10 +1336,11 @@ fn linearize_knots<D: Dynamics, C: Cost>(
     finite
 }
 
-/// True if no entry is NaN or ±∞.
+/// True if no entry is NaN or ±∞ (no early exit: the loop vectorises, and in the
+/// solver the answer is almost always true).
 #[inline]
 fn all_finite(v: &[f64]) -> bool {
-    v.iter().all(|x| x.is_finite())
+    v.iter().fold(true, |ok, x| ok & x.is_finite())
 }
 
 fn rollout_open_loop<D: Dynamics, C: Cost>(
