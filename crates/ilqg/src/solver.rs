@@ -561,6 +561,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
         let mut delta = 1.0;
         let mut need_linearize = true;
         let alphas_max = 1 + ((s.min_step.ln() / s.step_factor.ln()).floor() as usize);
+        let abandon_trials = problem.cost.is_nonnegative() && !s.step_interpolation;
         for iter in (self.sol.iterations + 1)..=s.max_iterations {
             if let Some(limit) = s.time_limit_s {
                 if start.elapsed().as_secs_f64() > limit {
@@ -635,8 +636,21 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
                     break;
                 }
                 stats.line_search_trials = trial + 1;
-                let jn = self.forward(problem, alpha);
                 let expected = -(alpha * self.dv[0] + alpha * alpha * self.dv[1]);
+                // Rejected for sure once a non-negative cost's partial sum passes
+                // this (with a margin for rounding in the test below; the
+                // interpolating search needs the whole trial cost).
+                let abandon_above = if abandon_trials {
+                    let armijo_bound = if expected > 0.0 {
+                        j - s.armijo * expected
+                    } else {
+                        j
+                    };
+                    armijo_bound + 1e-12 * j.abs()
+                } else {
+                    f64::INFINITY
+                };
+                let jn = self.forward(problem, alpha, abandon_above);
                 let actual = j - jn;
                 if jn.is_finite()
                     && actual > 0.0
@@ -705,7 +719,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
     /// backward pass (trial buffers only); returns its cost. Not part of the stable API.
     #[doc(hidden)]
     pub fn bench_forward(&mut self, problem: &Problem<D, C>, alpha: f64) -> f64 {
-        self.forward(problem, alpha)
+        self.forward(problem, alpha, f64::INFINITY)
     }
 
     /// Diagnostic hook: the expected-change coefficients (dv₁, dv₂) of the last
@@ -1184,9 +1198,10 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
         }
     }
 
-    /// Closed-loop rollout with step α into the trial buffers; returns the cost
-    /// (∞ if it is not finite).
-    fn forward(&mut self, problem: &Problem<D, C>, alpha: f64) -> f64 {
+    /// The closed-loop trial rollout at step α; its cost, or ∞ if it is not
+    /// finite or (for a non-negative cost) its partial sum passed `abandon_above`,
+    /// where the rollout stops: such a trial is rejected whatever follows.
+    fn forward(&mut self, problem: &Problem<D, C>, alpha: f64, abandon_above: f64) -> f64 {
         let bounds = self.active_bounds(problem);
         let (nx, nu, kk) = (self.nx, self.nu, self.horizon);
         self.x_trial[..nx].copy_from_slice(problem.x0());
@@ -1215,7 +1230,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             problem
                 .dynamics
                 .step(&mut self.dyn_ws, k, xk, ut, &mut tail[..nx]);
-            if !j.is_finite() {
+            if !j.is_finite() || j > abandon_above {
                 return f64::INFINITY;
             }
         }

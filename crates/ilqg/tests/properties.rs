@@ -2,6 +2,7 @@
 
 mod common;
 use common::*;
+use ilqg::faer::reborrow::ReborrowMut;
 use ilqg::faer::Mat;
 use ilqg::{
     AffinePolicy, ContinuousDynamics, ContinuousFiniteDiff, Dynamics, Euler, FiniteDiff, Problem,
@@ -637,4 +638,105 @@ fn the_solution_reports_the_regularisation_the_next_iteration_would_use() {
             assert_eq!(sol.mu, last.mu);
         }
     }
+}
+
+/// The swing-up with a running tracking term dt·w(θ − π)², declaring itself
+/// non-negative or not, and counting its running-cost evaluations.
+struct Tracking {
+    inner: SwingUp,
+    weight: f64,
+    nonnegative: bool,
+    running_calls: std::sync::atomic::AtomicUsize,
+}
+
+impl ilqg::Cost for Tracking {
+    type Workspace = ();
+    fn workspace(&self) {}
+    fn running(&self, ws: &mut (), k: usize, x: &[f64], u: &[f64]) -> f64 {
+        self.running_calls
+            .fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let e = x[0] - self.inner.target;
+        self.inner.running(ws, k, x, u) + self.inner.dt * self.weight * e * e
+    }
+    fn running_derivatives(
+        &self,
+        ws: &mut (),
+        k: usize,
+        x: &[f64],
+        u: &[f64],
+        mut d: ilqg::StageDerivatives<'_>,
+    ) -> f64 {
+        let inner = ilqg::StageDerivatives {
+            lx: &mut *d.lx,
+            lu: &mut *d.lu,
+            lxx: d.lxx.rb_mut(),
+            luu: d.luu.rb_mut(),
+            lux: d.lux.rb_mut(),
+        };
+        let l = self.inner.running_derivatives(ws, k, x, u, inner);
+        let e = x[0] - self.inner.target;
+        d.lx[0] += 2.0 * self.inner.dt * self.weight * e;
+        d.lxx[(0, 0)] += 2.0 * self.inner.dt * self.weight;
+        l + self.inner.dt * self.weight * e * e
+    }
+    fn terminal(&self, ws: &mut (), x: &[f64]) -> f64 {
+        self.inner.terminal(ws, x)
+    }
+    fn terminal_derivatives(
+        &self,
+        ws: &mut (),
+        x: &[f64],
+        lx: &mut [f64],
+        lxx: ilqg::faer::MatMut<'_, f64>,
+    ) -> f64 {
+        self.inner.terminal_derivatives(ws, x, lx, lxx)
+    }
+    fn is_nonnegative(&self) -> bool {
+        self.nonnegative
+    }
+}
+
+#[test]
+fn abandoning_rejected_trials_early_changes_nothing_but_the_work() {
+    let solve = |nonnegative| {
+        let cost = Tracking {
+            inner: SwingUp::up(DT),
+            weight: 5.0,
+            nonnegative,
+            running_calls: 0.into(),
+        };
+        let problem = Problem::new(
+            Euler {
+                system: Pendulum,
+                dt: DT,
+            },
+            cost,
+            vec![0.0, 0.0],
+            K,
+        )
+        .unwrap()
+        .with_control_bounds(vec![-2.0], vec![2.0])
+        .unwrap();
+        let mut s = Solver::new(&problem, Settings::default()).unwrap();
+        let sol = s.solve(&problem, &vec![0.0; K], &mut ()).unwrap().clone();
+        let calls = problem
+            .cost
+            .running_calls
+            .load(std::sync::atomic::Ordering::Relaxed);
+        (sol, calls)
+    };
+    let (full, full_calls) = solve(false);
+    let (early, early_calls) = solve(true);
+    assert_eq!(early.status, Status::Converged);
+    assert_eq!(early.iterations, full.iterations);
+    assert_eq!(early.cost_history, full.cost_history);
+    assert_eq!(early.x_nominal(), full.x_nominal());
+    assert_eq!(early.u_nominal(), full.u_nominal());
+    for k in 0..K {
+        assert_eq!(early.feedback_gain(k), full.feedback_gain(k));
+    }
+    assert!(
+        early_calls < full_calls,
+        "rejected trials should stop early: {early_calls} vs {full_calls} running-cost calls"
+    );
 }

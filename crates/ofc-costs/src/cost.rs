@@ -166,6 +166,21 @@ impl Cost for ReachingCost {
         }
     }
 
+    fn is_nonnegative(&self) -> bool {
+        // Squared norms and one-sided quadratic barriers: ≥ 0 with weights ≥ 0.
+        let weights = [
+            self.dt,
+            self.final_velocity.weight,
+            self.energy.weight,
+            self.position_barrier.weight,
+            self.velocity_barrier.weight,
+            self.soft_start_stop.scale,
+            self.target_position.as_ref().map_or(0.0, |t| t.weight),
+            self.target_orientation.as_ref().map_or(0.0, |t| t.weight),
+        ];
+        weights.iter().all(|&w| w >= 0.0)
+    }
+
     fn running(&self, _ws: &mut ReachingCostWorkspace, k: usize, x: &[f64], u: &[f64]) -> f64 {
         let n = self.model.nq();
         let (q, qd) = x.split_at(n);
