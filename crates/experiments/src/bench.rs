@@ -47,7 +47,8 @@ pub struct BenchRow {
     /// Iterations until then.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub iterations_to_reference: Option<usize>,
-    /// (ms since the call to solve, iteration, cost) after every accepted step.
+    /// (ms since the call to solve, iterations so far, cost) after every accepted
+    /// step.
     #[serde(skip)]
     pub trace: Vec<(f64, usize, f64)>,
 }
@@ -133,9 +134,13 @@ pub fn run_bench(
                 )?;
                 let t0 = std::time::Instant::now();
                 let mut trace = vec![];
+                // Iterations counted over the whole solve: a best-of-both solve
+                // numbers its second start's iterations from 1 again.
+                let mut iterations = 0;
                 let mut record = |st: &ilqg::IterStats| {
+                    iterations += 1;
                     if st.accepted {
-                        trace.push((1e3 * t0.elapsed().as_secs_f64(), st.iteration, st.cost));
+                        trace.push((1e3 * t0.elapsed().as_secs_f64(), iterations, st.cost));
                     }
                     ilqg::Control::Continue
                 };
