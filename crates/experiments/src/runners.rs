@@ -954,39 +954,70 @@ fn computation(exp: &Experiment) -> Section {
             format!("{}.cold_iterations", tr.name),
             cold.solution.iterations as f64,
         );
-        // Finite differences (the paper's choice) vs analytic derivatives.
-        let fd_task = variant(task, |c| {
-            c.solver.derivatives = ofc_costs::Derivatives::FiniteDifference;
-            c.solver.settings.max_iterations = cc.fd_max_iterations;
-        });
+        // Finite differences (the paper's choice) vs analytic derivatives, like for
+        // like: the same capped number of iterations from the same start (the early
+        // iterations need more line-search trials than the average of a whole
+        // solve), and the linearisation of the same trajectory, the converged
+        // analytic plan, best of LINEARISE_REPEATS.
+        let capped = |d: ofc_costs::Derivatives| {
+            variant(task, |c| {
+                c.solver.derivatives = d;
+                c.solver.settings.max_iterations = cc.fd_max_iterations;
+            })
+        };
+        let an_task = capped(ofc_costs::Derivatives::Analytic);
+        let fd_task = capped(ofc_costs::Derivatives::FiniteDifference);
+        let (an, _) = solve(&an_task, &format!("{} analytic, capped", tr.name));
         let (fd, _) = solve(&fd_task, &format!("{} finite differences", tr.name));
-        row(
-            &mut md,
-            &format!(
-                "finite differences (capped at {} iterations)",
-                cc.fd_max_iterations
-            ),
-            &fd,
-        );
-        let per =
-            |r: &ReachResult| r.solution.timings.linearize_s / r.solution.iterations.max(1) as f64;
+        for (label, r) in [("analytic", &an), ("finite differences", &fd)] {
+            row(
+                &mut md,
+                &format!("{label} (capped at {} iterations)", cc.fd_max_iterations),
+                r,
+            );
+        }
         let per_total =
             |r: &ReachResult| r.solution.timings.total_s / r.solution.iterations.max(1) as f64;
-        let lin_ratio = per(&fd) / per(&cold);
-        let it_ratio = per_total(&fd) / per_total(&cold);
+        let it_ratio = per_total(&fd) / per_total(&an);
+        let lin_an = best_linearisation(&an_task, cold.solution.u_nominal());
+        let lin_fd = best_linearisation(&fd_task, cold.solution.u_nominal());
+        let lin_ratio = lin_fd / lin_an;
         sec.headline
             .insert(format!("{}.fd_linearize_speedup", tr.name), lin_ratio);
         sec.headline
             .insert(format!("{}.fd_iteration_speedup", tr.name), it_ratio);
         let _ = writeln!(
             md,
-            "| {} | analytic vs finite differences | | | **{it_ratio:.1}× per iteration** | **{lin_ratio:.1}× per linearisation** | |",
-            tr.name
+            "| {} | analytic vs finite differences (linearisation: {:.2} vs {:.2} ms, best of {LINEARISE_REPEATS} along the plan) | | | **{it_ratio:.1}× per iteration** | **{lin_ratio:.1}× per linearisation** | |",
+            tr.name,
+            1e3 * lin_an,
+            1e3 * lin_fd
         );
     }
     let _ = writeln!(md, "\nPaper: refinement 2–4 iterations; analytic derivatives ≥ 10× faster; 2–5 s per 7-DoF solve (2008 laptop, finite differences).");
     sec.markdown = md;
     sec
+}
+
+/// Repeats of the linearisation timing in the computational-cost experiment.
+const LINEARISE_REPEATS: usize = 20;
+
+/// The shortest of [`LINEARISE_REPEATS`] linearisations (s) of `task`'s problem
+/// along the plan `u` (one iteration from it: at a converged plan, the same).
+fn best_linearisation(task: &Task, u: &[f64]) -> f64 {
+    let problem = task.problem();
+    let mut settings = task.config.solver.settings.clone();
+    settings.max_iterations = 1;
+    let mut solver = ilqg::Solver::new(&problem, settings).expect("valid settings");
+    solver.solve(&problem, u, &mut ()).expect("valid controls");
+    (0..LINEARISE_REPEATS)
+        .map(|_| {
+            let t = Instant::now();
+            let finite = solver.bench_linearize(&problem);
+            assert!(finite, "the plan linearises to finite values");
+            t.elapsed().as_secs_f64()
+        })
+        .fold(f64::INFINITY, f64::min)
 }
 
 fn intervention(exp: &Experiment, trials: usize) -> Section {
