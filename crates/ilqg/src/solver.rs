@@ -1214,13 +1214,13 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             let ubar = &self.sol.u[k * nu..(k + 1) * nu];
             let kf = &self.sol.k_ff[k * nu..(k + 1) * nu];
             let gains = &self.sol.gains[k * nu * nx..(k + 1) * nu * nx];
-            for i in 0..nu {
-                ut[i] = ubar[i] + alpha * kf[i];
+            for ((u, ub), kfi) in ut.iter_mut().zip(ubar).zip(kf) {
+                *u = ub + alpha * kfi;
             }
-            for jx in 0..nx {
-                let dx = xk[jx] - xbar[jx];
-                for i in 0..nu {
-                    ut[i] += gains[i + jx * nu] * dx;
+            for ((xj, xbj), lj) in xk.iter().zip(xbar).zip(gains.chunks_exact(nu)) {
+                let dx = xj - xbj;
+                for (u, l) in ut.iter_mut().zip(lj) {
+                    *u += l * dx;
                 }
             }
             if let Some(b) = bounds {
