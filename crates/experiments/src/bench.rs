@@ -170,11 +170,10 @@ pub fn run_bench(
                 rows.push(b);
                 if target == "center" && problem == "paper" {
                     // Finite differences (the paper's derivatives), capped.
-                    let mut cfg = task.config.clone();
-                    cfg.robot.urdf = task.urdf_path.clone();
-                    cfg.solver.derivatives = ofc_costs::Derivatives::FiniteDifference;
-                    cfg.solver.settings.max_iterations = 20;
-                    let fd = ofc_costs::Task::from_config(cfg, root)?;
+                    let fd = task.variant(|c| {
+                        c.solver.derivatives = ofc_costs::Derivatives::FiniteDifference;
+                        c.solver.settings.max_iterations = 20;
+                    })?;
                     rows.push(row(
                         robot,
                         target,
@@ -200,6 +199,9 @@ pub fn run_bench(
     // Initialisation library (Sec. IV-C): the paper's three targets stored, new
     // targets solved cold and from their nearest stored solution.
     for robot in ["wam4", "wam7"] {
+        let base = ofc_costs::Task::from_toml_file(
+            root.join(format!("configs/tasks/{robot}_center.toml")),
+        )?;
         let mut lib = ofc_costs::InitLibrary::default();
         for target in ["left", "center", "right"] {
             let task = ofc_costs::Task::from_toml_file(
@@ -213,13 +215,7 @@ pub fn run_bench(
             ("new2", [0.50, -0.10, 0.30]),
             ("new3", [0.60, 0.05, 0.20]),
         ] {
-            let base = ofc_costs::Task::from_toml_file(
-                root.join(format!("configs/tasks/{robot}_center.toml")),
-            )?;
-            let mut cfg = base.config.clone();
-            cfg.robot.urdf = base.urdf_path.clone();
-            cfg.target.position = Some(p);
-            let task = ofc_costs::Task::from_config(cfg, root)?;
+            let task = base.variant(|c| c.target.position = Some(p))?;
             let cold = task.solve(&mut ());
             rows.push(row(
                 robot,
@@ -269,11 +265,10 @@ pub fn dense_library(root: &Path, robot: &str) -> Result<Vec<BenchRow>, Experime
         ofc_costs::Task::from_toml_file(root.join(format!("configs/tasks/{robot}_center.toml")))?;
     let centre = base.target_position;
     let task_at = |p: [f64; 3], budget: Option<f64>| {
-        let mut cfg = base.config.clone();
-        cfg.robot.urdf = base.urdf_path.clone();
-        cfg.target.position = Some(p);
-        cfg.solver.settings.time_limit_s = budget;
-        ofc_costs::Task::from_config(cfg, root)
+        base.variant(|c| {
+            c.target.position = Some(p);
+            c.solver.settings.time_limit_s = budget;
+        })
     };
     let h = DENSE_LIBRARY_SPACING;
     let t0 = std::time::Instant::now();
@@ -419,23 +414,23 @@ pub fn warm_iteration(
     };
     let base =
         ofc_costs::Task::from_toml_file(root.join(format!("configs/tasks/{robot}_center.toml")))?;
-    let mut cfg = base.config.clone();
-    cfg.robot.urdf = base.urdf_path.clone();
-    cfg.horizon.steps = 160;
-    if trust_region {
-        let d = ilqg::Settings::default();
-        let s = &mut cfg.solver.settings;
-        s.mu_factor = d.mu_factor;
-        s.mu_increase_below_step = d.mu_increase_below_step;
-        s.mu_decrease_from_step = d.mu_decrease_from_step;
-    }
-    let task = ofc_costs::Task::from_config(cfg.clone(), root)?;
+    let task = base.variant(|c| {
+        c.horizon.steps = 160;
+        if trust_region {
+            let d = ilqg::Settings::default();
+            let s = &mut c.solver.settings;
+            s.mu_factor = d.mu_factor;
+            s.mu_increase_below_step = d.mu_increase_below_step;
+            s.mu_decrease_from_step = d.mu_decrease_from_step;
+        }
+    })?;
     let solved = task.solve(&mut ());
-    cfg.solver.settings.max_iterations = 1;
-    if trust_region {
-        cfg.solver.settings.mu_init = solved.solution.mu;
-    }
-    let one = ofc_costs::Task::from_config(cfg, root)?;
+    let one = task.variant(|c| {
+        c.solver.settings.max_iterations = 1;
+        if trust_region {
+            c.solver.settings.mu_init = solved.solution.mu;
+        }
+    })?;
     let mut problem = one.problem();
     let n = one.nq();
     let bounds = problem.bounds().cloned();

@@ -622,11 +622,7 @@ fn gains(exp: &Experiment, trials: usize) -> Section {
 }
 
 fn variant(task: &Task, f: impl FnOnce(&mut ofc_costs::TaskConfig)) -> Task {
-    let mut cfg = task.config.clone();
-    f(&mut cfg);
-    // The resolved URDF path makes the variant independent of the task file's folder.
-    cfg.robot.urdf = task.urdf_path.clone();
-    Task::from_config(cfg, std::path::Path::new(".")).expect("variant of a valid task")
+    task.variant(f).expect("variant of a valid task")
 }
 
 fn barriers(exp: &Experiment, trials: usize) -> Section {

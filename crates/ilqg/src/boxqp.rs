@@ -87,14 +87,14 @@ impl BoxQp {
 
     /// Solves `L Lᵀ y = b` on the free set (b of length nfree).
     pub(crate) fn solve_free(&self, b: &mut [f64]) {
-        chol_solve(&self.chol[..self.nfree * self.nfree], self.nfree, b);
+        self.solve_free_rows(b, 1);
     }
 
     /// Solves `L Lᵀ Y = B` on the free set for `cols` right-hand sides at once,
-    /// B stored transposed (row a of B at `bt[a·cols..(a+1)·cols]`). Each column
-    /// goes through exactly the operations of [`Self::solve_free`] (bit-identical),
-    /// but the columns' dependency chains run side by side instead of one after
-    /// the other.
+    /// B stored transposed (row a of B at `bt[a·cols..(a+1)·cols]`): forward and
+    /// back substitution row by row, each column through exactly the operations
+    /// of a one-column solve (bit-identical to it), the columns' dependency chains
+    /// side by side instead of one after the other.
     pub(crate) fn solve_free_rows(&self, bt: &mut [f64], cols: usize) {
         let nf = self.nfree;
         let l = &self.chol[..nf * nf];
@@ -259,27 +259,28 @@ pub(crate) fn cholesky(a: &mut [f64], n: usize) -> bool {
     true
 }
 
-/// Solves `L Lᵀ y = b` in place.
-pub(crate) fn chol_solve(l: &[f64], n: usize, b: &mut [f64]) {
-    for i in 0..n {
-        let mut s = b[i];
-        for k in 0..i {
-            s -= l[i + k * n] * b[k];
-        }
-        b[i] = s / l[i + i * n];
-    }
-    for i in (0..n).rev() {
-        let mut s = b[i];
-        for k in (i + 1)..n {
-            s -= l[k + i * n] * b[k];
-        }
-        b[i] = s / l[i + i * n];
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The textbook one-column solve `L Lᵀ y = b` (the reference for the
+    /// row-by-row multi-column one).
+    fn chol_solve(l: &[f64], n: usize, b: &mut [f64]) {
+        for i in 0..n {
+            let mut s = b[i];
+            for k in 0..i {
+                s -= l[i + k * n] * b[k];
+            }
+            b[i] = s / l[i + i * n];
+        }
+        for i in (0..n).rev() {
+            let mut s = b[i];
+            for k in (i + 1)..n {
+                s -= l[k + i * n] * b[k];
+            }
+            b[i] = s / l[i + i * n];
+        }
+    }
 
     #[test]
     fn unconstrained_solution_is_newton_step() {
@@ -334,7 +335,7 @@ mod tests {
         qp.solve_free_rows(&mut rows, cols);
         for c in 0..cols {
             let mut col: Vec<f64> = (0..nf).map(|a| b[c + a * cols]).collect();
-            qp.solve_free(&mut col);
+            chol_solve(&qp.chol[..nf * nf], nf, &mut col);
             for a in 0..nf {
                 assert_eq!(rows[c + a * cols].to_bits(), col[a].to_bits());
             }

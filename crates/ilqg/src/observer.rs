@@ -6,7 +6,8 @@ use std::io::Write;
 /// What happened in one iteration (one backward pass and its line search).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct IterStats {
-    /// Iteration number, from 1.
+    /// Iteration number within the current start, from 1: a `best-of-both` solve
+    /// numbers its second start from 1 again (`Solution::iterations` counts both).
     pub iteration: usize,
     /// Cost after the iteration (unchanged if the step was rejected).
     pub cost: f64,

@@ -89,8 +89,8 @@ pub struct Settings {
     pub threads: usize,
     /// With a [`crate::SecondOrderStructure`], form Q = Zᵀ V' Z from G_k directly
     /// (two n-wide products) instead of rebuilding Z and using the dense ones.
-    /// Measured per knot: 9 % faster for the 7-DoF arm, 40 % slower for the 4-DoF
-    /// arm. It rounds differently, and the 7-DoF paper problem is sensitive enough
+    /// Measured on the WAM backward pass: a few per cent faster for the 7-DoF arm,
+    /// slower for the 4-DoF arm (docs/performance.md). It rounds differently, and the 7-DoF paper problem is sensitive enough
     /// that its solves then end in other local minima (docs/performance.md).
     /// Default false.
     pub structured_products: bool,

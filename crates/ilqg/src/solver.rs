@@ -182,7 +182,6 @@ pub struct Solver<D: Dynamics, C: Cost> {
     u_guess: Vec<f64>,
     /// Per knot: Z = [f_x f_u] (nx × nz), or G_k (n × nz) with a second-order structure.
     fz: Vec<f64>,
-    fz_stride: usize,
     structure: Option<SecondOrderStructure>,
     /// Scratch of the default `linearize_second_order` (nx × nz).
     lin_scratch: Vec<f64>,
@@ -241,13 +240,12 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
     /// A solver sized for `problem`, with validated `settings`.
     pub fn new(problem: &Problem<D, C>, settings: Settings) -> Result<Self, ProblemError> {
         settings.validate()?;
-        check_supported(problem, &settings)?;
+        let structure = usable_structure(problem);
+        check_supported(structure, &settings)?;
         let (nx, nu, kk) = (problem.nx(), problem.nu(), problem.horizon());
         let nz = nx + nu;
         let settings_max_iterations = settings.max_iterations;
-        let structure = usable_structure(problem);
         let n2 = nx / 2;
-        let fz_stride = nx * nz;
         Ok(Self {
             nx,
             nu,
@@ -260,7 +258,6 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             u_trial: vec![0.0; kk * nu],
             u_guess: vec![0.0; kk * nu],
             fz: vec![0.0; kk * nx * nz],
-            fz_stride,
             structure,
             lin_scratch: vec![0.0; nx * nz],
             z_dense: vec![0.0; nx * nz],
@@ -310,9 +307,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
     /// value the solver was created with without reallocating the history).
     pub fn set_settings(&mut self, settings: Settings) -> Result<(), ProblemError> {
         settings.validate()?;
-        if settings.second_order_dynamics && self.structure.is_none() {
-            return Err(unsupported_ddp());
-        }
+        check_supported(self.structure, &settings)?;
         if settings.max_iterations + 1 > self.sol.cost_history.capacity() {
             self.sol.cost_history.reserve(settings.max_iterations + 1);
         }
@@ -791,6 +786,11 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             .filter(|_| s.structured_products || s.second_order_dynamics)
     }
 
+    /// Entries of `fz` per knot in the layout [`Self::stored_structure`] picks.
+    fn fz_stride(&self) -> usize {
+        knot_stride(self.nx, self.nu, self.stored_structure().is_some())
+    }
+
     /// Linearises dynamics and cost along the nominal trajectory; false if any
     /// value is not finite. With `settings.threads > 1` the knots are split into
     /// contiguous blocks linearised in parallel (rayon), each with its own
@@ -799,11 +799,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
         let (nx, nu, kk) = (self.nx, self.nu, self.horizon);
         let nz = nx + nu;
         let stored = self.stored_structure();
-        self.fz_stride = if stored.is_some() {
-            nx / 2 * nz
-        } else {
-            nx * nz
-        };
+        let stride = self.fz_stride();
         let threads = self.settings.threads.clamp(1, kk);
         let mut finite = true;
         if threads == 1 {
@@ -840,7 +836,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             let chunks = self.sol.x[..kk * nx]
                 .chunks(per * nx)
                 .zip(self.sol.u.chunks(per * nu))
-                .zip(self.fz.chunks_mut(per * self.fz_stride))
+                .zip(self.fz.chunks_mut(per * stride))
                 .zip(self.lx[..kk * nx].chunks_mut(per * nx))
                 .zip(self.lu.chunks_mut(per * nu))
                 .zip(self.lxx[..kk * nx * nx].chunks_mut(per * nx * nx))
@@ -896,7 +892,10 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
         self.sol.vxx[kk * nx * nx..].copy_from_slice(&self.lxx[kk * nx * nx..]);
         self.dv = [0.0; 2];
         let stored = self.stored_structure();
+        let stride = self.fz_stride();
         let full_ddp = self.settings.second_order_dynamics && self.structure.is_some();
+        let state_reg = self.settings.regularization == Regularization::State && mu > 0.0;
+        let structured = stored.filter(|_| self.settings.structured_products);
         for k in (0..kk).rev() {
             if let (true, Some(st)) = (full_ddp, self.structure) {
                 self.dynamics_curvature(problem, st, k);
@@ -905,9 +904,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             let (vxx_now, vxx_next) = self.sol.vxx.split_at_mut((k + 1) * nx * nx);
             let vx_next = &vx_next[..nx];
             let vxx_next = &vxx_next[..nx * nx];
-            let fz_k = &self.fz[k * self.fz_stride..(k + 1) * self.fz_stride];
-            let state_reg = self.settings.regularization == Regularization::State && mu > 0.0;
-            let structured = stored.filter(|_| self.settings.structured_products);
+            let fz_k = &self.fz[k * stride..(k + 1) * stride];
             let fz_k = match (stored, structured) {
                 (Some(st), None) => {
                     // Full DDP without structured products: rebuild Z from G.
@@ -1156,8 +1153,9 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
         let (n, nz) = (nx / 2, nx + nu);
         let xk = &self.sol.x[k * nx..(k + 1) * nx];
         let uk = &self.sol.u[k * nu..(k + 1) * nu];
+        let stride = self.fz_stride();
         self.h_g0
-            .copy_from_slice(&self.fz[k * self.fz_stride..(k + 1) * self.fz_stride]);
+            .copy_from_slice(&self.fz[k * stride..(k + 1) * stride]);
         self.h_z[..nx].copy_from_slice(xk);
         self.h_z[nx..].copy_from_slice(uk);
         let (fx, fu) = self.lin_scratch.split_at_mut(nx * nx);
@@ -1245,13 +1243,6 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
     }
 }
 
-fn unsupported_ddp() -> ProblemError {
-    ProblemError::Unsupported {
-        setting: "second_order_dynamics",
-        needs: "dynamics that declare a SecondOrderStructure (x = (q, v), Euler-integrated)",
-    }
-}
-
 /// The dynamics' declared second-order structure, if its shape can hold it
 /// (x = (q, v) with nx even, c_v usable as a divisor).
 fn usable_structure<D: Dynamics, C: Cost>(problem: &Problem<D, C>) -> Option<SecondOrderStructure> {
@@ -1264,14 +1255,24 @@ fn usable_structure<D: Dynamics, C: Cost>(problem: &Problem<D, C>) -> Option<Sec
 
 /// Full DDP is computed from the second-order structure: without it the setting
 /// would silently do nothing, so it is an error.
-fn check_supported<D: Dynamics, C: Cost>(
-    problem: &Problem<D, C>,
+fn check_supported(
+    structure: Option<SecondOrderStructure>,
     settings: &Settings,
 ) -> Result<(), ProblemError> {
-    if settings.second_order_dynamics && usable_structure(problem).is_none() {
-        return Err(unsupported_ddp());
+    if settings.second_order_dynamics && structure.is_none() {
+        return Err(ProblemError::Unsupported {
+            setting: "second_order_dynamics",
+            needs: "dynamics that declare a SecondOrderStructure (x = (q, v), Euler-integrated)",
+        });
     }
     Ok(())
+}
+
+/// Entries per knot of the stored linearisation: G_k (n × nz) with a stored
+/// second-order structure, else Z = [f_x f_u] (nx × nz).
+fn knot_stride(nx: usize, nu: usize, structured: bool) -> usize {
+    let rows = if structured { nx / 2 } else { nx };
+    rows * (nx + nu)
 }
 
 /// Per-knot inputs and outputs of a block of consecutive knots.
@@ -1300,7 +1301,7 @@ fn linearize_knots<D: Dynamics, C: Cost>(
 ) -> bool {
     let (nx, nu) = (problem.nx(), problem.nu());
     let nz = nx + nu;
-    let stride = if structured { (nx / 2) * nz } else { nx * nz };
+    let stride = knot_stride(nx, nu, structured);
     let mut finite = true;
     for i in 0..b.u.len() / nu {
         let k = k0 + i;

@@ -156,13 +156,6 @@ pub trait Cost: Sync {
     ) -> f64;
     /// ℓ_K(x).
     fn terminal(&self, ws: &mut Self::Workspace, x: &[f64]) -> f64;
-    /// Whether every ℓ_k and ℓ_K is ≥ 0 everywhere. Then a trial rollout's partial
-    /// sum only grows, and the line search abandons a trial as soon as that sum
-    /// shows it will be rejected (the accepted steps, and so the solve, are the
-    /// same). Default false; say true only if it holds for every input.
-    fn is_nonnegative(&self) -> bool {
-        false
-    }
     /// ℓ_K(x), `lx` (nx) and `lxx` (nx × nx) (overwritten).
     fn terminal_derivatives(
         &self,
@@ -171,4 +164,11 @@ pub trait Cost: Sync {
         lx: &mut [f64],
         lxx: MatMut<'_, f64>,
     ) -> f64;
+    /// Whether every ℓ_k and ℓ_K is ≥ 0 everywhere. Then a trial rollout's partial
+    /// sum only grows, and the line search abandons a trial as soon as that sum
+    /// shows it will be rejected (the accepted steps, and so the solve, are the
+    /// same). Default false; say true only if it holds for every input.
+    fn is_nonnegative(&self) -> bool {
+        false
+    }
 }

@@ -399,6 +399,18 @@ impl Task {
         Self::from_config(config, dir)
     }
 
+    /// This task with its configuration changed by `edit` (another target, horizon,
+    /// derivatives, solver settings…), validated like a task file. The URDF stays
+    /// the one this task loaded, wherever its file was.
+    pub fn variant(&self, edit: impl FnOnce(&mut TaskConfig)) -> Result<Self, TaskError> {
+        let mut config = self.config.clone();
+        edit(&mut config);
+        config.robot.urdf = self.urdf_path.clone();
+        // The path is resolved already (absolute, or relative to the working
+        // directory, as `urdf_path` is), so it is joined to nothing.
+        Self::from_config(config, Path::new(""))
+    }
+
     /// Validates a configuration; relative paths resolve against `dir`.
     pub fn from_config(config: TaskConfig, dir: &Path) -> Result<Self, TaskError> {
         let urdf_path = if config.robot.urdf.is_absolute() {

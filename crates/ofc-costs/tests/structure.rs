@@ -16,20 +16,6 @@ struct Forwarded {
     declared: bool,
 }
 
-fn dense(arm: ArmDynamics) -> Forwarded {
-    Forwarded {
-        arm,
-        declared: false,
-    }
-}
-
-fn declared(arm: ArmDynamics) -> Forwarded {
-    Forwarded {
-        arm,
-        declared: true,
-    }
-}
-
 impl Dynamics for Forwarded {
     type Workspace = <ArmDynamics as Dynamics>::Workspace;
     fn nx(&self) -> usize {
@@ -73,15 +59,21 @@ fn compare_with(file: &str, strategy: BoundsStrategy, structured_products: bool)
     let structured = task.problem();
     assert!(structured.dynamics.second_order_structure().is_some());
     let b = structured.bounds().unwrap().clone();
-    let dense = Problem::new(
-        dense(task.dynamics()),
-        task.cost(),
-        task.x0(),
-        structured.horizon(),
-    )
-    .unwrap()
-    .with_control_bounds(b.lower.clone(), b.upper.clone())
-    .unwrap();
+    let forwarded = |declared: bool| {
+        Problem::new(
+            Forwarded {
+                arm: task.dynamics(),
+                declared,
+            },
+            task.cost(),
+            task.x0(),
+            structured.horizon(),
+        )
+        .unwrap()
+        .with_control_bounds(b.lower.clone(), b.upper.clone())
+        .unwrap()
+    };
+    let dense = forwarded(false);
     let settings = Settings {
         max_iterations: 4,
         bounds_strategy: strategy,
@@ -98,15 +90,7 @@ fn compare_with(file: &str, strategy: BoundsStrategy, structured_products: bool)
     };
     let a = s1.solve(&structured, &guess, &mut record).unwrap().clone();
     let d = s2.solve(&dense, &guess, &mut ()).unwrap().clone();
-    let declared = Problem::new(
-        declared(task.dynamics()),
-        task.cost(),
-        task.x0(),
-        structured.horizon(),
-    )
-    .unwrap()
-    .with_control_bounds(b.lower.clone(), b.upper.clone())
-    .unwrap();
+    let declared = forwarded(true);
     let mut s3 = Solver::new(&declared, s2.settings().clone()).unwrap();
     let c = s3.solve(&declared, &guess, &mut ()).unwrap();
     assert_eq!(c.iterations, d.iterations, "{file}");

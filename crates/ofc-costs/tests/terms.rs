@@ -66,6 +66,44 @@ fn near_kink(cost: &ReachingCost, x: &[f64], h: f64) -> bool {
     })
 }
 
+/// The terminal cost's derivatives at `x`: the value they return is the cost's,
+/// and the gradient matches central differences with step `h`. Points on the log
+/// map's cut locus (rotation angle near π, where it is not smooth) are skipped.
+/// Returns the Hessian for further checks.
+fn checked_terminal_gradient(
+    cost: &ReachingCost,
+    x: &[f64],
+    h: f64,
+) -> Result<Mat<f64>, TestCaseError> {
+    let mut ws = cost.workspace();
+    let mut data = wam_model::Data::new(cost.model());
+    wam_model::forward_kinematics(cost.model(), &mut data, &x[..7]);
+    let e = cost
+        .target_orientation
+        .as_ref()
+        .unwrap()
+        .error(&data.tool_rotation());
+    prop_assume!((e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt() < 3.0);
+    let mut lx = vec![0.0; 14];
+    let mut lxx = Mat::<f64>::zeros(14, 14);
+    let v = cost.terminal_derivatives(&mut ws, x, &mut lx, lxx.as_mut());
+    prop_assert!((v - cost.terminal(&mut ws, x)).abs() < 1e-9 * (1.0 + v.abs()));
+    for j in 0..14 {
+        let (mut xp, mut xm) = (x.to_vec(), x.to_vec());
+        xp[j] += h;
+        xm[j] -= h;
+        let fd = (cost.terminal(&mut ws, &xp) - cost.terminal(&mut ws, &xm)) / (2.0 * h);
+        prop_assert!(
+            (fd - lx[j]).abs() < 1e-4 * (1.0 + lx[j].abs()),
+            "gradient {}: {} vs {}",
+            j,
+            lx[j],
+            fd
+        );
+    }
+    Ok(lxx)
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(64))]
 
@@ -115,24 +153,8 @@ proptest! {
     fn terminal_cost_gradient_and_gauss_newton_hessian((x, _u, _k) in state_near_limits()) {
         let task = full_task();
         let cost = task.cost();
-        let mut ws = cost.workspace();
         let h = 1e-6;
-        let mut lx = vec![0.0; 14];
-        let mut lxx = Mat::<f64>::zeros(14, 14);
-        let v = cost.terminal_derivatives(&mut ws, &x, &mut lx, lxx.as_mut());
-        prop_assert!((v - cost.terminal(&mut ws, &x)).abs() < 1e-9 * (1.0 + v.abs()));
-        // Skip the log map's cut locus (rotation angle near π), where it is not smooth.
-        let mut data = wam_model::Data::new(cost.model());
-        wam_model::forward_kinematics(cost.model(), &mut data, &x[..7]);
-        let e = cost.target_orientation.as_ref().unwrap().error(&data.tool_rotation());
-        prop_assume!((e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt() < 3.0);
-        for j in 0..14 {
-            let (mut xp, mut xm) = (x.clone(), x.clone());
-            xp[j] += h;
-            xm[j] -= h;
-            let fd = (cost.terminal(&mut ws, &xp) - cost.terminal(&mut ws, &xm)) / (2.0 * h);
-            prop_assert!((fd - lx[j]).abs() < 1e-4 * (1.0 + lx[j].abs()), "gradient {}: {} vs {}", j, lx[j], fd);
-        }
+        let lxx = checked_terminal_gradient(&cost, &x, h)?;
         // Gauss–Newton: lqq = 2 w_p JₚᵀJₚ + 2 w_o J_eᵀJ_e with J from differences of the residuals.
         let model = cost.model();
         let residual = |q: &[f64]| {
@@ -226,23 +248,8 @@ proptest! {
         let task = full_task();
         let mut cost = task.cost();
         cost.final_knot_in_running_sum = true;
-        let mut ws = cost.workspace();
         let h = 1e-6;
         prop_assume!(!near_kink(&cost, &x, 10.0 * h));
-        let mut data = wam_model::Data::new(cost.model());
-        wam_model::forward_kinematics(cost.model(), &mut data, &x[..7]);
-        let e = cost.target_orientation.as_ref().unwrap().error(&data.tool_rotation());
-        prop_assume!((e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt() < 3.0);
-        let mut lx = vec![0.0; 14];
-        let mut lxx = Mat::<f64>::zeros(14, 14);
-        let v = cost.terminal_derivatives(&mut ws, &x, &mut lx, lxx.as_mut());
-        prop_assert!((v - cost.terminal(&mut ws, &x)).abs() < 1e-9 * (1.0 + v.abs()));
-        for j in 0..14 {
-            let (mut xp, mut xm) = (x.clone(), x.clone());
-            xp[j] += h;
-            xm[j] -= h;
-            let fd = (cost.terminal(&mut ws, &xp) - cost.terminal(&mut ws, &xm)) / (2.0 * h);
-            prop_assert!((fd - lx[j]).abs() < 1e-4 * (1.0 + lx[j].abs()), "gradient {}: {} vs {}", j, lx[j], fd);
-        }
+        checked_terminal_gradient(&cost, &x, h)?;
     }
 }
