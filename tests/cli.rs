@@ -78,6 +78,43 @@ fn solve_then_simulate() {
 }
 
 #[test]
+fn a_plan_that_leaves_a_limit_is_reported_by_joint() {
+    // Velocity limits far below what a 0.32 s reach needs: the soft barriers
+    // (eq. 14) cannot keep the plan inside them, and `solve` must say so.
+    let task = tmp("slow.toml");
+    let text = std::fs::read_to_string("../../configs/tasks/wam4_center.toml")
+        .unwrap()
+        .replace("steps = 800", "steps = 160")
+        .replace("duration = 1.6", "duration = 0.32")
+        .replace(
+            "../wam4.urdf",
+            &format!("{}/../../configs/wam4.urdf", env!("CARGO_MANIFEST_DIR")),
+        )
+        + "\n[limits]\nqd_max = [0.2, 0.2, 0.2, 0.2]\n";
+    std::fs::write(&task, text).unwrap();
+    let policy = tmp("slow.json");
+    let out = ofc()
+        .args([
+            "solve",
+            task.to_str().unwrap(),
+            "-o",
+            policy.to_str().unwrap(),
+            "--quiet",
+            "--force",
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains("warning: the plan leaves j2_shoulder_pitch's velocity limit ±0.200 rad/s by"),
+        "{err}"
+    );
+    let _ = std::fs::remove_file(&policy);
+    let _ = std::fs::remove_file(&task);
+}
+
+#[test]
 fn bad_input_is_a_clear_error_and_leaves_no_file() {
     let policy = tmp("never.json");
     let out = ofc()

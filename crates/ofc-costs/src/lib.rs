@@ -37,7 +37,7 @@ pub use arm::{Arm, ArmDynamics, ArmDynamicsWorkspace, ArmWorkspace, Derivatives,
 pub use cost::{CostBreakdown, ReachingCost, ReachingCostWorkspace};
 pub use library::{InitLibrary, LibraryEntry};
 pub use task::{
-    reach_of, task_settings, HorizonConfig, InitialGuess, Limits, LimitsConfig, ReachResult,
-    RobotConfig, SolverConfig, StartConfig, TargetConfig, Task, TaskConfig, TaskError, Weights,
-    DEFAULT_VELOCITY_CAP,
+    reach_of, task_settings, HorizonConfig, InitialGuess, LimitKind, LimitViolation, Limits,
+    LimitsConfig, ReachResult, RobotConfig, SolverConfig, StartConfig, TargetConfig, Task,
+    TaskConfig, TaskError, Weights, DEFAULT_VELOCITY_CAP,
 };

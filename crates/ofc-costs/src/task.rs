@@ -372,6 +372,32 @@ pub struct ReachResult {
     pub max_position_violation: f64,
     /// Largest joint-velocity limit violation along x̄ (rad/s).
     pub max_velocity_violation: f64,
+    /// Every joint whose position or velocity leaves its limit along x̄, with
+    /// the worst excess. The limits are soft barriers (eq. 14), so a plan may
+    /// leave them; empty when it does not.
+    pub limit_violations: Vec<LimitViolation>,
+}
+
+/// Which limit of a joint a plan leaves.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LimitKind {
+    /// The joint-angle limits `[q_min, q_max]` (rad, or m for a prismatic joint).
+    Position,
+    /// The joint-velocity limit `|q̇| ≤ q̇_max` (rad/s, or m/s).
+    Velocity,
+}
+
+/// The worst excess of one joint over one of its limits along a plan.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LimitViolation {
+    /// The joint's index in the chain (0 = nearest the base).
+    pub joint: usize,
+    /// Which limit.
+    pub kind: LimitKind,
+    /// How far beyond the limit the plan goes, at its worst (> 0).
+    pub excess: f64,
+    /// The knot k where that happens (t = k·dt).
+    pub knot: usize,
 }
 
 impl Task {
@@ -811,6 +837,29 @@ impl Task {
             mp = mp.max(pb.violation(&x[..n]));
             mv = mv.max(vb.violation(&x[n..]));
         }
+        let mut limit_violations = Vec::new();
+        for (kind, barrier, offset) in
+            [(LimitKind::Position, &pb, 0), (LimitKind::Velocity, &vb, n)]
+        {
+            for joint in 0..n {
+                let mut worst: Option<(f64, usize)> = None;
+                for k in 0..=kk {
+                    let v = solution.x(k)[offset + joint];
+                    let excess = (v - barrier.upper[joint]).max(barrier.lower[joint] - v);
+                    if excess > 0.0 && worst.map_or(true, |(e, _)| excess > e) {
+                        worst = Some((excess, k));
+                    }
+                }
+                if let Some((excess, knot)) = worst {
+                    limit_violations.push(LimitViolation {
+                        joint,
+                        kind,
+                        excess,
+                        knot,
+                    });
+                }
+            }
+        }
         let policy = ilqg::AffinePolicy::from_solution(&solution, problem.bounds());
         ReachResult {
             policy,
@@ -820,6 +869,7 @@ impl Task {
             orientation_error_ypr,
             max_position_violation: mp,
             max_velocity_violation: mv,
+            limit_violations,
             solution,
         }
     }

@@ -3,7 +3,39 @@
 //! the issue asks to report (run with `--nocapture`).
 
 use ilqg::Status;
-use ofc_costs::Task;
+use ofc_costs::{LimitKind, ReachResult, Task};
+
+/// The per-joint report names each joint that leaves a limit, by the excess
+/// found at its knot, and its worst entry is the reported maximum.
+fn check_violation_report(t: &Task, r: &ReachResult) {
+    let n = t.nq();
+    let l = &t.limits;
+    for (kind, max) in [
+        (LimitKind::Position, r.max_position_violation),
+        (LimitKind::Velocity, r.max_velocity_violation),
+    ] {
+        let of_kind: Vec<_> = r
+            .limit_violations
+            .iter()
+            .filter(|v| v.kind == kind)
+            .collect();
+        let worst = of_kind.iter().map(|v| v.excess).fold(0.0, f64::max);
+        assert_eq!(worst, max, "{kind:?}");
+        for v in &of_kind {
+            let x = r.solution.x(v.knot);
+            let excess = match kind {
+                LimitKind::Position => {
+                    (x[v.joint] - l.q_max[v.joint]).max(l.q_min[v.joint] - x[v.joint])
+                }
+                LimitKind::Velocity => x[n + v.joint].abs() - l.qd_max[v.joint],
+            };
+            assert_eq!(excess, v.excess, "{v:?}");
+        }
+        let mut joints: Vec<_> = of_kind.iter().map(|v| v.joint).collect();
+        joints.dedup();
+        assert_eq!(joints.len(), of_kind.len(), "one entry per joint and kind");
+    }
+}
 
 fn task(dof: usize, target: &str) -> Task {
     let path = format!(
@@ -32,6 +64,7 @@ fn reach(dof: usize) {
         assert!(r.error_mm < 5.0, "WAM{dof} {target}: {} mm", r.error_mm);
         assert!(r.cost.total < 0.02 * r.solution.cost_history[0]);
         assert_eq!(r.solution.status, Status::Converged, "WAM{dof} {target}");
+        check_violation_report(&t, &r);
         // The policy reproduces the plan on the model it was computed for.
         let mut u = vec![0.0; t.nq()];
         r.policy.control(0, r.solution.x(0), &mut u);
@@ -67,6 +100,7 @@ fn barrier_terms_keep_the_arm_inside_its_limits() {
             r.solution.status, r.solution.iterations, r.error_mm, r.max_position_violation
         );
         assert!(r.error_mm < 5.0);
+        check_violation_report(&t, &r);
         violations.push(r.max_position_violation);
     }
     assert!(

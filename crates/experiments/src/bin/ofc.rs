@@ -134,6 +134,42 @@ fn parse_target(s: &str) -> Result<(String, [f64; 3]), ExperimentError> {
     Ok((name.to_string(), [v[0], v[1], v[2]]))
 }
 
+/// The limits are soft barriers (eq. 14): a converged plan may still leave
+/// them, and the user should hear which joint, by how much and when.
+fn warn_limit_violations(t: &ofc_costs::Task, violations: &[ofc_costs::LimitViolation]) {
+    use ofc_costs::LimitKind;
+    let l = &t.limits;
+    for v in violations {
+        let j = &t.model.joints[v.joint];
+        let unit = if j.kind == wam_model::JointKind::Prismatic {
+            "m"
+        } else {
+            "rad"
+        };
+        let (what, range, unit, key) = match v.kind {
+            LimitKind::Position => (
+                "position",
+                format!("[{:.3}, {:.3}] {unit}", l.q_min[v.joint], l.q_max[v.joint]),
+                unit.to_string(),
+                "[weights] w_pb or [limits] position_margin",
+            ),
+            LimitKind::Velocity => (
+                "velocity",
+                format!("±{:.3} {unit}/s", l.qd_max[v.joint]),
+                format!("{unit}/s"),
+                "[weights] w_vb or [limits] velocity_margin",
+            ),
+        };
+        eprintln!(
+            "warning: the plan leaves {}'s {what} limit {range} by {:.4} {unit} at t = {:.3} s \
+             (the limits are soft barriers, eq. 14; raise {key})",
+            j.name,
+            v.excess,
+            v.knot as f64 * t.dt,
+        );
+    }
+}
+
 fn main() -> ExitCode {
     match run(Cli::parse()) {
         Ok(()) => ExitCode::SUCCESS,
@@ -164,15 +200,17 @@ fn run(cli: Cli) -> Result<(), ExperimentError> {
                 t.solve(&mut ilqg::TablePrinter::stderr())
             };
             println!(
-                "{}: {:?} after {} iterations in {:.0} ms; cost {:.6}; tool error {:.3} mm; max joint-limit violation {:.4} rad",
+                "{}: {:?} after {} iterations in {:.0} ms; cost {:.6}; tool error {:.3} mm; max joint-limit violation {:.4} rad, {:.4} rad/s",
                 task.display(),
                 r.solution.status,
                 r.solution.iterations,
                 1e3 * r.solution.timings.total_s,
                 r.cost.total,
                 r.error_mm,
-                r.max_position_violation
+                r.max_position_violation,
+                r.max_velocity_violation
             );
+            warn_limit_violations(&t, &r.limit_violations);
             experiments::write_new(
                 &output,
                 &PolicyFile::from_task(&t, &r.policy).to_json(),
