@@ -22,7 +22,8 @@ mod runners;
 
 pub use bench::{
     bench_table, crocoddyl_costs, dense_library, library_table, reference_table, run_bench,
-    warm_iteration, BenchRow,
+    warm_iteration, BenchRow, DENSE_LIBRARY_SPACING, LIBRARY_BUDGET_S, LIBRARY_CANDIDATES,
+    REFERENCE_TOLERANCE,
 };
 pub use config::{
     ComplianceConfig, ComputationConfig, Experiment, ExperimentConfig, Kind, MinJerkConfig, TaskRef,
