@@ -14,9 +14,9 @@ fn tmp(name: &str) -> std::path::PathBuf {
     std::env::temp_dir().join(format!("ofc-cli-{}-{name}", std::process::id()))
 }
 
-#[test]
-fn solve_then_simulate() {
-    let task = tmp("task.toml");
+/// The shipped 4-DoF centre task at K = 160, edited by `edit`, in a temporary file.
+fn short_task(name: &str, edit: impl Fn(String) -> String) -> std::path::PathBuf {
+    let task = tmp(name);
     let text = std::fs::read_to_string("../../configs/tasks/wam4_center.toml")
         .unwrap()
         .replace("steps = 800", "steps = 160")
@@ -24,10 +24,13 @@ fn solve_then_simulate() {
             "../wam4.urdf",
             &format!("{}/../../configs/wam4.urdf", env!("CARGO_MANIFEST_DIR")),
         );
-    std::fs::write(&task, text).unwrap();
-    let policy = tmp("policy.json");
-    let _ = std::fs::remove_file(&policy);
-    let out = ofc()
+    std::fs::write(&task, edit(text)).unwrap();
+    task
+}
+
+/// `ofc solve TASK -o POLICY --quiet` with `extra` arguments.
+fn solve(task: &Path, policy: &Path, extra: &[&str]) -> std::process::Output {
+    ofc()
         .args([
             "solve",
             task.to_str().unwrap(),
@@ -35,8 +38,17 @@ fn solve_then_simulate() {
             policy.to_str().unwrap(),
             "--quiet",
         ])
+        .args(extra)
         .output()
-        .unwrap();
+        .unwrap()
+}
+
+#[test]
+fn solve_then_simulate() {
+    let task = short_task("task.toml", |t| t);
+    let policy = tmp("policy.json");
+    let _ = std::fs::remove_file(&policy);
+    let out = solve(&task, &policy, &[]);
     assert!(
         out.status.success(),
         "{}",
@@ -44,16 +56,7 @@ fn solve_then_simulate() {
     );
     assert!(String::from_utf8_lossy(&out.stdout).contains("Converged"));
     // Existing output is not overwritten without --force.
-    let again = ofc()
-        .args([
-            "solve",
-            task.to_str().unwrap(),
-            "-o",
-            policy.to_str().unwrap(),
-            "--quiet",
-        ])
-        .output()
-        .unwrap();
+    let again = solve(&task, &policy, &[]);
     assert!(!again.status.success());
     assert!(String::from_utf8_lossy(&again.stderr).contains("--force"));
     let sim = ofc()
@@ -81,29 +84,12 @@ fn solve_then_simulate() {
 fn a_plan_that_leaves_a_limit_is_reported_by_joint() {
     // Velocity limits far below what a 0.32 s reach needs: the soft barriers
     // (eq. 14) cannot keep the plan inside them, and `solve` must say so.
-    let task = tmp("slow.toml");
-    let text = std::fs::read_to_string("../../configs/tasks/wam4_center.toml")
-        .unwrap()
-        .replace("steps = 800", "steps = 160")
-        .replace("duration = 1.6", "duration = 0.32")
-        .replace(
-            "../wam4.urdf",
-            &format!("{}/../../configs/wam4.urdf", env!("CARGO_MANIFEST_DIR")),
-        )
-        + "\n[limits]\nqd_max = [0.2, 0.2, 0.2, 0.2]\n";
-    std::fs::write(&task, text).unwrap();
+    let task = short_task("slow.toml", |t| {
+        t.replace("duration = 1.6", "duration = 0.32")
+            + "\n[limits]\nqd_max = [0.2, 0.2, 0.2, 0.2]\n"
+    });
     let policy = tmp("slow.json");
-    let out = ofc()
-        .args([
-            "solve",
-            task.to_str().unwrap(),
-            "-o",
-            policy.to_str().unwrap(),
-            "--quiet",
-            "--force",
-        ])
-        .output()
-        .unwrap();
+    let out = solve(&task, &policy, &["--force"]);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{err}");
     assert!(
