@@ -31,6 +31,14 @@ fn reduced_pipeline_writes_a_complete_sane_report() {
         );
     }
     assert!(md.contains("machine:") && md.contains("commit:"));
+    // The paper's barrier weight lets the 7-DoF elbow past its limit; the report
+    // says so from the plans (Table III), not from a typed note.
+    let table3 = &md[md.find("## Table III").unwrap()..md.find("## Table IV").unwrap()];
+    assert!(
+        table3
+            .contains("Joint limits along the plans (soft barriers, eq. 14): t_center: `j4_elbow`"),
+        "{table3}"
+    );
     for f in [
         "table2.csv",
         "table3.csv",

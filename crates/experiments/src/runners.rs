@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 use std::fmt::Write;
 use std::time::Instant;
 
-use ofc_costs::{ReachResult, Task};
+use ofc_costs::{LimitKind, ReachResult, Task};
 use plant_sim::{
     intervention_split, max_diagonal_gains, run_episode, Controller, Episode, MinJerk, MinJerkPd,
     OfcController, Plant, PlantConfig,
@@ -137,6 +137,42 @@ fn solve(task: &Task, label: &str) -> (ReachResult, f64) {
     (r, s)
 }
 
+/// Where a plan leaves the joint limits (soft barriers, eq. 14), computed from
+/// the plan: each joint past its angle limit, and the largest velocity excess.
+fn plan_limits(task: &Task, r: &ReachResult) -> String {
+    let name = |j: usize| task.model.joints[j].name.as_str();
+    let mut parts: Vec<String> = r
+        .limit_violations
+        .iter()
+        .filter(|v| v.kind == LimitKind::Position)
+        .map(|v| {
+            format!(
+                "`{}` {:.3} rad past its angle limit at t = {:.2} s",
+                name(v.joint),
+                v.excess,
+                v.knot as f64 * task.dt
+            )
+        })
+        .collect();
+    let fastest = r
+        .limit_violations
+        .iter()
+        .filter(|v| v.kind == LimitKind::Velocity)
+        .max_by(|a, b| a.excess.total_cmp(&b.excess));
+    if let Some(v) = fastest {
+        parts.push(format!(
+            "velocity up to {:.3} rad/s past its limit (`{}`)",
+            v.excess,
+            name(v.joint)
+        ));
+    }
+    if parts.is_empty() {
+        "inside all limits".into()
+    } else {
+        parts.join(", ")
+    }
+}
+
 fn policy_file(exp: &str, row: &str, task: &Task, r: &ReachResult) -> (String, String) {
     (
         format!("policies/{exp}-{row}.json"),
@@ -183,8 +219,10 @@ fn reaching(exp: &Experiment, trials: usize) -> Section {
     let _ = writeln!(md, "| target | error [mm] ours | error [mm] paper | energy [N·m] ours | energy [N·m] paper | ILQG iterations ours | paper | solve time [ms] | plan error [mm] |");
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
     let mut csv = CSV_HEADER.to_string();
+    let mut limits = vec![];
     for (tr, task) in &exp.tasks {
         let (r, solve_s) = solve(task, &tr.name);
+        limits.push(format!("{}: {}", tr.name, plan_limits(task, &r)));
         let plant = check_rate(task, &exp.plant);
         let eps = run_trials(task, &plant, trials, exp.config.seed, || {
             Box::new(OfcController { policy: &r.policy })
@@ -238,6 +276,11 @@ fn reaching(exp: &Experiment, trials: usize) -> Section {
     if !ratios.is_empty() {
         let _ = writeln!(md, "\nOurs / paper: {}.", ratios.join("; "));
     }
+    let _ = writeln!(
+        md,
+        "\nJoint limits along the plans (soft barriers, eq. 14): {}.",
+        limits.join("; ")
+    );
     let _ = writeln!(md, "\nRaw trials: [`{name}.csv`]({name}.csv).");
     sec.markdown = md;
     sec
@@ -293,8 +336,9 @@ fn orientation(exp: &Experiment, trials: usize) -> Section {
         let plan_ypr = r.orientation_error_ypr.unwrap_or([f64::NAN; 3]);
         let _ = writeln!(
             md,
-            "**{}** (ILQG: {} iterations; plan: position error {:.2} mm, yaw/pitch/roll error {:.4} / {:.4} / {:.4} rad)\n",
-            tr.name, r.solution.iterations, r.error_mm, plan_ypr[0].abs(), plan_ypr[1].abs(), plan_ypr[2].abs()
+            "**{}** (ILQG: {} iterations; plan: position error {:.2} mm, yaw/pitch/roll error {:.4} / {:.4} / {:.4} rad; joint limits: {})\n",
+            tr.name, r.solution.iterations, r.error_mm, plan_ypr[0].abs(), plan_ypr[1].abs(), plan_ypr[2].abs(),
+            plan_limits(task, &r)
         );
         let _ = writeln!(md, "| measure | ours | paper |\n|---|---|---|");
         let _ = writeln!(
