@@ -101,6 +101,27 @@ fn a_plan_that_leaves_a_limit_is_reported_by_joint() {
 }
 
 #[test]
+fn a_solve_that_stops_early_says_so() {
+    let task = short_task("early.toml", |t| {
+        t + "\n[solver.settings]\nmax_iterations = 2\n"
+    });
+    let policy = tmp("early.json");
+    let out = solve(&task, &policy, &["--force"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains("warning: the solve did not converge (IterationLimit: it reached [solver.settings] max_iterations)"),
+        "{err}"
+    );
+    assert!(
+        policy.exists(),
+        "the last accepted iterate is still written"
+    );
+    let _ = std::fs::remove_file(&policy);
+    let _ = std::fs::remove_file(&task);
+}
+
+#[test]
 fn bad_input_is_a_clear_error_and_leaves_no_file() {
     let policy = tmp("never.json");
     let out = ofc()

@@ -134,6 +134,35 @@ fn parse_target(s: &str) -> Result<(String, [f64; 3]), ExperimentError> {
     Ok((name.to_string(), [v[0], v[1], v[2]]))
 }
 
+/// A solve that did not converge still leaves a usable plan (its last accepted
+/// iterate), except when it diverged: then no policy is written.
+fn not_converged(solution: &ilqg::Solution) -> Result<(), ExperimentError> {
+    use ilqg::Status;
+    let why = match solution.status {
+        Status::Converged => return Ok(()),
+        Status::NonFinite => {
+            return Err(ExperimentError::Invalid {
+                what: "solve".into(),
+                message: format!(
+                "diverged: the dynamics or the cost became NaN or infinite after {} iterations; \
+                     no policy written (try more [horizon] steps, i.e. a smaller dt)",
+                solution.iterations
+            ),
+            })
+        }
+        Status::IterationLimit => "it reached [solver.settings] max_iterations",
+        Status::TimeLimit => "it reached [solver.settings] time_limit_s",
+        Status::RegularizationLimit => "Q_uu stayed indefinite up to [solver.settings] mu_max",
+        Status::LineSearchFailed => "no step length decreased the cost any more",
+        Status::StoppedByObserver => "it was stopped",
+    };
+    eprintln!(
+        "warning: the solve did not converge ({:?}: {why}); the policy is its last accepted iterate",
+        solution.status
+    );
+    Ok(())
+}
+
 /// The limits are soft barriers (eq. 14): a converged plan may still leave
 /// them, and the user should hear which joint, by how much and when.
 fn warn_limit_violations(t: &ofc_costs::Task, violations: &[ofc_costs::LimitViolation]) {
@@ -210,6 +239,7 @@ fn run(cli: Cli) -> Result<(), ExperimentError> {
                 r.max_position_violation,
                 r.max_velocity_violation
             );
+            not_converged(&r.solution)?;
             warn_limit_violations(&t, &r.limit_violations);
             experiments::write_new(
                 &output,
