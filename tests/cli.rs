@@ -47,16 +47,28 @@ fn solve(task: &Path, policy: &Path, extra: &[&str]) -> std::process::Output {
 fn solve_then_simulate() {
     let task = short_task("task.toml", |t| t);
     let policy = tmp("policy.json");
+    let plot = tmp("plan.svg");
     let _ = std::fs::remove_file(&policy);
-    let out = solve(&task, &policy, &[]);
+    let _ = std::fs::remove_file(&plot);
+    let out = solve(&task, &policy, &["--plot", plot.to_str().unwrap()]);
     assert!(
         out.status.success(),
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
     assert!(String::from_utf8_lossy(&out.stdout).contains("Converged"));
-    // Existing output is not overwritten without --force.
+    let svg = std::fs::read_to_string(&plot).unwrap();
+    assert!(
+        svg.starts_with("<svg") && svg.contains("j4_elbow q [rad]") && svg.contains("<polyline")
+    );
+    // Existing output is not overwritten without --force: neither the policy
+    // nor, when only the plot exists, the plot.
     let again = solve(&task, &policy, &[]);
+    assert!(!again.status.success());
+    assert!(String::from_utf8_lossy(&again.stderr).contains("--force"));
+    let other = tmp("other.json");
+    let again = solve(&task, &other, &["--plot", plot.to_str().unwrap()]);
+    assert!(!other.exists());
     assert!(!again.status.success());
     assert!(String::from_utf8_lossy(&again.stderr).contains("--force"));
     let sim = ofc()
@@ -77,6 +89,7 @@ fn solve_then_simulate() {
     );
     assert!(String::from_utf8_lossy(&sim.stdout).contains("3 trials: error"));
     let _ = std::fs::remove_file(&policy);
+    let _ = std::fs::remove_file(&plot);
     let _ = std::fs::remove_file(&task);
 }
 

@@ -141,3 +141,68 @@ pub fn bars(title: &str, y_label: &str, bars: &[(String, f64, f64)]) -> String {
     }
     svg
 }
+
+/// The plan of a solved task, for `ofc solve --plot`: one panel per joint with
+/// q̄(t) and its angle limits (dashed), then all joints' velocities with the
+/// velocity limits, the nominal torques ū(t), and the diagonal feedback gains
+/// −L(i,i) on position (eq. 7–8).
+pub fn plan_figure(task: &ofc_costs::Task, result: &ofc_costs::ReachResult) -> String {
+    let n = task.nq();
+    let s = &result.solution;
+    let kk = s.horizon();
+    let l = &task.limits;
+    let t = |k: usize| k as f64 * task.dt;
+    let flat = |value: f64, color: usize| Series {
+        label: String::new(),
+        points: vec![(0.0, value), (t(kk), value)],
+        color,
+        dashed: true,
+    };
+    let name = |j: usize| task.model.joints[j].name.clone();
+    let mut panels = vec![];
+    for j in 0..n {
+        panels.push((
+            format!("{} q [rad]", name(j)),
+            vec![
+                Series {
+                    label: "plan".into(),
+                    points: (0..=kk).map(|k| (t(k), s.x(k)[j])).collect(),
+                    color: j,
+                    dashed: false,
+                },
+                Series {
+                    label: "limits".into(),
+                    ..flat(l.q_min[j], 7)
+                },
+                flat(l.q_max[j], 7),
+            ],
+        ));
+    }
+    let per_joint = |f: &dyn Fn(usize, usize) -> f64, upto: usize| -> Vec<Series> {
+        (0..n)
+            .map(|j| Series {
+                label: name(j),
+                points: (0..upto).map(|k| (t(k), f(k, j))).collect(),
+                color: j,
+                dashed: false,
+            })
+            .collect()
+    };
+    let qd_max = l.qd_max.iter().cloned().fold(0.0, f64::max);
+    let mut velocities = per_joint(&|k, j| s.x(k)[n + j], kk + 1);
+    velocities.extend([flat(qd_max, 7), flat(-qd_max, 7)]);
+    panels.push(("qd [rad/s]".into(), velocities));
+    panels.push(("nominal u [N m]".into(), per_joint(&|k, j| s.u(k)[j], kk)));
+    panels.push((
+        "−L(i,i) [N m/rad]".into(),
+        per_joint(&|k, j| -s.feedback_gain(k)[(j, j)], kk),
+    ));
+    line_panels(
+        &format!(
+            "Plan: {:?} after {} iterations, cost {:.4}, tool error {:.2} mm",
+            s.status, s.iterations, result.cost.total, result.error_mm
+        ),
+        "t [s]",
+        &panels,
+    )
+}

@@ -1,7 +1,7 @@
 //! `ofc`: optimal feedback control (iLQG) for URDF robot arms, from the command line.
 //!
 //! ```text
-//! ofc solve TASK.toml -o policy.json [--force]
+//! ofc solve TASK.toml -o policy.json [--plot plan.svg] [--force]
 //! ofc simulate policy.json --task TASK.toml [--plant PLANT.toml] [--trials N]
 //! ofc run EXPERIMENT.toml [--out DIR] [--trials N] [--force]
 //! ofc run-all DIR [--out DIR] [--trials N] [--force]
@@ -34,7 +34,11 @@ enum Command {
         /// Where to write the policy (ofc-policy/1 JSON).
         #[arg(short, long)]
         output: PathBuf,
-        /// Overwrite an existing output file.
+        /// Also draw the plan (joint angles with their limits, velocities,
+        /// torques, feedback gains) into this SVG file.
+        #[arg(long)]
+        plot: Option<PathBuf>,
+        /// Overwrite existing output files.
         #[arg(long)]
         force: bool,
         /// Do not print the iteration table.
@@ -214,13 +218,16 @@ fn run(cli: Cli) -> Result<(), ExperimentError> {
         Command::Solve {
             task,
             output,
+            plot,
             force,
             quiet,
         } => {
-            if output.exists() && !force {
-                return Err(ExperimentError::Exists {
-                    path: output.display().to_string(),
-                });
+            for path in std::iter::once(&output).chain(plot.as_ref()) {
+                if path.exists() && !force {
+                    return Err(ExperimentError::Exists {
+                        path: path.display().to_string(),
+                    });
+                }
             }
             let t = ofc_costs::Task::from_toml_file(&task)?;
             let r = if quiet {
@@ -247,6 +254,10 @@ fn run(cli: Cli) -> Result<(), ExperimentError> {
                 force,
             )?;
             println!("wrote {}", output.display());
+            if let Some(plot) = plot {
+                experiments::write_new(&plot, &experiments::figures::plan_figure(&t, &r), force)?;
+                println!("wrote {}", plot.display());
+            }
             Ok(())
         }
         Command::Simulate {
