@@ -167,6 +167,7 @@ mod problem;
 mod resample;
 mod settings;
 mod solver;
+mod substeps;
 mod traits;
 
 pub use faer;
@@ -178,4 +179,5 @@ pub use problem::{ControlBounds, Problem, ProblemError};
 pub use resample::{resample_controls, Interpolation};
 pub use settings::{BoundsStrategy, Regularization, Settings, SettingsError};
 pub use solver::{Solution, Solver, Status, Timings};
+pub use substeps::{Substeps, SubstepsWorkspace};
 pub use traits::{ContinuousDynamics, Cost, Dynamics, SecondOrderStructure, StageDerivatives};

@@ -3,7 +3,7 @@
 
 mod common;
 use common::*;
-use ilqg::{Dynamics, Euler, Problem, SemiImplicitEuler, Settings, Solver};
+use ilqg::{Dynamics, Euler, Problem, SemiImplicitEuler, Settings, Solver, Substeps};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -69,6 +69,21 @@ fn second_solve_on_a_warm_workspace_does_not_allocate() {
         assert_eq!(
             structured, 0,
             "allocations in a warm structured solve (bounded: {bounded})"
+        );
+        let substepped = warm_solve_allocations(
+            Substeps {
+                inner: Euler {
+                    system: Pendulum,
+                    dt: dt / 3.0,
+                },
+                substeps: 3,
+            },
+            bounded,
+            Settings::default(),
+        );
+        assert_eq!(
+            substepped, 0,
+            "allocations in a warm sub-stepped solve (bounded: {bounded})"
         );
     }
 }

@@ -6,7 +6,7 @@ use ilqg::faer::reborrow::ReborrowMut;
 use ilqg::faer::Mat;
 use ilqg::{
     AffinePolicy, ContinuousDynamics, ContinuousFiniteDiff, Dynamics, Euler, FiniteDiff, Problem,
-    Recorder, Rk4, SemiImplicitEuler, Settings, Solver, Status,
+    Recorder, Rk4, SemiImplicitEuler, Settings, Solver, Status, Substeps,
 };
 use proptest::prelude::*;
 
@@ -130,7 +130,70 @@ proptest! {
         compare(Euler { system: Pendulum, dt: 0.01 }, &x, &u)?;
         compare(SemiImplicitEuler { system: Pendulum, dt: 0.01 }, &x, &u)?;
         compare(Rk4 { system: Pendulum, dt: 0.01 }, &x, &u)?;
+        // Sub-steps: the chain rule through three Euler steps and two RK4 steps.
+        compare(Substeps { inner: Euler { system: Pendulum, dt: 0.01 / 3.0 }, substeps: 3 }, &x, &u)?;
+        compare(Substeps { inner: Rk4 { system: Pendulum, dt: 0.005 }, substeps: 2 }, &x, &u)?;
     }
+}
+
+#[test]
+fn substeps_are_the_inner_steps_repeated_and_one_is_the_inner_system() {
+    let (x, u) = ([0.7, -1.3], [2.0]);
+    let inner = Euler {
+        system: Pendulum,
+        dt: 0.004,
+    };
+    let mut w = inner.workspace();
+    let mut manual = x;
+    for _ in 0..5 {
+        let mut next = [0.0; 2];
+        inner.step(&mut w, 0, &manual, &u, &mut next);
+        manual = next;
+    }
+    let five = Substeps {
+        inner: inner.clone(),
+        substeps: 5,
+    };
+    let mut w5 = five.workspace();
+    let mut stepped = [0.0; 2];
+    five.step(&mut w5, 0, &x, &u, &mut stepped);
+    assert_eq!(stepped, manual);
+    let (mut ax, mut au) = (Mat::<f64>::zeros(2, 2), Mat::<f64>::zeros(2, 1));
+    let mut linearised = [0.0; 2];
+    five.linearize(
+        &mut w5,
+        0,
+        &x,
+        &u,
+        &mut linearised,
+        ax.as_mut(),
+        au.as_mut(),
+    );
+    assert_eq!(linearised, manual);
+    assert!(five.second_order_structure().is_none());
+    // One sub-step: the inner system, bit for bit, structure included.
+    let one = Substeps {
+        inner: inner.clone(),
+        substeps: 1,
+    };
+    let (mut bx, mut bu) = (Mat::<f64>::zeros(2, 2), Mat::<f64>::zeros(2, 1));
+    let (mut cx, mut cu) = (Mat::<f64>::zeros(2, 2), Mat::<f64>::zeros(2, 1));
+    let (mut n1, mut n2) = ([0.0; 2], [0.0; 2]);
+    one.linearize(
+        &mut one.workspace(),
+        0,
+        &x,
+        &u,
+        &mut n1,
+        bx.as_mut(),
+        bu.as_mut(),
+    );
+    inner.linearize(&mut w, 0, &x, &u, &mut n2, cx.as_mut(), cu.as_mut());
+    assert_eq!((n1, bx, bu), (n2, cx, cu));
+    assert_eq!(
+        one.second_order_structure().map(|s| (s.h, s.c_q, s.c_v)),
+        inner.second_order_structure().map(|s| (s.h, s.c_q, s.c_v))
+    );
 }
 
 /// Dynamics that return NaN once the angle passes 1 rad.
