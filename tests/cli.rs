@@ -135,6 +135,35 @@ fn a_solve_that_stops_early_says_so() {
 }
 
 #[test]
+fn an_unstable_integration_of_the_wrist_friction_is_named() {
+    let task = tmp("wam7.toml");
+    let text = std::fs::read_to_string("../../configs/tasks/wam7_center.toml")
+        .unwrap()
+        .replace(
+            "../wam7.urdf",
+            &format!("{}/../../configs/wam7.urdf", env!("CARGO_MANIFEST_DIR")),
+        )
+        + "\n[solver.settings]\nmax_iterations = 1\n";
+    std::fs::write(&task, text).unwrap();
+    let policy = tmp("wam7.json");
+    let out = solve(&task, &policy, &["--force"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains("warning: 1 sub-step(s) of dt = 0.002 s are unstable at rest")
+            && err.contains("j7_palm_twist 4.31")
+            && err.contains("set [solver] substeps = 3"),
+        "{err}"
+    );
+    assert!(
+        !err.contains("j4_elbow 0."),
+        "only the stiff joints are named: {err}"
+    );
+    let _ = std::fs::remove_file(&policy);
+    let _ = std::fs::remove_file(&task);
+}
+
+#[test]
 fn bad_input_is_a_clear_error_and_leaves_no_file() {
     let policy = tmp("never.json");
     let out = ofc()

@@ -40,6 +40,10 @@ pub struct TaskRef {
     /// The paper's values for this row (labelled reference values, not computed).
     #[serde(default)]
     pub paper: BTreeMap<String, f64>,
+    /// Overrides the task's `[solver] substeps` for this row (the same task
+    /// integrated in more steps per knot, docs/ofc-costs.md).
+    #[serde(default)]
+    pub substeps: Option<usize>,
 }
 
 /// `[min_jerk]`.
@@ -187,10 +191,11 @@ impl Experiment {
         let dir = path.parent().unwrap_or(Path::new("."));
         let mut tasks = vec![];
         for t in &config.tasks {
-            tasks.push((
-                t.clone(),
-                ofc_costs::Task::from_toml_file(dir.join(&t.file))?,
-            ));
+            let mut task = ofc_costs::Task::from_toml_file(dir.join(&t.file))?;
+            if let Some(m) = t.substeps {
+                task = task.variant(|c| c.solver.substeps = m)?;
+            }
+            tasks.push((t.clone(), task));
         }
         let plant = match &config.plant {
             None => plant_sim::PlantConfig::default(),

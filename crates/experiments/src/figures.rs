@@ -206,3 +206,42 @@ pub fn plan_figure(task: &ofc_costs::Task, result: &ofc_costs::ReachResult) -> S
         &panels,
     )
 }
+
+/// Executed trials against their plan, for Fig. 5 and `ofc simulate --plot`:
+/// one panel per joint, the plan's q̄(t) dashed and each trial's q(t) over the
+/// reach solid.
+pub fn trials_figure(
+    title: &str,
+    task: &ofc_costs::Task,
+    policy: &ilqg::AffinePolicy,
+    episodes: &[plant_sim::Episode],
+) -> String {
+    let kk = policy.horizon();
+    let t = |k: usize| k as f64 * task.dt;
+    let panels: Vec<_> = (0..task.nq())
+        .map(|j| {
+            let mut series = vec![Series {
+                label: "ILQG plan".into(),
+                points: (0..=kk).map(|k| (t(k), policy.x_nominal[k][j])).collect(),
+                color: 0,
+                dashed: true,
+            }];
+            for (i, ep) in episodes.iter().enumerate() {
+                series.push(Series {
+                    label: if i == 0 {
+                        "executed trials".into()
+                    } else {
+                        String::new()
+                    },
+                    points: (0..=kk)
+                        .map(|k| (t(k), ep.state(ep.reach_start + k)[j]))
+                        .collect(),
+                    color: 1,
+                    dashed: false,
+                });
+            }
+            (format!("{} q [rad]", task.model.joints[j].name), series)
+        })
+        .collect();
+    line_panels(title, "t [s]", &panels)
+}

@@ -13,7 +13,7 @@ use plant_sim::{
 use wam_model::Data;
 
 use crate::config::{Experiment, Kind, TaskRef};
-use crate::figures::{bars, line_panels, Series};
+use crate::figures::{bars, line_panels, trials_figure, Series};
 use crate::policy_file::PolicyFile;
 
 /// One experiment's part of the report.
@@ -173,6 +173,38 @@ fn plan_limits(task: &Task, r: &ReachResult) -> String {
     }
 }
 
+/// The largest |q_j − q̄_j| over the reach of all trials, and its joint.
+fn largest_excursion(task: &Task, r: &ReachResult, eps: &[Episode]) -> (f64, usize) {
+    let mut worst = (0.0, 0);
+    for ep in eps {
+        for k in 0..=task.steps {
+            let x = ep.state(ep.reach_start + k);
+            for j in 0..task.nq() {
+                let d = (x[j] - r.policy.x_nominal[k][j]).abs();
+                if d > worst.0 {
+                    worst = (d, j);
+                }
+            }
+        }
+    }
+    worst
+}
+
+/// The largest diagonal velocity gain L_D(i,i) of a plan and its joint: a
+/// positive one pushes a moving joint further (eq. 7–8, u = ū + L(x − x̄)).
+fn largest_velocity_gain(task: &Task, r: &ReachResult) -> (f64, usize) {
+    let n = task.nq();
+    let mut worst = (f64::NEG_INFINITY, 0);
+    for l in &r.policy.feedback_gains {
+        for j in 0..n {
+            if l[j][n + j] > worst.0 {
+                worst = (l[j][n + j], j);
+            }
+        }
+    }
+    worst
+}
+
 fn policy_file(exp: &str, row: &str, task: &Task, r: &ReachResult) -> (String, String) {
     (
         format!("policies/{exp}-{row}.json"),
@@ -216,8 +248,8 @@ fn reaching(exp: &Experiment, trials: usize) -> Section {
     let mut sec = Section::default();
     let name = &exp.config.name;
     let mut md = String::new();
-    let _ = writeln!(md, "| target | error [mm] ours | error [mm] paper | energy [N·m] ours | energy [N·m] paper | ILQG iterations ours | paper | solve time [ms] | plan error [mm] |");
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(md, "| target | error [mm] ours | error [mm] paper | energy [N·m] ours | energy [N·m] paper | ILQG iterations ours | paper | solve time [ms] | plan error [mm] | largest \\|q − q̄\\| on the plant [rad] | largest L_D(i,i) [N m s/rad] |");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|");
     let mut csv = CSV_HEADER.to_string();
     let mut limits = vec![];
     for (tr, task) in &exp.tasks {
@@ -232,9 +264,12 @@ fn reaching(exp: &Experiment, trials: usize) -> Section {
             .map(|e| e.final_error_mm(task.target_position))
             .collect();
         let en: Vec<f64> = eps.iter().map(Episode::energy).collect();
+        let (excursion, ej) = largest_excursion(task, &r, &eps);
+        let (gain, gj) = largest_velocity_gain(task, &r);
+        let joint = |j: usize| task.model.joints[j].name.as_str();
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {} | {} | {:.0} | {:.2} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {:.0} | {:.2} | {excursion:.3} (`{}`) | {gain:+.2} (`{}`) |",
             tr.name,
             pm(&err, 3),
             paper_pm(&tr.paper, "error_mm", 3),
@@ -245,8 +280,14 @@ fn reaching(exp: &Experiment, trials: usize) -> Section {
                 .get("iterations")
                 .map_or("–".into(), |v| format!("{v:.0}")),
             1e3 * solve_s,
-            r.error_mm
+            r.error_mm,
+            joint(ej),
+            joint(gj)
         );
+        sec.headline
+            .insert(format!("{}.largest_excursion_rad", tr.name), excursion);
+        sec.headline
+            .insert(format!("{}.largest_velocity_gain", tr.name), gain);
         csv.push_str(&csv_trials(name, &tr.name, &eps, task, exp.config.seed));
         let (me, _) = mean_std(&err);
         let (mn, _) = mean_std(&en);
@@ -541,39 +582,13 @@ fn gains(exp: &Experiment, trials: usize) -> Section {
     let n = task.nq();
     let kk = task.steps;
     let l = &r.policy.feedback_gains;
-    // Trajectory panels: plan dashed, trials solid.
-    let mut panels = vec![];
-    for j in 0..n {
-        let mut s = vec![Series {
-            label: "ILQG plan".into(),
-            points: (0..=kk)
-                .map(|k| (k as f64, r.policy.x_nominal[k][j]))
-                .collect(),
-            color: 0,
-            dashed: true,
-        }];
-        for (i, ep) in eps.iter().enumerate() {
-            s.push(Series {
-                label: if i == 0 {
-                    "executed trials".into()
-                } else {
-                    String::new()
-                },
-                points: (0..=kk)
-                    .map(|k| (k as f64, ep.state(ep.reach_start + k)[j]))
-                    .collect(),
-                color: 1,
-                dashed: false,
-            });
-        }
-        panels.push((format!("q{} [rad]", j + 1), s));
-    }
     sec.files.push((
         "fig5_trajectories.svg".into(),
-        line_panels(
+        trials_figure(
             "Fig. 5: plan (dashed) and executed trials",
-            "time step k",
-            &panels,
+            task,
+            &r.policy,
+            &eps,
         ),
     ));
     let mut panels = vec![];

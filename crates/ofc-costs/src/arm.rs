@@ -7,7 +7,7 @@ use std::sync::Arc;
 use ilqg::faer::MatMut;
 use ilqg::{
     ContinuousDynamics, ContinuousFiniteDiff, Dynamics, Euler, FiniteDiffWorkspace,
-    IntegratorWorkspace, Rk4, SemiImplicitEuler,
+    IntegratorWorkspace, Rk4, SemiImplicitEuler, Substeps, SubstepsWorkspace,
 };
 use serde::{Deserialize, Serialize};
 use wam_model::{Data, ForwardDynamicsDerivatives, Model};
@@ -109,84 +109,111 @@ pub enum Derivatives {
 }
 
 /// The discrete arm dynamics used by the solver: an [`Arm`] behind the chosen
-/// integrator, with analytic or finite-difference Jacobians.
+/// integrator, with analytic or finite-difference Jacobians, taking one or more
+/// integrator sub-steps per knot ([`Substeps`]; one is the paper's eq. 4).
 #[derive(Clone, Debug)]
 pub enum ArmDynamics {
     /// Explicit Euler, analytic.
-    Euler(Euler<Arm>),
+    Euler(Substeps<Euler<Arm>>),
     /// Semi-implicit Euler, analytic.
-    SemiImplicitEuler(SemiImplicitEuler<Arm>),
+    SemiImplicitEuler(Substeps<SemiImplicitEuler<Arm>>),
     /// RK4, analytic.
-    Rk4(Rk4<Arm>),
+    Rk4(Substeps<Rk4<Arm>>),
     /// Explicit Euler, finite differences.
-    EulerFd(Euler<ContinuousFiniteDiff<Arm>>),
+    EulerFd(Substeps<Euler<ContinuousFiniteDiff<Arm>>>),
     /// Semi-implicit Euler, finite differences.
-    SemiImplicitEulerFd(SemiImplicitEuler<ContinuousFiniteDiff<Arm>>),
+    SemiImplicitEulerFd(Substeps<SemiImplicitEuler<ContinuousFiniteDiff<Arm>>>),
     /// RK4, finite differences.
-    Rk4Fd(Rk4<ContinuousFiniteDiff<Arm>>),
+    Rk4Fd(Substeps<Rk4<ContinuousFiniteDiff<Arm>>>),
 }
 
 /// Workspace of [`ArmDynamics`].
 pub enum ArmDynamicsWorkspace {
     /// For the analytic variants.
-    Analytic(IntegratorWorkspace<ArmWorkspace>),
+    Analytic(SubstepsWorkspace<IntegratorWorkspace<ArmWorkspace>>),
     /// For the finite-difference variants.
-    FiniteDifference(IntegratorWorkspace<FiniteDiffWorkspace<ArmWorkspace>>),
+    FiniteDifference(SubstepsWorkspace<IntegratorWorkspace<FiniteDiffWorkspace<ArmWorkspace>>>),
 }
 
 impl ArmDynamics {
-    /// The arm of `model` with time step `dt`.
+    /// The arm of `model` with knot period `dt`, integrated in `substeps`
+    /// steps of `dt / substeps` per knot (≥ 1; 1 is the paper's single step).
     pub fn new(
         model: Arc<Model>,
         integrator: Integrator,
         derivatives: Derivatives,
         dt: f64,
+        substeps: usize,
     ) -> Self {
         let system = Arm::new(model);
+        let h = if substeps == 1 {
+            dt
+        } else {
+            dt / substeps as f64
+        };
         match (integrator, derivatives) {
-            (Integrator::Euler, Derivatives::Analytic) => Self::Euler(Euler { system, dt }),
-            (Integrator::SemiImplicitEuler, Derivatives::Analytic) => {
-                Self::SemiImplicitEuler(SemiImplicitEuler { system, dt })
-            }
-            (Integrator::Rk4, Derivatives::Analytic) => Self::Rk4(Rk4 { system, dt }),
-            (Integrator::Euler, Derivatives::FiniteDifference) => Self::EulerFd(Euler {
-                system: ContinuousFiniteDiff::new(system),
-                dt,
+            (Integrator::Euler, Derivatives::Analytic) => Self::Euler(Substeps {
+                inner: Euler { system, dt: h },
+                substeps,
             }),
-            (Integrator::SemiImplicitEuler, Derivatives::FiniteDifference) => {
-                Self::SemiImplicitEulerFd(SemiImplicitEuler {
-                    system: ContinuousFiniteDiff::new(system),
-                    dt,
+            (Integrator::SemiImplicitEuler, Derivatives::Analytic) => {
+                Self::SemiImplicitEuler(Substeps {
+                    inner: SemiImplicitEuler { system, dt: h },
+                    substeps,
                 })
             }
-            (Integrator::Rk4, Derivatives::FiniteDifference) => Self::Rk4Fd(Rk4 {
-                system: ContinuousFiniteDiff::new(system),
-                dt,
+            (Integrator::Rk4, Derivatives::Analytic) => Self::Rk4(Substeps {
+                inner: Rk4 { system, dt: h },
+                substeps,
+            }),
+            (Integrator::Euler, Derivatives::FiniteDifference) => Self::EulerFd(Substeps {
+                inner: Euler {
+                    system: ContinuousFiniteDiff::new(system),
+                    dt: h,
+                },
+                substeps,
+            }),
+            (Integrator::SemiImplicitEuler, Derivatives::FiniteDifference) => {
+                Self::SemiImplicitEulerFd(Substeps {
+                    inner: SemiImplicitEuler {
+                        system: ContinuousFiniteDiff::new(system),
+                        dt: h,
+                    },
+                    substeps,
+                })
+            }
+            (Integrator::Rk4, Derivatives::FiniteDifference) => Self::Rk4Fd(Substeps {
+                inner: Rk4 {
+                    system: ContinuousFiniteDiff::new(system),
+                    dt: h,
+                },
+                substeps,
             }),
         }
     }
 
-    /// The time step (s).
+    /// The knot period (s): the sub-step times the number of sub-steps.
     pub fn dt(&self) -> f64 {
-        match self {
-            Self::Euler(d) => d.dt,
-            Self::SemiImplicitEuler(d) => d.dt,
-            Self::Rk4(d) => d.dt,
-            Self::EulerFd(d) => d.dt,
-            Self::SemiImplicitEulerFd(d) => d.dt,
-            Self::Rk4Fd(d) => d.dt,
-        }
+        let (h, m) = match self {
+            Self::Euler(d) => (d.inner.dt, d.substeps),
+            Self::SemiImplicitEuler(d) => (d.inner.dt, d.substeps),
+            Self::Rk4(d) => (d.inner.dt, d.substeps),
+            Self::EulerFd(d) => (d.inner.dt, d.substeps),
+            Self::SemiImplicitEulerFd(d) => (d.inner.dt, d.substeps),
+            Self::Rk4Fd(d) => (d.inner.dt, d.substeps),
+        };
+        h * m as f64
     }
 
     /// The robot model.
     pub fn model(&self) -> &Model {
         match self {
-            Self::Euler(d) => d.system.model(),
-            Self::SemiImplicitEuler(d) => d.system.model(),
-            Self::Rk4(d) => d.system.model(),
-            Self::EulerFd(d) => d.system.inner.model(),
-            Self::SemiImplicitEulerFd(d) => d.system.inner.model(),
-            Self::Rk4Fd(d) => d.system.inner.model(),
+            Self::Euler(d) => d.inner.system.model(),
+            Self::SemiImplicitEuler(d) => d.inner.system.model(),
+            Self::Rk4(d) => d.inner.system.model(),
+            Self::EulerFd(d) => d.inner.system.inner.model(),
+            Self::SemiImplicitEulerFd(d) => d.inner.system.inner.model(),
+            Self::Rk4Fd(d) => d.inner.system.inner.model(),
         }
     }
 }

@@ -243,6 +243,11 @@ pub enum InitialGuess {
 pub struct SolverConfig {
     /// Integrator. Default explicit Euler (the paper's).
     pub integrator: Integrator,
+    /// Integrator steps per knot, the control held (≥ 1). Default 1, the
+    /// paper's single step of dt. On a light link with a steep friction slope
+    /// one explicit step of dt is unstable (λ·dt ≥ 2, see
+    /// [`Task::friction_stiffness`]); m sub-steps divide λ·dt by m.
+    pub substeps: usize,
     /// Derivatives. Default analytic.
     pub derivatives: Derivatives,
     /// Initial guess. Default gravity compensation.
@@ -285,6 +290,7 @@ impl Default for SolverConfig {
     fn default() -> Self {
         Self {
             integrator: Integrator::Euler,
+            substeps: 1,
             derivatives: Derivatives::Analytic,
             initial_guess: InitialGuess::Gravity,
             final_knot_in_running_sum: false,
@@ -658,6 +664,13 @@ impl Task {
                 format!("the ramps overlap: must be at most K/2 = {}", h.steps / 2),
             ));
         }
+        if !(1..=64).contains(&config.solver.substeps) {
+            return Err(invalid(
+                "solver.substeps",
+                config.solver.substeps,
+                "must be between 1 and 64",
+            ));
+        }
         config.solver.settings.validate().map_err(|e| {
             invalid(
                 &format!("solver.settings.{}", e.field),
@@ -696,10 +709,64 @@ impl Task {
         x
     }
 
+    /// How stiff the friction of each joint is for one integrator sub-step:
+    /// `h · b'_i(0) · (M(q0)⁻¹)_ii` with `h = dt / substeps` and `b'(0)` the
+    /// slope of eq. 10 at rest (Coulomb × 2s/π + viscous). At rest, which the
+    /// soft start and stop make every plan pass through, velocity errors of
+    /// joint i decay by the factor `1 − h λ_i` per explicit Euler step: at 2 or
+    /// more the discrete model oscillates and grows where the arm stops, and the
+    /// optimal feedback gains compensate with positive velocity feedback that
+    /// destabilises the real arm. Zero without friction.
+    pub fn friction_stiffness(&self) -> Vec<f64> {
+        let n = self.nq();
+        let mut slope = vec![0.0; n];
+        wam_model::friction_derivative(&self.model, &vec![0.0; n], &mut slope);
+        let mut data = Data::new(&self.model);
+        let mut m = vec![0.0; n * n];
+        wam_model::mass_matrix(&self.model, &mut data, &self.q0, &mut m);
+        let mut inv = vec![0.0; n * n];
+        if wam_model::linalg::cholesky_in_place(&mut m, n).is_err() {
+            return vec![f64::INFINITY; n];
+        }
+        wam_model::linalg::cholesky_inverse(&m, n, &mut inv);
+        let h = self.dt / self.config.solver.substeps as f64;
+        (0..n).map(|i| h * slope[i] * inv[i + i * n]).collect()
+    }
+
+    /// The fewest integrator sub-steps per knot for which every joint's
+    /// [`Task::friction_stiffness`] (at one sub-step of dt) is inside the
+    /// integrator's stability limit on a damped mode: h·λ < 2 for both Euler
+    /// schemes, < 2.785 for RK4. 1 when the configured dt is already stable.
+    pub fn stable_substeps(&self) -> usize {
+        let limit = self.stability_limit();
+        let m = self.config.solver.substeps as f64;
+        let worst = self
+            .friction_stiffness()
+            .iter()
+            .map(|s| s * m)
+            .fold(0.0, f64::max);
+        (worst / limit).floor() as usize + 1
+    }
+
+    /// The largest h·λ on a damped mode for which the task's integrator
+    /// decays: 2 for both Euler schemes, 2.785 for RK4.
+    pub fn stability_limit(&self) -> f64 {
+        match self.config.solver.integrator {
+            Integrator::Euler | Integrator::SemiImplicitEuler => 2.0,
+            Integrator::Rk4 => 2.785,
+        }
+    }
+
     /// The discrete arm dynamics of the task.
     pub fn dynamics(&self) -> ArmDynamics {
         let s = &self.config.solver;
-        ArmDynamics::new(self.model.clone(), s.integrator, s.derivatives, self.dt)
+        ArmDynamics::new(
+            self.model.clone(),
+            s.integrator,
+            s.derivatives,
+            self.dt,
+            s.substeps,
+        )
     }
 
     /// The cost of the task (eq. 12–15 with the configured weights).

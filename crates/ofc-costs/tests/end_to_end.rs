@@ -116,3 +116,46 @@ fn barrier_terms_keep_the_arm_inside_its_limits() {
         "w_pb = 5e4 with a 0.02 rad margin keeps the arm inside"
     );
 }
+
+/// The largest diagonal velocity gain L_D(i,i) over the plan, joints `from..`.
+fn largest_velocity_gain(t: &Task, r: &ReachResult, from: usize) -> f64 {
+    let n = t.nq();
+    r.policy
+        .feedback_gains
+        .iter()
+        .flat_map(|l| (from..n).map(move |j| l[j][n + j]))
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
+#[test]
+fn one_euler_step_is_unstable_for_the_wrist_friction_and_three_sub_steps_are_not() {
+    let t = task(7, "center");
+    let stiff = t.friction_stiffness();
+    assert!(stiff[..4].iter().all(|&s| s < 0.5), "{stiff:?}");
+    assert!(stiff[4..].iter().all(|&s| s > 2.0), "{stiff:?}");
+    assert_eq!(t.stable_substeps(), 3);
+    assert_eq!(task(4, "center").stable_substeps(), 1);
+    let no_friction = t.variant(|c| c.robot.friction = false).unwrap();
+    assert!(no_friction.friction_stiffness().iter().all(|&s| s == 0.0));
+    let r1 = t.solve(&mut ());
+    let t3 = t.variant(|c| c.solver.substeps = 3).unwrap();
+    assert!(t3.friction_stiffness().iter().all(|&s| s < 2.0));
+    assert_eq!(
+        t3.stable_substeps(),
+        3,
+        "the count needed, whatever is configured"
+    );
+    assert_eq!(t3.dynamics().dt(), t.dt, "the knots keep their period");
+    let r3 = t3.solve(&mut ());
+    assert_eq!(r3.solution.status, Status::Converged);
+    assert!(r3.error_mm < 5.0, "{} mm", r3.error_mm);
+    // With one step the plan pushes the moving wrist (it cancels the model's
+    // overshoot); with three it does not, to a tenth.
+    let (g1, g3) = (
+        largest_velocity_gain(&t, &r1, 4),
+        largest_velocity_gain(&t3, &r3, 4),
+    );
+    eprintln!("largest wrist L_D(i,i): one step {g1:+.3}, three sub-steps {g3:+.3} N m s/rad");
+    assert!(g1 > 1.0, "{g1}");
+    assert!(g3 < 0.1 * g1, "{g3} vs {g1}");
+}

@@ -47,6 +47,8 @@ fn unknown_and_missing_keys_are_named() {
 
 #[test]
 fn bad_values_are_named() {
+    let e = err(&format!("{BASE}\n[solver]\nsubsteps = 0\n"));
+    assert!(e.contains("solver.substeps") && e.contains('0'), "{e}");
     let e = err(&BASE.replace("wam4.urdf", "no_such_arm.urdf"));
     assert!(e.contains("no_such_arm.urdf"), "{e}");
     let e = err(&BASE.replace("[0.55, 0.0, 0.25]", "[2.0, 0.0, 0.25]"));

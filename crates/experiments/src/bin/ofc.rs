@@ -2,7 +2,7 @@
 //!
 //! ```text
 //! ofc solve TASK.toml -o policy.json [--plot plan.svg] [--force]
-//! ofc simulate policy.json --task TASK.toml [--plant PLANT.toml] [--trials N]
+//! ofc simulate policy.json --task TASK.toml [--plant PLANT.toml] [--trials N] [--plot trials.svg] [--force]
 //! ofc run EXPERIMENT.toml [--out DIR] [--trials N] [--force]
 //! ofc run-all DIR [--out DIR] [--trials N] [--force]
 //! ofc check-model ROBOT.urdf [--tip LINK] [--q0 ...] [--target name=x,y,z]
@@ -61,6 +61,13 @@ enum Command {
         /// Seed of the first trial.
         #[arg(long, default_value_t = 1)]
         seed: u64,
+        /// Also draw the executed trials against the plan, joint by joint, into
+        /// this SVG file.
+        #[arg(long)]
+        plot: Option<PathBuf>,
+        /// Overwrite an existing plot file.
+        #[arg(long)]
+        force: bool,
     },
     /// Run one experiment and write its part of the report.
     Run {
@@ -136,6 +143,32 @@ fn parse_target(s: &str) -> Result<(String, [f64; 3]), ExperimentError> {
         return Err(bad("expected three finite numbers".into()));
     }
     Ok((name.to_string(), [v[0], v[1], v[2]]))
+}
+
+/// One explicit step of dt on a light joint with a steep friction slope is
+/// unstable at rest: the model oscillates where the arm stops, and the plan's
+/// feedback gains push that joint instead of damping it.
+fn warn_unstable_integration(t: &ofc_costs::Task) {
+    let needed = t.stable_substeps();
+    if needed <= t.config.solver.substeps {
+        return;
+    }
+    let stiff: Vec<String> = t
+        .friction_stiffness()
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| **s >= t.stability_limit())
+        .map(|(j, s)| format!("{} {s:.2}", t.model.joints[j].name))
+        .collect();
+    eprintln!(
+        "warning: {} sub-step(s) of dt = {} s are unstable at rest for the friction of {} \
+         (h·b'(0)/M at or above {}: the discrete model oscillates where the arm stops and the feedback \
+         gains there push instead of damp); set [solver] substeps = {needed} (docs/ofc-costs.md)",
+        t.config.solver.substeps,
+        t.dt,
+        stiff.join(", "),
+        t.stability_limit()
+    );
 }
 
 /// A solve that did not converge still leaves a usable plan (its last accepted
@@ -230,6 +263,7 @@ fn run(cli: Cli) -> Result<(), ExperimentError> {
                 }
             }
             let t = ofc_costs::Task::from_toml_file(&task)?;
+            warn_unstable_integration(&t);
             let r = if quiet {
                 t.solve(&mut ())
             } else {
@@ -266,7 +300,14 @@ fn run(cli: Cli) -> Result<(), ExperimentError> {
             plant,
             trials,
             seed,
+            plot,
+            force,
         } => {
+            if let Some(path) = plot.as_ref().filter(|p| p.exists() && !force) {
+                return Err(ExperimentError::Exists {
+                    path: path.display().to_string(),
+                });
+            }
             if trials == 0 {
                 return Err(ExperimentError::Invalid {
                     what: "--trials".into(),
@@ -307,6 +348,15 @@ fn run(cli: Cli) -> Result<(), ExperimentError> {
             let (me, se) = experiments::mean_std(&err);
             let (mn, sn) = experiments::mean_std(&en);
             println!("{trials} trials: error {me:.3} ± {se:.3} mm, energy {mn:.0} ± {sn:.0} N m");
+            if let Some(plot) = plot {
+                let title = format!(
+                    "{}: plan (dashed) and {trials} trials on the plant",
+                    policy.display()
+                );
+                let svg = experiments::figures::trials_figure(&title, &t, &p, &eps);
+                experiments::write_new(&plot, &svg, force)?;
+                println!("wrote {}", plot.display());
+            }
             Ok(())
         }
         Command::Run {
