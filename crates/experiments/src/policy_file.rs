@@ -28,6 +28,10 @@ pub struct PolicyFile {
     pub friction: bool,
     /// The planning integrator ("euler", "semi-implicit-euler", "rk4").
     pub integrator: String,
+    /// Integrator steps per knot in the planning model (`[solver] substeps`);
+    /// 1 when absent (files written before it existed).
+    #[serde(default = "one")]
+    pub substeps: usize,
     /// The task's target position (m).
     pub target_position: [f64; 3],
     /// The task's target rotation (rows), for pose targets.
@@ -42,6 +46,10 @@ pub struct PolicyFile {
     pub u_min: Vec<Option<f64>>,
     /// Upper torque limits (null = none).
     pub u_max: Vec<Option<f64>>,
+}
+
+fn one() -> usize {
+    1
 }
 
 impl PolicyFile {
@@ -61,6 +69,7 @@ impl PolicyFile {
             tip_link: task.config.robot.tip.clone(),
             friction: task.config.robot.friction,
             integrator: integrator.into(),
+            substeps: task.config.solver.substeps,
             target_position: task.target_position,
             target_rotation: task.target_rotation,
             x_nominal: policy.x_nominal.clone(),
