@@ -937,6 +937,7 @@ fn computation(exp: &Experiment) -> Section {
     let mut md = String::from(
         "| task | method | iterations | time [ms] | ms / iteration | linearise ms / iteration | final cost |\n|---|---|---|---|---|---|---|\n",
     );
+    let mut stiffness = vec![];
     for (tr, task) in &exp.tasks {
         let row = |md: &mut String, label: &str, r: &ReachResult| {
             let s = &r.solution;
@@ -960,6 +961,25 @@ fn computation(exp: &Experiment) -> Section {
         );
         // Coarse to fine (Sec. IV-C): dt = T/coarse, resample, refine.
         let coarse_task = variant(task, |c| c.horizon.steps = cc.coarse_steps);
+        let stiffest = |t: &Task| {
+            let s = t.friction_stiffness();
+            let j = (0..s.len())
+                .max_by(|&a, &b| s[a].total_cmp(&s[b]))
+                .unwrap_or(0);
+            format!(
+                "{:.2} at dt = {:.3} (`{}`; stable from {} sub-steps)",
+                s.get(j).copied().unwrap_or(0.0),
+                t.dt,
+                t.model.joints[j].name,
+                t.stable_substeps()
+            )
+        };
+        stiffness.push(format!(
+            "{}: {}, {}",
+            tr.name,
+            stiffest(task),
+            stiffest(&coarse_task)
+        ));
         let t0 = Instant::now();
         let (coarse, _) = solve(&coarse_task, &format!("{} coarse", tr.name));
         let mut guess = vec![0.0; task.steps * task.nq()];
@@ -1050,6 +1070,11 @@ fn computation(exp: &Experiment) -> Section {
         );
     }
     let _ = writeln!(md, "\nPaper: refinement 2–4 iterations; analytic derivatives ≥ 10× faster; 2–5 s per 7-DoF solve (2008 laptop, finite differences).");
+    let _ = writeln!(
+        md,
+        "\nLargest friction stiffness h·b'(0)·(M⁻¹)_ii of one explicit Euler step at rest (from 2 the step is unstable, docs/ofc-costs.md): {}.",
+        stiffness.join("; ")
+    );
     sec.markdown = md;
     sec
 }
