@@ -14,18 +14,23 @@ fn tmp(name: &str) -> std::path::PathBuf {
     std::env::temp_dir().join(format!("ofc-cli-{}-{name}", std::process::id()))
 }
 
-/// The shipped 4-DoF centre task at K = 160, edited by `edit`, in a temporary file.
-fn short_task(name: &str, edit: impl Fn(String) -> String) -> std::path::PathBuf {
+/// A shipped task (`configs/tasks/{base}.toml`), its URDF path made absolute,
+/// edited by `edit`, in a temporary file.
+fn task_copy(name: &str, base: &str, edit: impl Fn(String) -> String) -> std::path::PathBuf {
     let task = tmp(name);
-    let text = std::fs::read_to_string("../../configs/tasks/wam4_center.toml")
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs");
+    let text = std::fs::read_to_string(format!("{dir}/tasks/{base}.toml"))
         .unwrap()
-        .replace("steps = 800", "steps = 160")
-        .replace(
-            "../wam4.urdf",
-            &format!("{}/../../configs/wam4.urdf", env!("CARGO_MANIFEST_DIR")),
-        );
+        .replace("\"../wam", &format!("\"{dir}/wam"));
     std::fs::write(&task, edit(text)).unwrap();
     task
+}
+
+/// The shipped 4-DoF centre task at K = 160, edited by `edit`, in a temporary file.
+fn short_task(name: &str, edit: impl Fn(String) -> String) -> std::path::PathBuf {
+    task_copy(name, "wam4_center", |t| {
+        edit(t.replace("steps = 800", "steps = 160"))
+    })
 }
 
 /// `ofc solve TASK -o POLICY --quiet` with `extra` arguments.
@@ -41,6 +46,14 @@ fn solve(task: &Path, policy: &Path, extra: &[&str]) -> std::process::Output {
         .args(extra)
         .output()
         .unwrap()
+}
+
+/// `ofc solve TASK -o POLICY --quiet --force`, which must succeed; its stderr.
+fn solve_warnings(task: &Path, policy: &Path) -> String {
+    let out = solve(task, policy, &["--force"]);
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(out.status.success(), "{err}");
+    err
 }
 
 #[test]
@@ -102,9 +115,7 @@ fn a_plan_that_leaves_a_limit_is_reported_by_joint() {
             + "\n[limits]\nqd_max = [0.2, 0.2, 0.2, 0.2]\n"
     });
     let policy = tmp("slow.json");
-    let out = solve(&task, &policy, &["--force"]);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{err}");
+    let err = solve_warnings(&task, &policy);
     assert!(
         err.contains("warning: the plan leaves j2_shoulder_pitch's velocity limit ±0.200 rad/s by"),
         "{err}"
@@ -119,9 +130,7 @@ fn a_solve_that_stops_early_says_so() {
         t + "\n[solver.settings]\nmax_iterations = 2\n"
     });
     let policy = tmp("early.json");
-    let out = solve(&task, &policy, &["--force"]);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{err}");
+    let err = solve_warnings(&task, &policy);
     assert!(
         err.contains("warning: the solve did not converge (IterationLimit: it reached [solver.settings] max_iterations)"),
         "{err}"
@@ -136,19 +145,11 @@ fn a_solve_that_stops_early_says_so() {
 
 #[test]
 fn an_unstable_integration_of_the_wrist_friction_is_named() {
-    let task = tmp("wam7.toml");
-    let text = std::fs::read_to_string("../../configs/tasks/wam7_center.toml")
-        .unwrap()
-        .replace(
-            "../wam7.urdf",
-            &format!("{}/../../configs/wam7.urdf", env!("CARGO_MANIFEST_DIR")),
-        )
-        + "\n[solver.settings]\nmax_iterations = 1\n";
-    std::fs::write(&task, text).unwrap();
+    let task = task_copy("wam7.toml", "wam7_center", |t| {
+        t + "\n[solver.settings]\nmax_iterations = 1\n"
+    });
     let policy = tmp("wam7.json");
-    let out = solve(&task, &policy, &["--force"]);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{err}");
+    let err = solve_warnings(&task, &policy);
     assert!(
         err.contains("warning: 1 sub-step(s) of dt = 0.002 s are unstable at rest")
             && err.contains("j7_palm_twist 4.31")
