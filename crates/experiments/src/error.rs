@@ -45,14 +45,24 @@ impl ExperimentError {
     }
 }
 
+/// Fails on the first of `paths` that exists, unless `force`: called before any
+/// work, so that a long run does not end in a refused write.
+pub fn refuse_existing<'a>(
+    paths: impl IntoIterator<Item = &'a Path>,
+    force: bool,
+) -> Result<(), ExperimentError> {
+    match paths.into_iter().find(|p| p.exists()) {
+        Some(p) if !force => Err(ExperimentError::Exists {
+            path: p.display().to_string(),
+        }),
+        _ => Ok(()),
+    }
+}
+
 /// Writes `text` to `path` through a temporary file and a rename, so that no
 /// partial file is left behind; refuses to overwrite unless `force`.
 pub fn write_new(path: &Path, text: &str, force: bool) -> Result<(), ExperimentError> {
-    if path.exists() && !force {
-        return Err(ExperimentError::Exists {
-            path: path.display().to_string(),
-        });
-    }
+    refuse_existing([path], force)?;
     if let Some(dir) = path.parent() {
         if !dir.as_os_str().is_empty() {
             std::fs::create_dir_all(dir).map_err(|e| ExperimentError::io(dir, e))?;

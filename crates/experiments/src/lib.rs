@@ -28,7 +28,7 @@ pub use bench::{
 pub use config::{
     ComplianceConfig, ComputationConfig, Experiment, ExperimentConfig, Kind, MinJerkConfig, TaskRef,
 };
-pub use error::{write_new, ExperimentError};
+pub use error::{refuse_existing, write_new, ExperimentError};
 pub use policy_file::{PolicyFile, POLICY_FORMAT};
 pub use report::{experiment_files, run_all};
 pub use runners::{mean_std, run, run_trials, Section};

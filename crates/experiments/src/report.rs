@@ -93,11 +93,7 @@ pub fn run_all(
         .map(|f| Experiment::load(f))
         .collect::<Result<_, _>>()?;
     let results_md = out.join("results.md");
-    if results_md.exists() && !force {
-        return Err(ExperimentError::Exists {
-            path: results_md.display().to_string(),
-        });
-    }
+    crate::error::refuse_existing([results_md.as_path()], force)?;
     let sections: Vec<Section> = exps.iter().map(|e| run(e, trials)).collect();
     let mut md = String::new();
     let _ = writeln!(md, "# Results: Mitrovic et al., ICRA 2010, regenerated\n");

@@ -7,8 +7,8 @@ use std::time::Instant;
 
 use ofc_costs::{LimitKind, ReachResult, Task};
 use plant_sim::{
-    intervention_split, max_diagonal_gains, run_episode, Controller, Episode, MinJerk, MinJerkPd,
-    OfcController, Plant, PlantConfig,
+    intervention_split, largest_velocity_gain, max_diagonal_gains, run_episode, Controller,
+    Episode, MinJerk, MinJerkPd, OfcController, Plant, PlantConfig,
 };
 use wam_model::Data;
 
@@ -190,21 +190,6 @@ fn largest_excursion(task: &Task, r: &ReachResult, eps: &[Episode]) -> (f64, usi
     worst
 }
 
-/// The largest diagonal velocity gain L_D(i,i) of a plan and its joint: a
-/// positive one pushes a moving joint further (eq. 7–8, u = ū + L(x − x̄)).
-fn largest_velocity_gain(task: &Task, r: &ReachResult) -> (f64, usize) {
-    let n = task.nq();
-    let mut worst = (f64::NEG_INFINITY, 0);
-    for l in &r.policy.feedback_gains {
-        for j in 0..n {
-            if l[j][n + j] > worst.0 {
-                worst = (l[j][n + j], j);
-            }
-        }
-    }
-    worst
-}
-
 fn policy_file(exp: &str, row: &str, task: &Task, r: &ReachResult) -> (String, String) {
     (
         format!("policies/{exp}-{row}.json"),
@@ -265,7 +250,7 @@ fn reaching(exp: &Experiment, trials: usize) -> Section {
             .collect();
         let en: Vec<f64> = eps.iter().map(Episode::energy).collect();
         let (excursion, ej) = largest_excursion(task, &r, &eps);
-        let (gain, gj) = largest_velocity_gain(task, &r);
+        let (gain, gj) = largest_velocity_gain(&r.policy);
         let joint = |j: usize| task.model.joints[j].name.as_str();
         let _ = writeln!(
             md,

@@ -138,6 +138,7 @@ impl<D: Dynamics> Dynamics for Substeps<D> {
         fu: MatMut<'_, f64>,
     ) {
         // Only called when a structure is declared, i.e. with one sub-step.
+        debug_assert_eq!(self.substeps, 1, "no second-order structure with sub-steps");
         self.inner
             .linearize_second_order(&mut ws.inner, k, x, u, x_next, g, fx, fu)
     }

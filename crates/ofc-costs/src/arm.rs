@@ -146,11 +146,7 @@ impl ArmDynamics {
         substeps: usize,
     ) -> Self {
         let system = Arm::new(model);
-        let h = if substeps == 1 {
-            dt
-        } else {
-            dt / substeps as f64
-        };
+        let h = dt / substeps as f64; // exact for one sub-step
         match (integrator, derivatives) {
             (Integrator::Euler, Derivatives::Analytic) => Self::Euler(Substeps {
                 inner: Euler { system, dt: h },

@@ -374,9 +374,10 @@ pub struct ReachResult {
     pub error_mm: f64,
     /// Yaw, pitch, roll of R_tarᵀ R(q_K) (rad), for pose targets.
     pub orientation_error_ypr: Option<[f64; 3]>,
-    /// Largest joint-angle limit violation along x̄ (rad).
+    /// Largest joint-angle limit violation along x̄ (rad): the largest
+    /// position excess of `limit_violations`, 0 inside the limits.
     pub max_position_violation: f64,
-    /// Largest joint-velocity limit violation along x̄ (rad/s).
+    /// Largest joint-velocity limit violation along x̄ (rad/s), likewise.
     pub max_velocity_violation: f64,
     /// Every joint whose position or velocity leaves its limit along x̄, with
     /// the worst excess. The limits are soft barriers (eq. 14), so a plan may
@@ -718,6 +719,13 @@ impl Task {
     /// optimal feedback gains compensate with positive velocity feedback that
     /// destabilises the real arm. Zero without friction.
     pub fn friction_stiffness(&self) -> Vec<f64> {
+        let h = self.dt / self.config.solver.substeps as f64;
+        self.friction_rates().iter().map(|rate| h * rate).collect()
+    }
+
+    /// λ_i = b'_i(0) · (M(q0)⁻¹)_ii (1/s), the rate at which the friction of
+    /// eq. 10 stops joint i at rest.
+    fn friction_rates(&self) -> Vec<f64> {
         let n = self.nq();
         let mut slope = vec![0.0; n];
         wam_model::friction_derivative(&self.model, &vec![0.0; n], &mut slope);
@@ -729,23 +737,19 @@ impl Task {
             return vec![f64::INFINITY; n];
         }
         wam_model::linalg::cholesky_inverse(&m, n, &mut inv);
-        let h = self.dt / self.config.solver.substeps as f64;
-        (0..n).map(|i| h * slope[i] * inv[i + i * n]).collect()
+        (0..n).map(|i| slope[i] * inv[i + i * n]).collect()
     }
 
     /// The fewest integrator sub-steps per knot for which every joint's
-    /// [`Task::friction_stiffness`] (at one sub-step of dt) is inside the
-    /// integrator's stability limit on a damped mode: h·λ < 2 for both Euler
-    /// schemes, < 2.785 for RK4. 1 when the configured dt is already stable.
+    /// [`Task::friction_stiffness`] is inside the integrator's stability limit
+    /// on a damped mode ([`Task::stability_limit`]), whatever `substeps` is
+    /// configured: 1 when one step of dt is already stable.
     pub fn stable_substeps(&self) -> usize {
-        let limit = self.stability_limit();
-        let m = self.config.solver.substeps as f64;
         let worst = self
-            .friction_stiffness()
+            .friction_rates()
             .iter()
-            .map(|s| s * m)
-            .fold(0.0, f64::max);
-        (worst / limit).floor() as usize + 1
+            .fold(0.0, |a: f64, &r| a.max(r));
+        (self.dt * worst / self.stability_limit()).floor() as usize + 1
     }
 
     /// The largest h·λ on a damped mode for which the task's integrator
@@ -898,12 +902,6 @@ impl Task {
             lower: l.qd_max.iter().map(|v| -v).collect(),
             upper: l.qd_max.clone(),
         };
-        let (mut mp, mut mv) = (0.0f64, 0.0f64);
-        for k in 0..=kk {
-            let x = solution.x(k);
-            mp = mp.max(pb.violation(&x[..n]));
-            mv = mv.max(vb.violation(&x[n..]));
-        }
         let mut limit_violations = Vec::new();
         for (kind, barrier, offset) in
             [(LimitKind::Position, &pb, 0), (LimitKind::Velocity, &vb, n)]
@@ -911,8 +909,7 @@ impl Task {
             for joint in 0..n {
                 let mut worst: Option<(f64, usize)> = None;
                 for k in 0..=kk {
-                    let v = solution.x(k)[offset + joint];
-                    let excess = (v - barrier.upper[joint]).max(barrier.lower[joint] - v);
+                    let excess = barrier.excess(joint, solution.x(k)[offset + joint]);
                     if excess > 0.0 && worst.map_or(true, |(e, _)| excess > e) {
                         worst = Some((excess, k));
                     }
@@ -927,6 +924,14 @@ impl Task {
                 }
             }
         }
+        let largest = |kind| {
+            limit_violations
+                .iter()
+                .filter(|v: &&LimitViolation| v.kind == kind)
+                .map(|v| v.excess)
+                .fold(0.0, f64::max)
+        };
+        let (mp, mv) = (largest(LimitKind::Position), largest(LimitKind::Velocity));
         let policy = ilqg::AffinePolicy::from_solution(&solution, problem.bounds());
         ReachResult {
             policy,

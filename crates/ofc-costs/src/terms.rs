@@ -213,10 +213,15 @@ impl LimitBarrier {
         }
         scale * self.value(v)
     }
-    /// The largest violation `max_i max(v_i − upper_i, lower_i − v_i, 0)`.
+    /// How far `v_i` lies beyond limit i: `max(v_i − upper_i, lower_i − v_i)`
+    /// (negative inside).
+    pub fn excess(&self, i: usize, v_i: f64) -> f64 {
+        (v_i - self.upper[i]).max(self.lower[i] - v_i)
+    }
+    /// The largest violation `max_i max(excess_i, 0)`.
     pub fn violation(&self, v: &[f64]) -> f64 {
         (0..v.len())
-            .map(|i| (v[i] - self.upper[i]).max(self.lower[i] - v[i]).max(0.0))
+            .map(|i| self.excess(i, v[i]).max(0.0))
             .fold(0.0, f64::max)
     }
 }

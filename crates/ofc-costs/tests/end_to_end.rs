@@ -6,10 +6,15 @@ use ilqg::Status;
 use ofc_costs::{LimitKind, ReachResult, Task};
 
 /// The per-joint report names each joint that leaves a limit, by the excess
-/// found at its knot, and its worst entry is the reported maximum.
+/// found at its knot; its worst entry, and the reported maximum, are the
+/// largest excess over every state of the plan.
 fn check_violation_report(t: &Task, r: &ReachResult) {
     let n = t.nq();
     let l = &t.limits;
+    let excess = |kind, x: &[f64], j: usize| match kind {
+        LimitKind::Position => (x[j] - l.q_max[j]).max(l.q_min[j] - x[j]),
+        LimitKind::Velocity => x[n + j].abs() - l.qd_max[j],
+    };
     for (kind, max) in [
         (LimitKind::Position, r.max_position_violation),
         (LimitKind::Velocity, r.max_velocity_violation),
@@ -20,16 +25,18 @@ fn check_violation_report(t: &Task, r: &ReachResult) {
             .filter(|v| v.kind == kind)
             .collect();
         let worst = of_kind.iter().map(|v| v.excess).fold(0.0, f64::max);
+        let from_states = (0..=t.steps)
+            .flat_map(|k| (0..n).map(move |j| (k, j)))
+            .map(|(k, j)| excess(kind, r.solution.x(k), j))
+            .fold(0.0, f64::max);
         assert_eq!(worst, max, "{kind:?}");
+        assert_eq!(max, from_states, "{kind:?}");
         for v in &of_kind {
-            let x = r.solution.x(v.knot);
-            let excess = match kind {
-                LimitKind::Position => {
-                    (x[v.joint] - l.q_max[v.joint]).max(l.q_min[v.joint] - x[v.joint])
-                }
-                LimitKind::Velocity => x[n + v.joint].abs() - l.qd_max[v.joint],
-            };
-            assert_eq!(excess, v.excess, "{v:?}");
+            assert_eq!(
+                excess(kind, r.solution.x(v.knot), v.joint),
+                v.excess,
+                "{v:?}"
+            );
         }
         let mut joints: Vec<_> = of_kind.iter().map(|v| v.joint).collect();
         joints.dedup();

@@ -122,3 +122,40 @@ pub fn max_diagonal_gains(policy: &AffinePolicy) -> (f64, f64) {
     }
     (p, d)
 }
+
+/// The largest signed diagonal velocity gain max_k,i L_D,k(i, i) and its joint i.
+/// With u = ū + L(x − x̄) (eq. 7–8) a positive one pushes a moving joint further.
+pub fn largest_velocity_gain(policy: &AffinePolicy) -> (f64, usize) {
+    let n = policy.nu();
+    let mut worst = (f64::NEG_INFINITY, 0);
+    for l in &policy.feedback_gains {
+        for i in 0..n {
+            if l[i][n + i] > worst.0 {
+                worst = (l[i][n + i], i);
+            }
+        }
+    }
+    worst
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_largest_velocity_gain_is_signed_and_diagonal() {
+        // Two joints, two knots, L = [L_P L_D]: the off-diagonal 9.0 and the
+        // position gain 5.0 are not velocity diagonals; −7.0 is larger in size
+        // than 0.5 but not larger.
+        let gains = |d0: f64, d1: f64| vec![vec![5.0, 0.0, d0, 9.0], vec![0.0, 5.0, 9.0, d1]];
+        let policy = AffinePolicy {
+            x_nominal: vec![vec![0.0; 4]; 3],
+            u_nominal: vec![vec![0.0; 2]; 2],
+            feedback_gains: vec![gains(-7.0, -1.0), gains(-2.0, 0.5)],
+            u_min: vec![f64::NEG_INFINITY; 2],
+            u_max: vec![f64::INFINITY; 2],
+        };
+        assert_eq!(largest_velocity_gain(&policy), (0.5, 1));
+        assert_eq!(max_diagonal_gains(&policy), (5.0, 7.0));
+    }
+}

@@ -38,7 +38,8 @@ mod rng;
 
 pub use config::{Obstacle, PlantConfig, PlantError, PlantIntegrator};
 pub use controllers::{
-    max_diagonal_gains, Controller, MinJerkPd, OfcController, OpenLoopController,
+    largest_velocity_gain, max_diagonal_gains, Controller, MinJerkPd, OfcController,
+    OpenLoopController,
 };
 pub use episode::{run_episode, Episode};
 pub use intervention::{intervention_split, InterventionSplit};

@@ -255,13 +255,10 @@ fn run(cli: Cli) -> Result<(), ExperimentError> {
             force,
             quiet,
         } => {
-            for path in std::iter::once(&output).chain(plot.as_ref()) {
-                if path.exists() && !force {
-                    return Err(ExperimentError::Exists {
-                        path: path.display().to_string(),
-                    });
-                }
-            }
+            experiments::refuse_existing(
+                std::iter::once(output.as_path()).chain(plot.as_deref()),
+                force,
+            )?;
             let t = ofc_costs::Task::from_toml_file(&task)?;
             warn_unstable_integration(&t);
             let r = if quiet {
@@ -303,11 +300,7 @@ fn run(cli: Cli) -> Result<(), ExperimentError> {
             plot,
             force,
         } => {
-            if let Some(path) = plot.as_ref().filter(|p| p.exists() && !force) {
-                return Err(ExperimentError::Exists {
-                    path: path.display().to_string(),
-                });
-            }
+            experiments::refuse_existing(plot.as_deref(), force)?;
             if trials == 0 {
                 return Err(ExperimentError::Invalid {
                     what: "--trials".into(),
@@ -383,13 +376,7 @@ fn run(cli: Cli) -> Result<(), ExperimentError> {
             force,
             crocoddyl,
         } => {
-            if let Some(j) = &json {
-                if j.exists() && !force {
-                    return Err(ExperimentError::Exists {
-                        path: j.display().to_string(),
-                    });
-                }
-            }
+            experiments::refuse_existing(json.as_deref(), force)?;
             let reference = match &crocoddyl {
                 Some(p) => Some(experiments::crocoddyl_costs(p)?),
                 None => None,
