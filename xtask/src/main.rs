@@ -13,7 +13,14 @@
 //!
 //! xtask depends on no crate of this workspace: it drives the `ofc` binary of the
 //! `experiments` crate through cargo (release build), so it builds in seconds.
+//!
+//! The workspace is found at run time, from the current directory (as cargo
+//! finds it), never from the path the xtask binary was compiled in: with one
+//! `CARGO_TARGET_DIR` shared by several checkouts, cargo may run a binary built
+//! in another checkout. Relative paths given on the command line are taken
+//! relative to the current directory.
 
+use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
 
 const USAGE: &str = "usage: cargo xtask reproduce-tables [--out DIR] [--trials N] [--force]\n       cargo xtask bench [--json FILE] [--crocoddyl SUMMARY.json] [--force]";
@@ -21,18 +28,34 @@ const USAGE: &str = "usage: cargo xtask reproduce-tables [--out DIR] [--trials N
 /// Where `reproduce-tables` writes by default: its own, committed report.
 const DEFAULT_OUT: &str = "docs/results";
 
-fn root() -> std::path::PathBuf {
-    std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .expect("xtask lives in the workspace")
-        .to_path_buf()
+/// The workspace root: the nearest directory at or above `start` whose
+/// `Cargo.toml` declares `[workspace]` (cargo's own rule for finding it).
+fn workspace_root(start: &Path) -> Result<PathBuf, String> {
+    for dir in start.ancestors() {
+        let manifest = dir.join("Cargo.toml");
+        if let Ok(text) = std::fs::read_to_string(&manifest) {
+            if text.lines().any(|l| l.trim() == "[workspace]") {
+                return Ok(dir.to_path_buf());
+            }
+        }
+    }
+    Err(format!(
+        "no Cargo.toml with [workspace] at or above {}: run cargo xtask inside the checkout",
+        start.display()
+    ))
 }
 
-/// Runs the `ofc` binary (release build) with `args` from the workspace root.
-fn ofc(args: &[&str]) -> Result<(), String> {
+/// A path from the command line, relative to the current directory, made
+/// absolute (the `ofc` binary runs in the workspace root).
+fn absolute(cwd: &Path, p: &str) -> String {
+    cwd.join(p).display().to_string()
+}
+
+/// Runs the `ofc` binary (release build) with `args` in the workspace `root`.
+fn ofc(root: &Path, args: &[&str]) -> Result<(), String> {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let status = Command::new(cargo)
-        .current_dir(root())
+        .current_dir(root)
         .args([
             "run",
             "--quiet",
@@ -53,7 +76,12 @@ fn ofc(args: &[&str]) -> Result<(), String> {
     }
 }
 
-fn reproduce_tables(out: &str, trials: Option<&str>, force: bool) -> Result<(), String> {
+fn reproduce_tables(
+    root: &Path,
+    out: &str,
+    trials: Option<&str>,
+    force: bool,
+) -> Result<(), String> {
     // The paper's start posture and targets (Sec. IV-A).
     let targets = [
         "--target=left=0.55,0.3,0.25",
@@ -64,7 +92,7 @@ fn reproduce_tables(out: &str, trials: Option<&str>, force: bool) -> Result<(), 
         println!("== model check: {urdf}");
         let mut args = vec!["check-model", urdf, "--tip", "tool", "--q0=0,-0.89,0,2.0"];
         args.extend(targets);
-        ofc(&args)?;
+        ofc(root, &args)?;
         println!();
     }
     let mut args = vec!["run-all", "configs/experiments", "--out", out];
@@ -74,21 +102,35 @@ fn reproduce_tables(out: &str, trials: Option<&str>, force: bool) -> Result<(), 
     if let Some(t) = trials {
         args.extend(["--trials", t]);
     }
-    ofc(&args)?;
+    ofc(root, &args)?;
     println!("report: {out}/results.md");
     Ok(())
 }
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let result = match args.first().map(String::as_str) {
+    let result = std::env::current_dir()
+        .map_err(|e| format!("cannot read the current directory: {e}"))
+        .and_then(|cwd| workspace_root(&cwd).map(|root| (cwd, root)))
+        .and_then(|(cwd, root)| dispatch(&args, &cwd, &root));
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn dispatch(args: &[String], cwd: &Path, root: &Path) -> Result<(), String> {
+    match args.first().map(String::as_str) {
         Some("reproduce-tables") => {
             let (mut out, mut trials, mut force, mut bad) = (None, None, false, None);
             let mut rest = args[1..].iter();
             while let Some(a) = rest.next() {
                 match a.as_str() {
                     "--out" => match rest.next() {
-                        Some(v) => out = Some(v.clone()),
+                        Some(v) => out = Some(absolute(cwd, v)),
                         None => bad = Some("--out needs a directory".to_string()),
                     },
                     "--trials" => match rest.next() {
@@ -106,10 +148,10 @@ fn main() -> ExitCode {
             // The default directory holds this command's own report: rewriting
             // it is the job. A directory the user names is theirs.
             let force = force || out.is_none();
-            let out = out.unwrap_or_else(|| DEFAULT_OUT.to_string());
+            let out = out.unwrap_or_else(|| root.join(DEFAULT_OUT).display().to_string());
             match bad {
                 Some(b) => Err(format!("{b}\n{USAGE}")),
-                None => reproduce_tables(&out, trials.as_deref(), force),
+                None => reproduce_tables(root, &out, trials.as_deref(), force),
             }
         }
         Some("bench") => {
@@ -120,7 +162,7 @@ fn main() -> ExitCode {
                 match a.as_str() {
                     "--force" => args2.push("--force".to_string()),
                     "--json" | "--crocoddyl" => match rest.next() {
-                        Some(f) => args2.extend([a.clone(), f.clone()]),
+                        Some(f) => args2.extend([a.clone(), absolute(cwd, f)]),
                         None => bad = Some(format!("{a} needs a file")),
                     },
                     other => bad = Some(format!("unknown argument {other:?}")),
@@ -128,16 +170,9 @@ fn main() -> ExitCode {
             }
             match bad {
                 Some(b) => Err(format!("{b}\n{USAGE}")),
-                None => ofc(&args2.iter().map(String::as_str).collect::<Vec<_>>()),
+                None => ofc(root, &args2.iter().map(String::as_str).collect::<Vec<_>>()),
             }
         }
         _ => Err(USAGE.to_string()),
-    };
-    match result {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: {e}");
-            ExitCode::FAILURE
-        }
     }
 }
