@@ -26,8 +26,9 @@ pub struct PolicyFile {
     pub tip_link: String,
     /// Whether the planning model had friction (eq. 10).
     pub friction: bool,
-    /// The planning integrator ("euler", "semi-implicit-euler", "rk4").
-    pub integrator: String,
+    /// The planning integrator (`"euler"`, `"semi-implicit-euler"`, `"rk4"`,
+    /// `"implicit-euler"`).
+    pub integrator: ofc_costs::Integrator,
     /// Integrator steps per knot in the planning model (`[solver] substeps`);
     /// 1 when absent (files written before it existed).
     #[serde(default = "one")]
@@ -55,11 +56,6 @@ fn one() -> usize {
 impl PolicyFile {
     /// The policy of a solved task.
     pub fn from_task(task: &ofc_costs::Task, policy: &ilqg::AffinePolicy) -> Self {
-        let integrator = match task.config.solver.integrator {
-            ofc_costs::Integrator::Euler => "euler",
-            ofc_costs::Integrator::SemiImplicitEuler => "semi-implicit-euler",
-            ofc_costs::Integrator::Rk4 => "rk4",
-        };
         let opt = |v: &[f64]| v.iter().map(|x| x.is_finite().then_some(*x)).collect();
         Self {
             format: POLICY_FORMAT.into(),
@@ -68,7 +64,7 @@ impl PolicyFile {
             urdf: task.config.robot.urdf.display().to_string(),
             tip_link: task.config.robot.tip.clone(),
             friction: task.config.robot.friction,
-            integrator: integrator.into(),
+            integrator: task.config.solver.integrator,
             substeps: task.config.solver.substeps,
             target_position: task.target_position,
             target_rotation: task.target_rotation,

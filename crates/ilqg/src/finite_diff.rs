@@ -4,14 +4,14 @@
 
 use faer::MatMut;
 
-use crate::traits::{ContinuousDynamics, Dynamics};
+use crate::traits::{ContinuousDynamics, Dynamics, Step, VectorField};
 
-/// Central differences of a discrete [`Dynamics`]' `step`: column j of `fx` is
+/// Central differences of a discrete [`Step`]: column j of `fx` is
 /// `(F(x + h e_j, u) − F(x − h e_j, u)) / 2h` with `h = eps · max(1, |x_j|)`,
 /// likewise for `fu`. Costs 2 (nx + nu) + 1 steps per linearisation.
 #[derive(Clone, Debug)]
 pub struct FiniteDiff<D> {
-    /// The wrapped dynamics (its own `linearize` is not used).
+    /// The wrapped dynamics (a step is all it needs).
     pub inner: D,
     /// Relative step (default 1e-6).
     pub eps: f64,
@@ -24,10 +24,12 @@ impl<D> FiniteDiff<D> {
     }
 }
 
-/// Central differences of a [`ContinuousDynamics`]' `derivative`.
+/// Central differences of a [`VectorField`]: a [`ContinuousDynamics`] whose
+/// Jacobians (and implicit Jacobians) difference `derivative` (and
+/// `implicit_derivative`).
 #[derive(Clone, Debug)]
 pub struct ContinuousFiniteDiff<C> {
-    /// The wrapped system (its own `jacobians` is not used).
+    /// The wrapped system (its vector field is all it needs).
     pub inner: C,
     /// Relative step (default 1e-6).
     pub eps: f64,
@@ -102,7 +104,7 @@ fn central<W>(
     }
 }
 
-impl<D: Dynamics> Dynamics for FiniteDiff<D> {
+impl<D: Step> Step for FiniteDiff<D> {
     type Workspace = FiniteDiffWorkspace<D::Workspace>;
     fn nx(&self) -> usize {
         self.inner.nx()
@@ -116,6 +118,9 @@ impl<D: Dynamics> Dynamics for FiniteDiff<D> {
     fn step(&self, ws: &mut Self::Workspace, k: usize, x: &[f64], u: &[f64], x_next: &mut [f64]) {
         self.inner.step(&mut ws.inner, k, x, u, x_next);
     }
+}
+
+impl<D: Step> Dynamics for FiniteDiff<D> {
     fn linearize(
         &self,
         ws: &mut Self::Workspace,
@@ -134,7 +139,7 @@ impl<D: Dynamics> Dynamics for FiniteDiff<D> {
     }
 }
 
-impl<C: ContinuousDynamics> ContinuousDynamics for ContinuousFiniteDiff<C> {
+impl<C: VectorField> VectorField for ContinuousFiniteDiff<C> {
     type Workspace = FiniteDiffWorkspace<C::Workspace>;
     fn nx(&self) -> usize {
         self.inner.nx()
@@ -151,6 +156,19 @@ impl<C: ContinuousDynamics> ContinuousDynamics for ContinuousFiniteDiff<C> {
     fn derivative(&self, ws: &mut Self::Workspace, x: &[f64], u: &[f64], xdot: &mut [f64]) {
         self.inner.derivative(&mut ws.inner, x, u, xdot);
     }
+    fn implicit_derivative(
+        &self,
+        ws: &mut Self::Workspace,
+        h: f64,
+        x: &[f64],
+        u: &[f64],
+        xdot: &mut [f64],
+    ) {
+        self.inner.implicit_derivative(&mut ws.inner, h, x, u, xdot);
+    }
+}
+
+impl<C: VectorField> ContinuousDynamics for ContinuousFiniteDiff<C> {
     fn jacobians(
         &self,
         ws: &mut Self::Workspace,
@@ -164,6 +182,22 @@ impl<C: ContinuousDynamics> ContinuousDynamics for ContinuousFiniteDiff<C> {
         let inner = &self.inner;
         central(ws, self.eps, x, u, fx, fu, |w, x, u, out| {
             inner.derivative(w, x, u, out)
+        });
+    }
+    fn implicit_jacobians(
+        &self,
+        ws: &mut Self::Workspace,
+        h: f64,
+        x: &[f64],
+        u: &[f64],
+        xdot: &mut [f64],
+        fx: MatMut<'_, f64>,
+        fu: MatMut<'_, f64>,
+    ) {
+        self.inner.implicit_derivative(&mut ws.inner, h, x, u, xdot);
+        let inner = &self.inner;
+        central(ws, self.eps, x, u, fx, fu, |w, x, u, out| {
+            inner.implicit_derivative(w, h, x, u, out)
         });
     }
 }

@@ -3,7 +3,8 @@
 //! A generic, control-limited **iLQG / DDP** solver (Todorov & Li, ACC 2005;
 //! Tassa, Erez & Todorov, IROS 2012; Tassa, Mansard & Todorov, ICRA 2014). It
 //! knows nothing of robots: implement [`Dynamics`] (or [`ContinuousDynamics`]
-//! plus an integrator adapter) and [`Cost`] for any system and get an optimal
+//! plus an integrator adapter, [`Discretized`] to choose the [`Scheme`] at run
+//! time) and [`Cost`] for any system and get an optimal
 //! nominal trajectory **and** the time-varying feedback gains of the local
 //! control law `u_k = ū_k + L_k (x_k − x̄_k)`.
 //!
@@ -64,7 +65,9 @@
 //! ## Example: pendulum swing-up with a torque limit
 //! ```
 //! use ilqg::faer::MatMut;
-//! use ilqg::{ContinuousDynamics, Cost, Euler, Problem, Settings, Solver, StageDerivatives};
+//! use ilqg::{
+//!     ContinuousDynamics, Cost, Euler, Problem, Settings, Solver, StageDerivatives, VectorField,
+//! };
 //!
 //! /// θ̈ = (u − m g l sin θ − b θ̇) / (m l²), x = (θ, θ̇), u = torque.
 //! struct Pendulum;
@@ -73,7 +76,7 @@
 //! const G: f64 = 9.81;
 //! const B: f64 = 0.1;
 //!
-//! impl ContinuousDynamics for Pendulum {
+//! impl VectorField for Pendulum {
 //!     type Workspace = ();
 //!     fn nx(&self) -> usize { 2 }
 //!     fn nu(&self) -> usize { 1 }
@@ -82,6 +85,9 @@
 //!         xdot[0] = x[1];
 //!         xdot[1] = (u[0] - M * G * L * x[0].sin() - B * x[1]) / (M * L * L);
 //!     }
+//! }
+//!
+//! impl ContinuousDynamics for Pendulum {
 //!     fn jacobians(&self, ws: &mut (), x: &[f64], u: &[f64], xdot: &mut [f64],
 //!                  mut fx: MatMut<'_, f64>, mut fu: MatMut<'_, f64>) {
 //!         self.derivative(ws, x, u, xdot);
@@ -172,7 +178,9 @@ mod traits;
 
 pub use faer;
 pub use finite_diff::{ContinuousFiniteDiff, FiniteDiff, FiniteDiffWorkspace};
-pub use integrators::{Euler, IntegratorWorkspace, Rk4, SemiImplicitEuler};
+pub use integrators::{
+    Discretized, Euler, ImplicitEuler, IntegratorWorkspace, Rk4, Scheme, SemiImplicitEuler,
+};
 pub use observer::{Control, IterStats, Observer, Recorder, TablePrinter};
 pub use policy::{AffinePolicy, PolicyError};
 pub use problem::{ControlBounds, Problem, ProblemError};
@@ -180,4 +188,6 @@ pub use resample::{resample_controls, Interpolation};
 pub use settings::{BoundsStrategy, Regularization, Settings, SettingsError};
 pub use solver::{Solution, Solver, Status, Timings};
 pub use substeps::{Substeps, SubstepsWorkspace};
-pub use traits::{ContinuousDynamics, Cost, Dynamics, SecondOrderStructure, StageDerivatives};
+pub use traits::{
+    ContinuousDynamics, Cost, Dynamics, SecondOrderStructure, StageDerivatives, Step, VectorField,
+};

@@ -5,7 +5,7 @@ use faer::reborrow::{Reborrow, ReborrowMut};
 use faer::{Mat, MatMut};
 
 use crate::linalg::gemm;
-use crate::traits::{Dynamics, SecondOrderStructure};
+use crate::traits::{Dynamics, SecondOrderStructure, Step};
 
 /// `m` steps of an inner discrete system per knot, the control held over all of
 /// them: `F(x, u) = F_in(…F_in(F_in(x, u), u)…, u)`. The inner system is built
@@ -45,7 +45,7 @@ pub struct SubstepsWorkspace<W> {
     fu_tmp: Mat<f64>,
 }
 
-impl<D: Dynamics> Dynamics for Substeps<D> {
+impl<D: Step> Step for Substeps<D> {
     type Workspace = SubstepsWorkspace<D::Workspace>;
     fn nx(&self) -> usize {
         self.inner.nx()
@@ -77,6 +77,9 @@ impl<D: Dynamics> Dynamics for Substeps<D> {
         }
         self.inner.step(&mut ws.inner, k, &ws.x_a, u, x_next);
     }
+}
+
+impl<D: Dynamics> Dynamics for Substeps<D> {
     fn linearize(
         &self,
         ws: &mut Self::Workspace,

@@ -1,4 +1,7 @@
-//! The two capabilities a problem provides: discrete [`Dynamics`] and a [`Cost`].
+//! The capabilities a problem provides: discrete dynamics ([`Step`], and with
+//! its linearisation [`Dynamics`]), or continuous ones ([`VectorField`], and
+//! with its Jacobians [`ContinuousDynamics`]) behind an integrator, and a
+//! [`Cost`].
 //!
 //! Layout: states are `&[f64]` of length `nx`, controls of length `nu`; matrices are
 //! faer views with the documented shape. Every output must be overwritten
@@ -6,11 +9,13 @@
 
 use faer::MatMut;
 
-/// Discrete-time dynamics `x_{k+1} = F_k(x_k, u_k)` with its linearisation.
+/// Discrete-time dynamics `x_{k+1} = F_k(x_k, u_k)`, the step alone: all that
+/// a rollout, a simulator or the finite-difference adapter
+/// ([`crate::FiniteDiff`]) needs.
 ///
 /// Implementations are immutable descriptions (`Sync`); whatever scratch space
-/// they need lives in their [`Dynamics::Workspace`], created once per thread.
-pub trait Dynamics: Sync {
+/// they need lives in their [`Step::Workspace`], created once per thread.
+pub trait Step: Sync {
     /// Scratch space for one thread.
     type Workspace: Send;
     /// State dimension nx.
@@ -21,6 +26,10 @@ pub trait Dynamics: Sync {
     fn workspace(&self) -> Self::Workspace;
     /// Writes `x_next = F_k(x, u)`.
     fn step(&self, ws: &mut Self::Workspace, k: usize, x: &[f64], u: &[f64], x_next: &mut [f64]);
+}
+
+/// Discrete-time dynamics with their linearisation: what the solver needs.
+pub trait Dynamics: Step {
     /// Writes `x_next = F_k(x, u)`, `fx = ∂F/∂x` (nx × nx) and `fu = ∂F/∂u` (nx × nu).
     fn linearize(
         &self,
@@ -52,20 +61,30 @@ pub trait Dynamics: Sync {
         mut fx: MatMut<'_, f64>,
         mut fu: MatMut<'_, f64>,
     ) {
-        use faer::reborrow::ReborrowMut;
+        use faer::reborrow::{Reborrow, ReborrowMut};
         self.linearize(ws, k, x, u, x_next, fx.rb_mut(), fu.rb_mut());
         let c_v = self.second_order_structure().map_or(1.0, |s| s.c_v);
-        let (nx, n) = (x.len(), x.len() / 2);
-        for j in 0..nx {
-            for i in 0..n {
-                let id = if j == n + i { 1.0 } else { 0.0 };
-                g[(i, j)] = (fx[(n + i, j)] - id) / c_v;
-            }
+        structure_from_dense(fx.rb(), fu.rb(), c_v, g.rb_mut());
+    }
+}
+
+/// G_k from the velocity rows of a dense `[f_x f_u]`: `(F_v − [0 I 0]) / c_v`.
+pub(crate) fn structure_from_dense(
+    fx: faer::MatRef<'_, f64>,
+    fu: faer::MatRef<'_, f64>,
+    c_v: f64,
+    mut g: MatMut<'_, f64>,
+) {
+    let (nx, n) = (fx.nrows(), fx.nrows() / 2);
+    for j in 0..nx {
+        for i in 0..n {
+            let id = if j == n + i { 1.0 } else { 0.0 };
+            g[(i, j)] = (fx[(n + i, j)] - id) / c_v;
         }
-        for j in 0..u.len() {
-            for i in 0..n {
-                g[(i, nx + j)] = fu[(n + i, j)] / c_v;
-            }
+    }
+    for j in 0..fu.ncols() {
+        for i in 0..n {
+            g[(i, nx + j)] = fu[(n + i, j)] / c_v;
         }
     }
 }
@@ -75,7 +94,7 @@ pub trait Dynamics: Sync {
 /// and a per-knot `G_k` (n × (nx + nu), the acceleration's Jacobian for the Euler
 /// schemes). The solver then stores G_k only and forms `Zᵀ V' Z` in about 40 % of
 /// the dense products. Explicit Euler: `h = c_v = dt, c_q = 0`; semi-implicit
-/// Euler: `h = c_v = dt, c_q = dt²`.
+/// and implicit Euler: `h = c_v = dt, c_q = dt²`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SecondOrderStructure {
     /// Coupling of q' to v in S.
@@ -86,10 +105,11 @@ pub struct SecondOrderStructure {
     pub c_v: f64,
 }
 
-/// Continuous-time dynamics `ẋ = f(x, u)` with its Jacobians; turned into
-/// [`Dynamics`] by an integrator adapter ([`crate::Euler`],
-/// [`crate::SemiImplicitEuler`], [`crate::Rk4`]).
-pub trait ContinuousDynamics: Sync {
+/// Continuous-time dynamics `ẋ = f(x, u)`, the vector field alone; turned into
+/// a discrete [`Step`] by an integrator adapter ([`crate::Euler`],
+/// [`crate::SemiImplicitEuler`], [`crate::Rk4`], [`crate::ImplicitEuler`],
+/// or at run time [`crate::Discretized`]).
+pub trait VectorField: Sync {
     /// Scratch space for one thread.
     type Workspace: Send;
     /// State dimension nx.
@@ -105,6 +125,34 @@ pub trait ContinuousDynamics: Sync {
     fn is_second_order(&self) -> bool {
         false
     }
+    /// For a second-order system: the *velocity-implicit* field of one step of
+    /// length `h`, `xdot = (v, ā_h(x, u))`, where ā_h is the acceleration with
+    /// the system's stiff velocity-dependent forces taken implicitly over the
+    /// step. [`crate::ImplicitEuler`] then steps `v' = v + h ā_h`,
+    /// `q' = q + h v'`.
+    ///
+    /// A mechanical system `M(q) v̇ = τ(x, u) − D(x) v` with a damping matrix D
+    /// writes `(M + h D) ā_h = τ − D v`, so that `M (v' − v) = h (τ − D v')`:
+    /// the damping is integrated implicitly and cannot destabilise the step
+    /// however stiff it is. `ā_0` must be the continuous acceleration `a`.
+    /// Default: nothing taken implicitly, `ā_h = a` ([`Self::derivative`]), so
+    /// that [`crate::ImplicitEuler`] is the semi-implicit Euler step.
+    fn implicit_derivative(
+        &self,
+        ws: &mut Self::Workspace,
+        h: f64,
+        x: &[f64],
+        u: &[f64],
+        xdot: &mut [f64],
+    ) {
+        let _ = h;
+        self.derivative(ws, x, u, xdot);
+    }
+}
+
+/// Continuous-time dynamics with their Jacobians: what the integrators need to
+/// linearise their steps.
+pub trait ContinuousDynamics: VectorField {
     /// Writes `xdot = f(x, u)`, `fx = ∂f/∂x` (nx × nx) and `fu = ∂f/∂u` (nx × nu).
     fn jacobians(
         &self,
@@ -115,6 +163,23 @@ pub trait ContinuousDynamics: Sync {
         fx: MatMut<'_, f64>,
         fu: MatMut<'_, f64>,
     );
+    /// [`VectorField::implicit_derivative`] and its Jacobians `fx`, `fu` (at
+    /// fixed h). Must be consistent with it; the default, like it, takes
+    /// nothing implicitly ([`Self::jacobians`]).
+    #[allow(clippy::too_many_arguments)]
+    fn implicit_jacobians(
+        &self,
+        ws: &mut Self::Workspace,
+        h: f64,
+        x: &[f64],
+        u: &[f64],
+        xdot: &mut [f64],
+        fx: MatMut<'_, f64>,
+        fu: MatMut<'_, f64>,
+    ) {
+        let _ = h;
+        self.jacobians(ws, x, u, xdot, fx, fu);
+    }
 }
 
 /// Output views of a running cost's derivatives at knot k (true first and second

@@ -6,7 +6,7 @@ use ilqg::faer::reborrow::ReborrowMut;
 use ilqg::faer::Mat;
 use ilqg::{
     AffinePolicy, ContinuousDynamics, ContinuousFiniteDiff, Dynamics, Euler, FiniteDiff, Problem,
-    Recorder, Rk4, SemiImplicitEuler, Settings, Solver, Status, Substeps,
+    Recorder, Rk4, SemiImplicitEuler, Settings, Solver, Status, Step, Substeps, VectorField,
 };
 use proptest::prelude::*;
 
@@ -200,7 +200,7 @@ fn substeps_are_the_inner_steps_repeated_and_one_is_the_inner_system() {
 #[derive(Clone)]
 struct Exploding;
 
-impl ContinuousDynamics for Exploding {
+impl VectorField for Exploding {
     type Workspace = ();
     fn nx(&self) -> usize {
         2
@@ -215,6 +215,9 @@ impl ContinuousDynamics for Exploding {
             xdot[1] = f64::NAN;
         }
     }
+}
+
+impl ContinuousDynamics for Exploding {
     fn jacobians(
         &self,
         ws: &mut (),

@@ -6,14 +6,16 @@ use std::sync::Arc;
 
 use ilqg::faer::MatMut;
 use ilqg::{
-    ContinuousDynamics, ContinuousFiniteDiff, Dynamics, Euler, FiniteDiffWorkspace,
-    IntegratorWorkspace, Rk4, SemiImplicitEuler, Substeps, SubstepsWorkspace,
+    ContinuousDynamics, ContinuousFiniteDiff, Discretized, Dynamics, FiniteDiffWorkspace,
+    IntegratorWorkspace, Step, Substeps, SubstepsWorkspace, VectorField,
 };
 use serde::{Deserialize, Serialize};
 use wam_model::{Data, ForwardDynamicsDerivatives, Model};
 
 /// The continuous-time arm `ẋ = f(x, u) = (q̇, M⁻¹(u − C q̇ − g − b))` with the
-/// analytic Jacobians of `wam-model`.
+/// analytic Jacobians of `wam-model`. Its velocity-implicit field (for
+/// [`ilqg::ImplicitEuler`]) takes the friction of eq. 10 implicitly through its
+/// secant slope: `(M + h D(q̇)) ā = u − C q̇ − g − b(q̇)` ([`wam_model::implicit_aba`]).
 #[derive(Clone, Debug)]
 pub struct Arm {
     model: Arc<Model>,
@@ -28,6 +30,30 @@ impl Arm {
     pub fn model(&self) -> &Model {
         &self.model
     }
+
+    /// `xdot = (q̇, a)`, `fx`, `fu` from the derivatives in `ws.d`.
+    fn write_jacobians(
+        &self,
+        ws: &ArmWorkspace,
+        qd: &[f64],
+        xdot: &mut [f64],
+        mut fx: MatMut<'_, f64>,
+        mut fu: MatMut<'_, f64>,
+    ) {
+        let n = self.model.nq();
+        xdot[..n].copy_from_slice(qd);
+        xdot[n..].copy_from_slice(&ws.d.qdd);
+        for j in 0..n {
+            for i in 0..n {
+                fx[(i, j)] = 0.0;
+                fx[(i, n + j)] = if i == j { 1.0 } else { 0.0 };
+                fx[(n + i, j)] = ws.d.dqdd_dq[i + j * n];
+                fx[(n + i, n + j)] = ws.d.dqdd_dqd[i + j * n];
+                fu[(i, j)] = 0.0;
+                fu[(n + i, j)] = ws.d.dqdd_du[i + j * n];
+            }
+        }
+    }
 }
 
 /// Workspace of [`Arm`].
@@ -36,7 +62,7 @@ pub struct ArmWorkspace {
     d: ForwardDynamicsDerivatives,
 }
 
-impl ContinuousDynamics for Arm {
+impl VectorField for Arm {
     type Workspace = ArmWorkspace;
     fn nx(&self) -> usize {
         2 * self.model.nq()
@@ -59,44 +85,64 @@ impl ContinuousDynamics for Arm {
         xdot[..n].copy_from_slice(qd);
         wam_model::aba(&self.model, &mut ws.data, q, qd, u, &mut xdot[n..]);
     }
+    fn implicit_derivative(
+        &self,
+        ws: &mut ArmWorkspace,
+        h: f64,
+        x: &[f64],
+        u: &[f64],
+        xdot: &mut [f64],
+    ) {
+        let n = self.model.nq();
+        let (q, qd) = x.split_at(n);
+        xdot[..n].copy_from_slice(qd);
+        wam_model::implicit_aba(&self.model, &mut ws.data, q, qd, u, h, &mut xdot[n..]);
+    }
+}
+
+impl ContinuousDynamics for Arm {
     fn jacobians(
         &self,
         ws: &mut ArmWorkspace,
         x: &[f64],
         u: &[f64],
         xdot: &mut [f64],
-        mut fx: MatMut<'_, f64>,
-        mut fu: MatMut<'_, f64>,
+        fx: MatMut<'_, f64>,
+        fu: MatMut<'_, f64>,
     ) {
         let n = self.model.nq();
         let (q, qd) = x.split_at(n);
         wam_model::forward_dynamics_derivatives(&self.model, &mut ws.data, q, qd, u, &mut ws.d);
-        xdot[..n].copy_from_slice(qd);
-        xdot[n..].copy_from_slice(&ws.d.qdd);
-        for j in 0..n {
-            for i in 0..n {
-                fx[(i, j)] = 0.0;
-                fx[(i, n + j)] = if i == j { 1.0 } else { 0.0 };
-                fx[(n + i, j)] = ws.d.dqdd_dq[i + j * n];
-                fx[(n + i, n + j)] = ws.d.dqdd_dqd[i + j * n];
-                fu[(i, j)] = 0.0;
-                fu[(n + i, j)] = ws.d.dqdd_du[i + j * n];
-            }
-        }
+        self.write_jacobians(ws, qd, xdot, fx, fu);
+    }
+    fn implicit_jacobians(
+        &self,
+        ws: &mut ArmWorkspace,
+        h: f64,
+        x: &[f64],
+        u: &[f64],
+        xdot: &mut [f64],
+        fx: MatMut<'_, f64>,
+        fu: MatMut<'_, f64>,
+    ) {
+        let n = self.model.nq();
+        let (q, qd) = x.split_at(n);
+        wam_model::implicit_forward_dynamics_derivatives(
+            &self.model,
+            &mut ws.data,
+            q,
+            qd,
+            u,
+            h,
+            &mut ws.d,
+        );
+        self.write_jacobians(ws, qd, xdot, fx, fu);
     }
 }
 
-/// Time discretisation of the arm.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Integrator {
-    /// Explicit Euler, the paper's choice (eq. 4).
-    Euler,
-    /// Semi-implicit Euler, Crocoddyl's (for side-by-side comparisons).
-    SemiImplicitEuler,
-    /// Fourth-order Runge–Kutta.
-    Rk4,
-}
+/// Time discretisation of the arm: `ilqg`'s [`ilqg::Scheme`] (`"euler"`,
+/// `"semi-implicit-euler"`, `"rk4"`, `"implicit-euler"` in task files).
+pub type Integrator = ilqg::Scheme;
 
 /// Where the linearisation comes from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -109,29 +155,22 @@ pub enum Derivatives {
 }
 
 /// The discrete arm dynamics used by the solver: an [`Arm`] behind the chosen
-/// integrator, with analytic or finite-difference Jacobians, taking one or more
-/// integrator sub-steps per knot ([`Substeps`]; one is the paper's eq. 4).
+/// integrator ([`ilqg::Discretized`]), with analytic or finite-difference
+/// Jacobians, taking one or more integrator sub-steps per knot ([`Substeps`];
+/// one is the paper's eq. 4).
 #[derive(Clone, Debug)]
 pub enum ArmDynamics {
-    /// Explicit Euler, analytic.
-    Euler(Substeps<Euler<Arm>>),
-    /// Semi-implicit Euler, analytic.
-    SemiImplicitEuler(Substeps<SemiImplicitEuler<Arm>>),
-    /// RK4, analytic.
-    Rk4(Substeps<Rk4<Arm>>),
-    /// Explicit Euler, finite differences.
-    EulerFd(Substeps<Euler<ContinuousFiniteDiff<Arm>>>),
-    /// Semi-implicit Euler, finite differences.
-    SemiImplicitEulerFd(Substeps<SemiImplicitEuler<ContinuousFiniteDiff<Arm>>>),
-    /// RK4, finite differences.
-    Rk4Fd(Substeps<Rk4<ContinuousFiniteDiff<Arm>>>),
+    /// Analytic derivatives.
+    Analytic(Substeps<Discretized<Arm>>),
+    /// Central finite differences of the (implicit) vector field.
+    FiniteDifference(Substeps<Discretized<ContinuousFiniteDiff<Arm>>>),
 }
 
 /// Workspace of [`ArmDynamics`].
 pub enum ArmDynamicsWorkspace {
-    /// For the analytic variants.
+    /// For [`ArmDynamics::Analytic`].
     Analytic(SubstepsWorkspace<IntegratorWorkspace<ArmWorkspace>>),
-    /// For the finite-difference variants.
+    /// For [`ArmDynamics::FiniteDifference`].
     FiniteDifference(SubstepsWorkspace<IntegratorWorkspace<FiniteDiffWorkspace<ArmWorkspace>>>),
 }
 
@@ -147,40 +186,19 @@ impl ArmDynamics {
     ) -> Self {
         let system = Arm::new(model);
         let h = dt / substeps as f64; // exact for one sub-step
-        match (integrator, derivatives) {
-            (Integrator::Euler, Derivatives::Analytic) => Self::Euler(Substeps {
-                inner: Euler { system, dt: h },
-                substeps,
-            }),
-            (Integrator::SemiImplicitEuler, Derivatives::Analytic) => {
-                Self::SemiImplicitEuler(Substeps {
-                    inner: SemiImplicitEuler { system, dt: h },
-                    substeps,
-                })
-            }
-            (Integrator::Rk4, Derivatives::Analytic) => Self::Rk4(Substeps {
-                inner: Rk4 { system, dt: h },
-                substeps,
-            }),
-            (Integrator::Euler, Derivatives::FiniteDifference) => Self::EulerFd(Substeps {
-                inner: Euler {
-                    system: ContinuousFiniteDiff::new(system),
+        match derivatives {
+            Derivatives::Analytic => Self::Analytic(Substeps {
+                inner: Discretized {
+                    system,
+                    scheme: integrator,
                     dt: h,
                 },
                 substeps,
             }),
-            (Integrator::SemiImplicitEuler, Derivatives::FiniteDifference) => {
-                Self::SemiImplicitEulerFd(Substeps {
-                    inner: SemiImplicitEuler {
-                        system: ContinuousFiniteDiff::new(system),
-                        dt: h,
-                    },
-                    substeps,
-                })
-            }
-            (Integrator::Rk4, Derivatives::FiniteDifference) => Self::Rk4Fd(Substeps {
-                inner: Rk4 {
+            Derivatives::FiniteDifference => Self::FiniteDifference(Substeps {
+                inner: Discretized {
                     system: ContinuousFiniteDiff::new(system),
+                    scheme: integrator,
                     dt: h,
                 },
                 substeps,
@@ -191,25 +209,25 @@ impl ArmDynamics {
     /// The knot period (s): the sub-step times the number of sub-steps.
     pub fn dt(&self) -> f64 {
         let (h, m) = match self {
-            Self::Euler(d) => (d.inner.dt, d.substeps),
-            Self::SemiImplicitEuler(d) => (d.inner.dt, d.substeps),
-            Self::Rk4(d) => (d.inner.dt, d.substeps),
-            Self::EulerFd(d) => (d.inner.dt, d.substeps),
-            Self::SemiImplicitEulerFd(d) => (d.inner.dt, d.substeps),
-            Self::Rk4Fd(d) => (d.inner.dt, d.substeps),
+            Self::Analytic(d) => (d.inner.dt, d.substeps),
+            Self::FiniteDifference(d) => (d.inner.dt, d.substeps),
         };
         h * m as f64
+    }
+
+    /// The integrator.
+    pub fn integrator(&self) -> Integrator {
+        match self {
+            Self::Analytic(d) => d.inner.scheme,
+            Self::FiniteDifference(d) => d.inner.scheme,
+        }
     }
 
     /// The robot model.
     pub fn model(&self) -> &Model {
         match self {
-            Self::Euler(d) => d.inner.system.model(),
-            Self::SemiImplicitEuler(d) => d.inner.system.model(),
-            Self::Rk4(d) => d.inner.system.model(),
-            Self::EulerFd(d) => d.inner.system.inner.model(),
-            Self::SemiImplicitEulerFd(d) => d.inner.system.inner.model(),
-            Self::Rk4Fd(d) => d.inner.system.inner.model(),
+            Self::Analytic(d) => d.inner.system.model(),
+            Self::FiniteDifference(d) => d.inner.system.inner.model(),
         }
     }
 }
@@ -217,20 +235,16 @@ impl ArmDynamics {
 macro_rules! dispatch {
     ($self:ident, $ws:ident, |$d:ident, $w:ident| $body:expr) => {
         match ($self, $ws) {
-            (ArmDynamics::Euler($d), ArmDynamicsWorkspace::Analytic($w)) => $body,
-            (ArmDynamics::SemiImplicitEuler($d), ArmDynamicsWorkspace::Analytic($w)) => $body,
-            (ArmDynamics::Rk4($d), ArmDynamicsWorkspace::Analytic($w)) => $body,
-            (ArmDynamics::EulerFd($d), ArmDynamicsWorkspace::FiniteDifference($w)) => $body,
-            (ArmDynamics::SemiImplicitEulerFd($d), ArmDynamicsWorkspace::FiniteDifference($w)) => {
+            (ArmDynamics::Analytic($d), ArmDynamicsWorkspace::Analytic($w)) => $body,
+            (ArmDynamics::FiniteDifference($d), ArmDynamicsWorkspace::FiniteDifference($w)) => {
                 $body
             }
-            (ArmDynamics::Rk4Fd($d), ArmDynamicsWorkspace::FiniteDifference($w)) => $body,
             _ => unreachable!("workspace created by a different ArmDynamics variant"),
         }
     };
 }
 
-impl Dynamics for ArmDynamics {
+impl Step for ArmDynamics {
     type Workspace = ArmDynamicsWorkspace;
     fn nx(&self) -> usize {
         2 * self.model().nq()
@@ -240,12 +254,8 @@ impl Dynamics for ArmDynamics {
     }
     fn workspace(&self) -> ArmDynamicsWorkspace {
         match self {
-            Self::Euler(d) => ArmDynamicsWorkspace::Analytic(d.workspace()),
-            Self::SemiImplicitEuler(d) => ArmDynamicsWorkspace::Analytic(d.workspace()),
-            Self::Rk4(d) => ArmDynamicsWorkspace::Analytic(d.workspace()),
-            Self::EulerFd(d) => ArmDynamicsWorkspace::FiniteDifference(d.workspace()),
-            Self::SemiImplicitEulerFd(d) => ArmDynamicsWorkspace::FiniteDifference(d.workspace()),
-            Self::Rk4Fd(d) => ArmDynamicsWorkspace::FiniteDifference(d.workspace()),
+            Self::Analytic(d) => ArmDynamicsWorkspace::Analytic(d.workspace()),
+            Self::FiniteDifference(d) => ArmDynamicsWorkspace::FiniteDifference(d.workspace()),
         }
     }
     fn step(
@@ -258,6 +268,9 @@ impl Dynamics for ArmDynamics {
     ) {
         dispatch!(self, ws, |d, w| d.step(w, k, x, u, x_next))
     }
+}
+
+impl Dynamics for ArmDynamics {
     fn linearize(
         &self,
         ws: &mut ArmDynamicsWorkspace,
@@ -272,12 +285,8 @@ impl Dynamics for ArmDynamics {
     }
     fn second_order_structure(&self) -> Option<ilqg::SecondOrderStructure> {
         match self {
-            Self::Euler(d) => d.second_order_structure(),
-            Self::SemiImplicitEuler(d) => d.second_order_structure(),
-            Self::Rk4(d) => d.second_order_structure(),
-            Self::EulerFd(d) => d.second_order_structure(),
-            Self::SemiImplicitEulerFd(d) => d.second_order_structure(),
-            Self::Rk4Fd(d) => d.second_order_structure(),
+            Self::Analytic(d) => d.second_order_structure(),
+            Self::FiniteDifference(d) => d.second_order_structure(),
         }
     }
     fn linearize_second_order(

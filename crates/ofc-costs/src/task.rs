@@ -753,12 +753,11 @@ impl Task {
     }
 
     /// The largest h·λ on a damped mode for which the task's integrator
-    /// decays: 2 for both Euler schemes, 2.785 for RK4.
+    /// decays: 2 for both explicit Euler schemes, 2.785 for RK4, ∞ for the
+    /// implicit Euler step, which takes the friction implicitly
+    /// ([`ilqg::Scheme::stability_limit`]).
     pub fn stability_limit(&self) -> f64 {
-        match self.config.solver.integrator {
-            Integrator::Euler | Integrator::SemiImplicitEuler => 2.0,
-            Integrator::Rk4 => 2.785,
-        }
+        self.config.solver.integrator.stability_limit()
     }
 
     /// The discrete arm dynamics of the task.

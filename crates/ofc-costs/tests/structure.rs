@@ -5,7 +5,7 @@
 //! integrators, with regularisation and with the box QP.
 
 use ilqg::faer::MatMut;
-use ilqg::{BoundsStrategy, Dynamics, Problem, Settings, Solver};
+use ilqg::{BoundsStrategy, Dynamics, Problem, Settings, Solver, Step};
 use ofc_costs::{ArmDynamics, Task};
 
 /// The arm's dynamics through the trait's defaults only: without their structure
@@ -16,8 +16,8 @@ struct Forwarded {
     declared: bool,
 }
 
-impl Dynamics for Forwarded {
-    type Workspace = <ArmDynamics as Dynamics>::Workspace;
+impl Step for Forwarded {
+    type Workspace = <ArmDynamics as Step>::Workspace;
     fn nx(&self) -> usize {
         self.arm.nx()
     }
@@ -30,6 +30,9 @@ impl Dynamics for Forwarded {
     fn step(&self, ws: &mut Self::Workspace, k: usize, x: &[f64], u: &[f64], xn: &mut [f64]) {
         self.arm.step(ws, k, x, u, xn)
     }
+}
+
+impl Dynamics for Forwarded {
     fn linearize(
         &self,
         ws: &mut Self::Workspace,

@@ -53,7 +53,8 @@ pub mod spatial;
 
 pub use algorithms::{
     aba, forward_dynamics, forward_dynamics_derivatives, forward_kinematics, friction_derivative,
-    friction_torque, gravity, jacobian_from_kinematics, kinetic_energy, mass_matrix,
+    friction_secant, friction_secant_derivative, friction_torque, gravity, implicit_aba,
+    implicit_forward_dynamics_derivatives, jacobian_from_kinematics, kinetic_energy, mass_matrix,
     nonlinear_effects, potential_energy, rnea, rnea_derivatives, tool_jacobian,
     ForwardDynamicsDerivatives,
 };

@@ -2,7 +2,7 @@
 #![allow(dead_code)]
 
 use ilqg::faer::MatMut;
-use ilqg::{ContinuousDynamics, Cost, Dynamics, StageDerivatives};
+use ilqg::{ContinuousDynamics, Cost, Dynamics, StageDerivatives, Step, VectorField};
 
 /// Dense column-major matrix helpers, independent of the solver's code.
 pub fn mat_mul(a: &[f64], ar: usize, ac: usize, b: &[f64], bc: usize) -> Vec<f64> {
@@ -73,7 +73,7 @@ pub struct Affine {
     pub c: Vec<f64>,
 }
 
-impl Dynamics for Affine {
+impl Step for Affine {
     type Workspace = ();
     fn nx(&self) -> usize {
         self.nx
@@ -94,6 +94,9 @@ impl Dynamics for Affine {
             xn[i] = s;
         }
     }
+}
+
+impl Dynamics for Affine {
     fn linearize(
         &self,
         ws: &mut (),
@@ -230,7 +233,7 @@ impl Cost for Quadratic {
 #[derive(Clone, Debug)]
 pub struct Pendulum;
 
-impl ContinuousDynamics for Pendulum {
+impl VectorField for Pendulum {
     type Workspace = ();
     fn nx(&self) -> usize {
         2
@@ -243,6 +246,9 @@ impl ContinuousDynamics for Pendulum {
         xdot[0] = x[1];
         xdot[1] = (u[0] - 1.0 * 9.81 * 0.5 * x[0].sin() - 0.1 * x[1]) / 0.25;
     }
+}
+
+impl ContinuousDynamics for Pendulum {
     fn jacobians(
         &self,
         ws: &mut (),
