@@ -145,21 +145,29 @@ fn a_solve_that_stops_early_says_so() {
 
 #[test]
 fn an_unstable_integration_of_the_wrist_friction_is_named() {
+    // The paper's explicit step: unstable at rest on the wrist, with advice
+    // that names allowed settings.
     let task = task_copy("wam7.toml", "wam7_center", |t| {
-        t + "\n[solver.settings]\nmax_iterations = 1\n"
+        t + "\n[solver]\nintegrator = \"euler\"\n[solver.settings]\nmax_iterations = 1\n"
     });
     let policy = tmp("wam7.json");
     let err = solve_warnings(&task, &policy);
     assert!(
-        err.contains("warning: 1 sub-step(s) of dt = 0.002 s are unstable at rest")
+        err.contains("warning: 1 sub-step(s) of Euler at dt = 0.002 s are unstable at rest")
             && err.contains("j7_palm_twist 4.31")
-            && err.contains("set [solver] substeps = 3"),
+            && err.contains("set [solver] integrator = \"implicit-euler\" (the default) or [solver] substeps = 3"),
         "{err}"
     );
     assert!(
         !err.contains("j4_elbow 0."),
         "only the stiff joints are named: {err}"
     );
+    // The default, implicit in the friction, is stable: no warning.
+    let task = task_copy("wam7-implicit.toml", "wam7_center", |t| {
+        t + "\n[solver.settings]\nmax_iterations = 1\n"
+    });
+    let err = solve_warnings(&task, &policy);
+    assert!(!err.contains("unstable"), "{err}");
     let _ = std::fs::remove_file(&policy);
     let _ = std::fs::remove_file(&task);
 }

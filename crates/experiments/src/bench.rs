@@ -172,7 +172,7 @@ pub fn run_bench(
                     // Finite differences (the paper's derivatives), capped.
                     let fd = task.variant(|c| {
                         c.solver.derivatives = ofc_costs::Derivatives::FiniteDifference;
-                        c.solver.settings.max_iterations = 20;
+                        c.solver.settings_mut().max_iterations = 20;
                     })?;
                     rows.push(row(
                         robot,
@@ -267,7 +267,7 @@ pub fn dense_library(root: &Path, robot: &str) -> Result<Vec<BenchRow>, Experime
     let task_at = |p: [f64; 3], budget: Option<f64>| {
         base.variant(|c| {
             c.target.position = Some(p);
-            c.solver.settings.time_limit_s = budget;
+            c.solver.settings_mut().time_limit_s = budget;
         })
     };
     let h = DENSE_LIBRARY_SPACING;
@@ -418,7 +418,7 @@ pub fn warm_iteration(
         c.horizon.steps = 160;
         if trust_region {
             let d = ilqg::Settings::default();
-            let s = &mut c.solver.settings;
+            let s = c.solver.settings_mut();
             s.mu_factor = d.mu_factor;
             s.mu_increase_below_step = d.mu_increase_below_step;
             s.mu_decrease_from_step = d.mu_decrease_from_step;
@@ -426,9 +426,9 @@ pub fn warm_iteration(
     })?;
     let solved = task.solve(&mut ());
     let one = task.variant(|c| {
-        c.solver.settings.max_iterations = 1;
+        c.solver.settings_mut().max_iterations = 1;
         if trust_region {
-            c.solver.settings.mu_init = solved.solution.mu;
+            c.solver.settings_mut().mu_init = solved.solution.mu;
         }
     })?;
     let mut problem = one.problem();
@@ -444,8 +444,7 @@ pub fn warm_iteration(
         }
         problem.set_x0(&x0).map_err(invalid)?;
     }
-    let mut solver =
-        ilqg::Solver::new(&problem, one.config.solver.settings.clone()).map_err(invalid)?;
+    let mut solver = ilqg::Solver::new(&problem, one.settings.clone()).map_err(invalid)?;
     let mut best = f64::INFINITY;
     for _ in 0..20 {
         let s = solver

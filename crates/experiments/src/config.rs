@@ -44,6 +44,12 @@ pub struct TaskRef {
     /// integrated in more steps per knot, docs/ofc-costs.md).
     #[serde(default)]
     pub substeps: Option<usize>,
+    /// Overrides the task's `[solver] integrator` for this row (e.g. the
+    /// paper's explicit `"euler"` beside the default implicit step). Its solver
+    /// settings are the task defaults for that integrator unless the task file
+    /// gives a `[solver.settings]` table.
+    #[serde(default)]
+    pub integrator: Option<ofc_costs::Integrator>,
 }
 
 /// `[min_jerk]`.
@@ -194,6 +200,9 @@ impl Experiment {
             let mut task = ofc_costs::Task::from_toml_file(dir.join(&t.file))?;
             if let Some(m) = t.substeps {
                 task = task.variant(|c| c.solver.substeps = m)?;
+            }
+            if let Some(i) = t.integrator {
+                task = task.variant(|c| c.solver.integrator = i)?;
             }
             tasks.push((t.clone(), task));
         }

@@ -694,7 +694,7 @@ fn barriers(exp: &Experiment, trials: usize) -> Section {
                     // With the stiff barrier the unbounded first phase of
                     // unconstrained-first wanders into a poor local minimum on the
                     // friction model (docs/ofc-costs.md); the box QP from the start does not.
-                    c.solver.settings.bounds_strategy = ilqg::BoundsStrategy::BoxQp;
+                    c.solver.settings_mut().bounds_strategy = ilqg::BoundsStrategy::BoxQp;
                 }),
             ),
         ];
@@ -978,8 +978,8 @@ fn computation(exp: &Experiment) -> Section {
             &mut guess,
         );
         let problem = task.problem();
-        let mut solver = ilqg::Solver::new(&problem, task.config.solver.settings.clone())
-            .expect("valid settings");
+        let mut solver =
+            ilqg::Solver::new(&problem, task.settings.clone()).expect("valid settings");
         let fine = solver
             .solve(&problem, &guess, &mut ())
             .expect("valid guess")
@@ -1022,7 +1022,7 @@ fn computation(exp: &Experiment) -> Section {
         let capped = |d: ofc_costs::Derivatives| {
             variant(task, |c| {
                 c.solver.derivatives = d;
-                c.solver.settings.max_iterations = cc.fd_max_iterations;
+                c.solver.settings_mut().max_iterations = cc.fd_max_iterations;
             })
         };
         let an_task = capped(ofc_costs::Derivatives::Analytic);
@@ -1071,7 +1071,7 @@ const LINEARISE_REPEATS: usize = 20;
 /// along the plan `u` (one iteration from it: at a converged plan, the same).
 fn best_linearisation(task: &Task, u: &[f64]) -> f64 {
     let problem = task.problem();
-    let mut settings = task.config.solver.settings.clone();
+    let mut settings = task.settings.clone();
     settings.max_iterations = 1;
     let mut solver = ilqg::Solver::new(&problem, settings).expect("valid settings");
     solver.solve(&problem, u, &mut ()).expect("valid controls");

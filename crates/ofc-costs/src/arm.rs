@@ -15,7 +15,7 @@ use wam_model::{Data, ForwardDynamicsDerivatives, Model};
 /// The continuous-time arm `ẋ = f(x, u) = (q̇, M⁻¹(u − C q̇ − g − b))` with the
 /// analytic Jacobians of `wam-model`. Its velocity-implicit field (for
 /// [`ilqg::ImplicitEuler`]) takes the friction of eq. 10 implicitly through its
-/// secant slope: `(M + h D(q̇)) ā = u − C q̇ − g − b(q̇)` ([`wam_model::implicit_aba`]).
+/// `M ā + C q̇ + g + b(q̇ + h ā) = u` ([`wam_model::implicit_forward_dynamics`]).
 #[derive(Clone, Debug)]
 pub struct Arm {
     model: Arc<Model>,
@@ -96,7 +96,15 @@ impl VectorField for Arm {
         let n = self.model.nq();
         let (q, qd) = x.split_at(n);
         xdot[..n].copy_from_slice(qd);
-        wam_model::implicit_aba(&self.model, &mut ws.data, q, qd, u, h, &mut xdot[n..]);
+        wam_model::implicit_forward_dynamics(
+            &self.model,
+            &mut ws.data,
+            q,
+            qd,
+            u,
+            h,
+            &mut xdot[n..],
+        );
     }
 }
 

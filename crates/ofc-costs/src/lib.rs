@@ -39,5 +39,5 @@ pub use library::{InitLibrary, LibraryEntry};
 pub use task::{
     reach_of, task_settings, HorizonConfig, InitialGuess, LimitKind, LimitViolation, Limits,
     LimitsConfig, ReachResult, RobotConfig, SolverConfig, StartConfig, TargetConfig, Task,
-    TaskConfig, TaskError, Weights, DEFAULT_VELOCITY_CAP,
+    TaskConfig, TaskError, Weights, DEFAULT_VELOCITY_CAP, MAX_SUBSTEPS,
 };

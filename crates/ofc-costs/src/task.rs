@@ -14,6 +14,10 @@ use crate::cost::{CostBreakdown, ReachingCost};
 use crate::orientation::orientation_error_ypr;
 use crate::terms::{LimitBarrier, SoftStartStop, SquaredNorm, TargetOrientation, TargetPosition};
 
+/// The most integrator sub-steps per knot a task may ask for (`[solver]
+/// substeps`).
+pub const MAX_SUBSTEPS: usize = 64;
+
 /// The paper's joint-velocity cap used where no velocity limit is configured
 /// (rad/s); see docs/ofc-costs.md.
 pub const DEFAULT_VELOCITY_CAP: f64 = 3.0;
@@ -241,12 +245,15 @@ pub enum InitialGuess {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SolverConfig {
-    /// Integrator. Default explicit Euler (the paper's).
+    /// Integrator. Default `implicit-euler`: explicit in the rigid-body terms,
+    /// implicit in the friction of eq. 10, stable at any friction stiffness
+    /// (without friction it is the semi-implicit Euler step). `euler` is the
+    /// paper's eq. 4 (docs/ofc-costs.md).
     pub integrator: Integrator,
-    /// Integrator steps per knot, the control held (≥ 1). Default 1, the
-    /// paper's single step of dt. On a light link with a steep friction slope
-    /// one explicit step of dt is unstable (λ·dt ≥ 2, see
-    /// [`Task::friction_stiffness`]); m sub-steps divide λ·dt by m.
+    /// Integrator steps per knot, the control held (≥ 1). Default 1. On a light
+    /// link with a steep friction slope one explicit step of dt is unstable
+    /// (λ·dt ≥ 2, see [`Task::friction_stiffness`]); m sub-steps divide λ·dt by
+    /// m. The implicit step needs none.
     pub substeps: usize,
     /// Derivatives. Default analytic.
     pub derivatives: Derivatives,
@@ -254,11 +261,27 @@ pub struct SolverConfig {
     pub initial_guess: InitialGuess,
     /// Add the k = K state terms of the running sum to the terminal cost. Default false.
     pub final_knot_in_running_sum: bool,
-    /// ilqg's settings (`[solver.settings]`). Defaults: ilqg's, except
-    /// `tol_rel_cost = 1e-7`, `max_iterations = 1000`, `bounds_strategy = unconstrained-first`
-    /// and the plain regularisation schedule (see [`task_settings`]).
-    #[serde(default = "task_settings")]
-    pub settings: Settings,
+    /// ilqg's settings (`[solver.settings]`). Without the table:
+    /// [`task_settings`] for the integrator. A table starts from ilqg's own
+    /// defaults (`ilqg::Settings::default()`), with the keys it gives.
+    pub settings: Option<Settings>,
+}
+
+impl SolverConfig {
+    /// The solver settings in force: the `[solver.settings]` table, or
+    /// [`task_settings`] for the integrator.
+    pub fn settings(&self) -> Settings {
+        self.settings
+            .clone()
+            .unwrap_or_else(|| task_settings(self.integrator))
+    }
+
+    /// The settings to edit (a variant of a task): the table, created from
+    /// [`task_settings`] if there was none.
+    pub fn settings_mut(&mut self) -> &mut Settings {
+        let default = task_settings(self.integrator);
+        self.settings.get_or_insert(default)
+    }
 }
 
 /// The solver settings a task starts from: ilqg's defaults with a relative
@@ -269,32 +292,39 @@ pub struct SolverConfig {
 /// digits of the cost come in steps of 1e-7 relative over hundreds of iterations
 /// that change the trajectory by micrometres (docs/ofc-costs.md).
 ///
-/// The regularisation follows the plain schedule of Tassa et al. (μ lowered after
-/// every accepted step, Δ₀ = 2): on the friction-damped paper problem it needs
-/// fewer iterations than ilqg's default trust-region schedule (128/123/162 vs
-/// 396/173/108 on the 7-DoF targets, docs/performance.md); a `[solver.settings]`
-/// table starts from ilqg's defaults instead.
-pub fn task_settings() -> Settings {
-    Settings {
+/// The regularisation follows ilqg's trust-region schedule, except under the
+/// paper's explicit Euler step, where it is the plain schedule of Tassa et al.
+/// (μ lowered after every accepted step, Δ₀ = 2), which needs fewer iterations
+/// there (128/123/162 vs 396/173/108 on the 7-DoF targets). Under the implicit
+/// step the trust region needs fewer (811 vs 905 iterations over the eight WAM
+/// tasks, docs/performance.md).
+pub fn task_settings(integrator: Integrator) -> Settings {
+    let settings = Settings {
         tol_rel_cost: 1e-7,
         max_iterations: 1000,
         bounds_strategy: ilqg::BoundsStrategy::UnconstrainedFirst,
-        mu_factor: 2.0,
-        mu_increase_below_step: 0.0,
-        mu_decrease_from_step: 1e-3,
         ..Settings::default()
+    };
+    match integrator {
+        Integrator::Euler => Settings {
+            mu_factor: 2.0,
+            mu_increase_below_step: 0.0,
+            mu_decrease_from_step: 1e-3,
+            ..settings
+        },
+        _ => settings,
     }
 }
 
 impl Default for SolverConfig {
     fn default() -> Self {
         Self {
-            integrator: Integrator::Euler,
+            integrator: Integrator::ImplicitEuler,
             substeps: 1,
             derivatives: Derivatives::Analytic,
             initial_guess: InitialGuess::Gravity,
             final_knot_in_running_sum: false,
-            settings: task_settings(),
+            settings: None,
         }
     }
 }
@@ -357,6 +387,8 @@ pub struct Task {
     pub steps: usize,
     /// The limits in force.
     pub limits: Limits,
+    /// The solver settings in force ([`SolverConfig::settings`]).
+    pub settings: Settings,
 }
 
 /// What a solved task reports.
@@ -665,14 +697,15 @@ impl Task {
                 format!("the ramps overlap: must be at most K/2 = {}", h.steps / 2),
             ));
         }
-        if !(1..=64).contains(&config.solver.substeps) {
+        if !(1..=MAX_SUBSTEPS).contains(&config.solver.substeps) {
             return Err(invalid(
                 "solver.substeps",
                 config.solver.substeps,
-                "must be between 1 and 64",
+                format!("must be between 1 and {MAX_SUBSTEPS}"),
             ));
         }
-        config.solver.settings.validate().map_err(|e| {
+        let settings = config.solver.settings();
+        settings.validate().map_err(|e| {
             invalid(
                 &format!("solver.settings.{}", e.field),
                 e.value,
@@ -694,6 +727,7 @@ impl Task {
                 qd_max,
                 u_max,
             },
+            settings,
             config,
         })
     }
@@ -749,7 +783,7 @@ impl Task {
             .friction_rates()
             .iter()
             .fold(0.0, |a: f64, &r| a.max(r));
-        (self.dt * worst / self.stability_limit()).floor() as usize + 1
+        ((self.dt * worst / self.stability_limit()).floor() as usize).saturating_add(1)
     }
 
     /// The largest h·λ on a damped mode for which the task's integrator
@@ -846,8 +880,7 @@ impl Task {
     /// Solves the task from its initial guess and reports the result.
     pub fn solve(&self, observer: &mut dyn Observer) -> ReachResult {
         let problem = self.problem();
-        let mut solver =
-            Solver::new(&problem, self.config.solver.settings.clone()).expect("validated settings");
+        let mut solver = Solver::new(&problem, self.settings.clone()).expect("validated settings");
         let guess = self.initial_guess();
         let sol = solver
             .solve(&problem, &guess, observer)
@@ -864,7 +897,7 @@ impl Task {
         observer: &mut dyn Observer,
     ) -> Result<ReachResult, ilqg::ProblemError> {
         let problem = self.problem();
-        let mut solver = Solver::new(&problem, self.config.solver.settings.clone())?;
+        let mut solver = Solver::new(&problem, self.settings.clone())?;
         let sol = solver.solve(&problem, guess, observer)?.clone();
         Ok(self.report(&problem, sol))
     }

@@ -17,7 +17,7 @@ use crate::spatial::{
 };
 
 #[inline(always)]
-fn check(n: usize, what: &str, len: usize, expected: usize) {
+pub(crate) fn check(n: usize, what: &str, len: usize, expected: usize) {
     assert!(
         len == expected,
         "{what}: length {len}, expected {expected} (model has {n} joints)"
@@ -26,7 +26,7 @@ fn check(n: usize, what: &str, len: usize, expected: usize) {
 
 /// Spatial acceleration of the base that stands for gravity: `[0; −g]`.
 #[inline(always)]
-fn gravity_acceleration(model: &Model) -> Vec6 {
+pub(crate) fn gravity_acceleration(model: &Model) -> Vec6 {
     let g = model.gravity;
     [0.0, 0.0, 0.0, -g[0], -g[1], -g[2]]
 }
@@ -92,7 +92,7 @@ pub fn jacobian_from_kinematics(data: &Data, jac: &mut [f64]) {
 /// v_i = v_{i−1} + S_i q̇_i, a_i = a_{i−1} + S_i q̈_i + v_i ×ₘ S_i q̇_i (a_{−1} =
 /// gravity), f_i = I_i a_i + v_i ×* I_i v_i. `qdd = None` means q̈ = 0.
 #[inline]
-fn velocity_pass(model: &Model, data: &mut Data, qd: &[f64], qdd: Option<&[f64]>) {
+pub(crate) fn velocity_pass(model: &Model, data: &mut Data, qd: &[f64], qdd: Option<&[f64]>) {
     let mut v = [0.0; 6];
     let mut a = gravity_acceleration(model);
     for i in 0..data.n {
@@ -112,7 +112,7 @@ fn velocity_pass(model: &Model, data: &mut Data, qd: &[f64], qdd: Option<&[f64]>
 
 /// Backward pass: F_i = f_i + F_{i+1} (in place in `data.f`), τ_i = S_i·F_i.
 #[inline]
-fn force_pass(data: &mut Data, tau: &mut [f64]) {
+pub(crate) fn force_pass(data: &mut Data, tau: &mut [f64]) {
     let n = data.n;
     for i in (0..n).rev() {
         if i + 1 < n {
@@ -170,7 +170,7 @@ pub fn nonlinear_effects(model: &Model, data: &mut Data, q: &[f64], qd: &[f64], 
 /// (composite-rigid-body algorithm in the world frame):
 /// `M_ij = S_i · I^C_i S_j` for i ≥ j, plus armature on the diagonal.
 #[inline]
-fn crba_from_kinematics(model: &Model, data: &mut Data) {
+pub(crate) fn crba_from_kinematics(model: &Model, data: &mut Data) {
     let n = data.n;
     for i in (0..n).rev() {
         let mut c = data.inertia[i];
@@ -237,62 +237,6 @@ pub fn friction_derivative(model: &Model, qd: &[f64], db: &mut [f64]) {
     }
 }
 
-/// φ(z) = arctan(z)/z and φ'(z), by their Taylor series near 0 (where the
-/// closed forms cancel).
-#[inline]
-fn arctan_secant(z: f64) -> (f64, f64) {
-    let z2 = z * z;
-    if z.abs() < 1e-3 {
-        // φ = 1 − z²/3 + z⁴/5 − …, φ' = −2z/3 + 4z³/5 − 6z⁵/7 + …
-        (
-            1.0 - z2 / 3.0 + z2 * z2 / 5.0,
-            z * (-2.0 / 3.0 + z2 * (0.8 - z2 * 6.0 / 7.0)),
-        )
-    } else {
-        let a = z.atan();
-        (a / z, (z / (1.0 + z2) - a) / z2)
-    }
-}
-
-/// The secant slope of eq. 10's friction, `d_i(q̇_i) = b_i(q̇_i) / q̇_i =
-/// B_i + b_c,i (2/π) s φ(s q̇_i)` with φ(z) = arctan(z)/z, so that
-/// `b(q̇) = D(q̇) q̇` with `D = diag(d) ≥ 0`; at q̇_i = 0 it is the tangent
-/// slope b'_i(0). The damping that [`implicit_aba`] treats implicitly. Zero if
-/// friction is disabled.
-pub fn friction_secant(model: &Model, qd: &[f64], d: &mut [f64]) {
-    let n = model.nq();
-    check(n, "qd", qd.len(), n);
-    check(n, "d", d.len(), n);
-    let fr = &model.friction;
-    if !fr.enabled {
-        d.fill(0.0);
-        return;
-    }
-    let s = fr.steepness;
-    for i in 0..n {
-        let (phi, _) = arctan_secant(s * qd[i]);
-        d[i] = fr.coulomb[i] * std::f64::consts::FRAC_2_PI * s * phi + fr.viscous[i];
-    }
-}
-
-/// `∂d_i/∂q̇_i` of [`friction_secant`]: `b_c,i (2/π) s² φ'(s q̇_i)` (0 at rest,
-/// where the secant is flat). Zero if friction is disabled.
-pub fn friction_secant_derivative(model: &Model, qd: &[f64], dd: &mut [f64]) {
-    let n = model.nq();
-    check(n, "qd", qd.len(), n);
-    check(n, "dd", dd.len(), n);
-    let fr = &model.friction;
-    if !fr.enabled {
-        dd.fill(0.0);
-        return;
-    }
-    let s = fr.steepness;
-    for i in 0..n {
-        let (_, dphi) = arctan_secant(s * qd[i]);
-        dd[i] = fr.coulomb[i] * std::f64::consts::FRAC_2_PI * s * s * dphi;
-    }
-}
-
 /// Forward dynamics, paper eq. 11: `q̈ = M(q)⁻¹ (u − C(q, q̇) q̇ − g(q) − b(q̇))`,
 /// by CRBA + RNEA bias + Cholesky of M. Friction b as configured in the model.
 pub fn forward_dynamics(
@@ -330,52 +274,10 @@ pub fn forward_dynamics(
 /// Forward dynamics (eq. 11) by the articulated-body algorithm in the world frame,
 /// O(n): the same result as [`forward_dynamics`] without forming M.
 pub fn aba(model: &Model, data: &mut Data, q: &[f64], qd: &[f64], u: &[f64], qdd: &mut [f64]) {
-    aba_with_damping(model, data, q, qd, u, 0.0, qdd);
-}
-
-/// The velocity-implicit acceleration of one step of length `h` (s), with the
-/// friction of eq. 10 taken implicitly through its secant slope
-/// ([`friction_secant`], `b(q̇) = D(q̇) q̇`):
-///
-/// `(M(q) + h D(q̇)) ā = u − C(q, q̇) q̇ − g(q) − b(q̇)`,
-///
-/// so that `q̇' = q̇ + h ā` is the linearly implicit Euler step
-/// `M (q̇' − q̇) = h (u − C q̇ − g − D(q̇) q̇')`. At h = 0 it is [`aba`]. The
-/// articulated-body algorithm with `h D` added to the armature, O(n). Why the
-/// secant and not the tangent slope: docs/ofc-costs.md.
-pub fn implicit_aba(
-    model: &Model,
-    data: &mut Data,
-    q: &[f64],
-    qd: &[f64],
-    u: &[f64],
-    h: f64,
-    qdd: &mut [f64],
-) {
-    aba_with_damping(model, data, q, qd, u, h, qdd);
-}
-
-/// ABA with `h · D(q̇)` (secant friction slope) added to the joint-space
-/// diagonal; `h = 0` is plain ABA (no secant computed).
-fn aba_with_damping(
-    model: &Model,
-    data: &mut Data,
-    q: &[f64],
-    qd: &[f64],
-    u: &[f64],
-    h: f64,
-    qdd: &mut [f64],
-) {
     let n = model.nq();
     check(n, "qd", qd.len(), n);
     check(n, "u", u.len(), n);
     check(n, "qdd", qdd.len(), n);
-    if h != 0.0 {
-        friction_secant(model, qd, &mut data.tmp2);
-        for d in data.tmp2.iter_mut() {
-            *d *= h;
-        }
-    }
     forward_kinematics(model, data, q);
     friction_torque(model, qd, &mut data.tau_aba);
     let mut v = [0.0; 6];
@@ -396,10 +298,7 @@ fn aba_with_damping(
     for i in (0..n).rev() {
         let s = data.s[i];
         let ui = mat6_vec(&data.ia[i], &s);
-        let mut d = dot6(&s, &ui) + model.armature[i];
-        if h != 0.0 {
-            d += data.tmp2[i];
-        }
+        let d = dot6(&s, &ui) + model.armature[i];
         let uu = data.tau_aba[i] - dot6(&s, &data.pa[i]);
         data.u_aba[i] = ui;
         data.d_aba[i] = d;
@@ -433,8 +332,10 @@ fn aba_with_damping(
     }
 }
 
-/// Output buffers of [`forward_dynamics_derivatives`]: q̈ and its partial
-/// derivatives, all column-major n×n except `qdd`.
+/// Output buffers of [`forward_dynamics_derivatives`] (and of
+/// [`crate::implicit_forward_dynamics_derivatives`], where `qdd` is the
+/// velocity-implicit acceleration ā): q̈ and its partial derivatives, all
+/// column-major n×n except `qdd`.
 #[derive(Clone, Debug)]
 pub struct ForwardDynamicsDerivatives {
     /// q̈ = FD(q, q̇, u) (eq. 11), length n.
@@ -456,6 +357,18 @@ impl ForwardDynamicsDerivatives {
             dqdd_dq: vec![0.0; n * n],
             dqdd_dqd: vec![0.0; n * n],
             dqdd_du: vec![0.0; n * n],
+        }
+    }
+
+    /// NaN in every output (no forward dynamics at a singular mass matrix).
+    pub(crate) fn fill_nan(&mut self) {
+        for v in [
+            &mut self.qdd,
+            &mut self.dqdd_dq,
+            &mut self.dqdd_dqd,
+            &mut self.dqdd_du,
+        ] {
+            v.fill(f64::NAN);
         }
     }
 }
@@ -612,41 +525,6 @@ pub fn forward_dynamics_derivatives(
     u: &[f64],
     out: &mut ForwardDynamicsDerivatives,
 ) {
-    derivatives_with_damping(model, data, q, qd, u, 0.0, out);
-}
-
-/// [`implicit_aba`]'s ā and its **analytic** partial derivatives, into `out`
-/// (`qdd` = ā, `dqdd_du` = W⁻¹). With W = M(q) + h D(q̇), ā solves
-/// `τ(q, q̇, ā) + b(q̇) + h D(q̇) ā = u` (τ the RNEA, armature included), and
-/// differentiating that equation gives
-/// - `∂ā/∂q = −W⁻¹ ∂τ/∂q`,
-/// - `∂ā/∂q̇ = −W⁻¹ (∂τ/∂q̇ + diag(b'(q̇)) + h diag(d'(q̇) ∘ ā))`,
-/// - `∂ā/∂u = W⁻¹`,
-///
-/// with ∂τ from [`rnea_derivatives`] at (q, q̇, ā) and d' from
-/// [`friction_secant_derivative`]. At h = 0 this is
-/// [`forward_dynamics_derivatives`], to the bit.
-pub fn implicit_forward_dynamics_derivatives(
-    model: &Model,
-    data: &mut Data,
-    q: &[f64],
-    qd: &[f64],
-    u: &[f64],
-    h: f64,
-    out: &mut ForwardDynamicsDerivatives,
-) {
-    derivatives_with_damping(model, data, q, qd, u, h, out);
-}
-
-fn derivatives_with_damping(
-    model: &Model,
-    data: &mut Data,
-    q: &[f64],
-    qd: &[f64],
-    u: &[f64],
-    h: f64,
-    out: &mut ForwardDynamicsDerivatives,
-) {
     let n = model.nq();
     check(n, "qd", qd.len(), n);
     check(n, "u", u.len(), n);
@@ -665,25 +543,27 @@ fn derivatives_with_damping(
     data.tmp = bias;
     crba_from_kinematics(model, data);
     data.chol.copy_from_slice(&data.m);
-    if h != 0.0 {
-        // W = M + h D(q̇), D the friction's secant slope (in tmp2 until below).
-        friction_secant(model, qd, &mut data.tmp2);
-        for i in 0..n {
-            data.chol[i + i * n] += h * data.tmp2[i];
-        }
-    }
     if cholesky_in_place(&mut data.chol, n).is_err() {
-        for v in [
-            &mut out.qdd,
-            &mut out.dqdd_dq,
-            &mut out.dqdd_dqd,
-            &mut out.dqdd_du,
-        ] {
-            v.fill(f64::NAN);
-        }
+        out.fill_nan();
         return;
     }
     cholesky_solve_in_place(&data.chol, n, &mut out.qdd);
+    friction_derivative(model, qd, &mut data.tmp2);
+    derivatives_after_solve(model, data, out);
+}
+
+/// The derivatives of `τ(q, q̇, ā) + f(q̇, ā) = u` for an acceleration ā already
+/// solved (in `out.qdd`), when `∂f/∂ā` is diagonal-plus-M: with `data.chol`
+/// the Cholesky factor of `W = ∂(τ + f)/∂ā`, `data.tmp2` the diagonal of
+/// `∂f/∂q̇`, and kinematics, CRBA and the ā = 0 velocity and force passes in
+/// `data`: `∂ā/∂u = W⁻¹`, `∂ā/∂q = −W⁻¹ ∂τ/∂q`, `∂ā/∂q̇ = −W⁻¹ (∂τ/∂q̇ +
+/// diag(tmp2))`, with ∂τ the RNEA derivatives at ā.
+pub(crate) fn derivatives_after_solve(
+    model: &Model,
+    data: &mut Data,
+    out: &mut ForwardDynamicsDerivatives,
+) {
+    let n = model.nq();
     cholesky_inverse(&data.chol, n, &mut out.dqdd_du);
     // At the actual q̈, by linearity in q̈ (data.f holds the subtree forces F_k of
     // the q̈ = 0 pass): a_k += σ_k, F_k += Σ_{m≥k} I_m σ_m with σ_k = Σ_{l≤k} S_l q̈_l.
@@ -700,16 +580,8 @@ fn derivatives_with_damping(
         data.ics[k] = data.ic[k].mul_motion(&data.s[k]);
     }
     derivatives_from_passes(model, data);
-    friction_derivative(model, qd, &mut data.tmp2);
     for i in 0..n {
         data.dtau_dqd[i + i * n] += data.tmp2[i];
-    }
-    if h != 0.0 {
-        // ∂(h D(q̇) ā)/∂q̇ at fixed ā.
-        friction_secant_derivative(model, qd, &mut data.tmp2);
-        for i in 0..n {
-            data.dtau_dqd[i + i * n] += h * data.tmp2[i] * out.qdd[i];
-        }
     }
     // ∂q̈/∂x = −M⁻¹ ∂τ/∂x.
     for x in data.dtau_dq.iter_mut().chain(data.dtau_dqd.iter_mut()) {

@@ -47,17 +47,18 @@
 mod algorithms;
 mod data;
 mod error;
+mod implicit;
 pub mod linalg;
 mod model;
 pub mod spatial;
 
 pub use algorithms::{
     aba, forward_dynamics, forward_dynamics_derivatives, forward_kinematics, friction_derivative,
-    friction_secant, friction_secant_derivative, friction_torque, gravity, implicit_aba,
-    implicit_forward_dynamics_derivatives, jacobian_from_kinematics, kinetic_energy, mass_matrix,
+    friction_torque, gravity, jacobian_from_kinematics, kinetic_energy, mass_matrix,
     nonlinear_effects, potential_energy, rnea, rnea_derivatives, tool_jacobian,
     ForwardDynamicsDerivatives,
 };
 pub use data::Data;
 pub use error::ModelError;
+pub use implicit::{implicit_forward_dynamics, implicit_forward_dynamics_derivatives};
 pub use model::{Friction, Joint, JointKind, Model, Placement, PAPER_STEEPNESS, STANDARD_GRAVITY};

@@ -1,6 +1,8 @@
-//! The velocity-implicit acceleration (`implicit_aba`) and its analytic
-//! derivatives: the defining equation, central differences, the friction's
-//! secant slope, and h = 0 equal to the explicit forward dynamics to the bit.
+//! The velocity-implicit acceleration ā (`implicit_forward_dynamics`: backward
+//! Euler in the friction of eq. 10) and its analytic derivatives: the defining
+//! equation, central differences, contraction of the velocity map, a joint too
+//! stiff for any explicit step, and h = 0 equal to the explicit forward
+//! dynamics to the bit.
 
 use proptest::prelude::*;
 use wam_model::{Data, ForwardDynamicsDerivatives, Model};
@@ -16,8 +18,8 @@ fn wam(n: usize) -> Model {
         .unwrap()
 }
 
-/// Joint velocities both near rest (where the arctan is steep and the secant
-/// takes its series branch) and at speed.
+/// Joint velocities near rest (where the arctan is steep) and at speed,
+/// torques up to the WAM's peak limits.
 fn state(n: usize) -> impl Strategy<Value = (Vec<f64>, Vec<f64>, Vec<f64>)> {
     let speed = prop_oneof![-3.0..3.0f64, -0.2..0.2f64, -1e-4..1e-4f64];
     (
@@ -32,7 +34,11 @@ fn state(n: usize) -> impl Strategy<Value = (Vec<f64>, Vec<f64>, Vec<f64>)> {
         })
 }
 
-/// RNEA(q, q̇, ā) + b(q̇) + h D(q̇) ā = u, and the Cholesky route agrees with ABA.
+fn steps() -> impl Strategy<Value = f64> {
+    prop_oneof![1e-4..0.002f64, 0.002..0.02f64]
+}
+
+/// RNEA(q, q̇, ā) + b(q̇ + h ā) = u, by both functions.
 fn check_defining_equation(
     model: &Model,
     q: &[f64],
@@ -42,21 +48,21 @@ fn check_defining_equation(
 ) -> Result<(), TestCaseError> {
     let n = model.nq();
     let mut data = Data::new(model);
-    let (mut a, mut tau, mut b, mut d) = (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-    wam_model::implicit_aba(model, &mut data, q, qd, u, h, &mut a);
+    let (mut a, mut tau, mut b) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    wam_model::implicit_forward_dynamics(model, &mut data, q, qd, u, h, &mut a);
     wam_model::rnea(model, &mut data, q, qd, &a, &mut tau);
-    wam_model::friction_torque(model, qd, &mut b);
-    wam_model::friction_secant(model, qd, &mut d);
+    let w: Vec<f64> = (0..n).map(|i| qd[i] + h * a[i]).collect();
+    wam_model::friction_torque(model, &w, &mut b);
     let mut out = ForwardDynamicsDerivatives::new(model);
     wam_model::implicit_forward_dynamics_derivatives(model, &mut data, q, qd, u, h, &mut out);
     for i in 0..n {
-        let lhs = tau[i] + b[i] + h * d[i] * a[i];
+        let lhs = tau[i] + b[i];
         prop_assert!(
             (lhs - u[i]).abs() <= 1e-9 * (1.0 + u[i].abs()),
             "joint {i}: {lhs} vs u = {}",
             u[i]
         );
-        prop_assert!((out.qdd[i] - a[i]).abs() <= 1e-9 * (1.0 + a[i].abs()));
+        prop_assert_eq!(out.qdd[i], a[i]);
     }
     Ok(())
 }
@@ -82,8 +88,12 @@ fn check_derivatives(
             let mut xm = xp.clone();
             xp[which][j] += eps;
             xm[which][j] -= eps;
-            wam_model::implicit_aba(model, &mut data, &xp[0], &xp[1], &xp[2], h, &mut plus);
-            wam_model::implicit_aba(model, &mut data, &xm[0], &xm[1], &xm[2], h, &mut minus);
+            wam_model::implicit_forward_dynamics(
+                model, &mut data, &xp[0], &xp[1], &xp[2], h, &mut plus,
+            );
+            wam_model::implicit_forward_dynamics(
+                model, &mut data, &xm[0], &xm[1], &xm[2], h, &mut minus,
+            );
             for i in 0..n {
                 let fd = (plus[i] - minus[i]) / (2.0 * eps);
                 let an = analytic[i + j * n];
@@ -101,29 +111,30 @@ proptest! {
     #![proptest_config(ProptestConfig::with_cases(32))]
 
     #[test]
-    fn the_implicit_acceleration_solves_its_equation((q, qd, u) in state(7), h in prop_oneof![Just(0.0), 1e-4..0.01f64]) {
+    fn the_implicit_acceleration_solves_its_equation((q, qd, u) in state(7), h in steps()) {
         check_defining_equation(&wam(7), &q, &qd, &u, h)?;
         check_defining_equation(&wam(4), &q[..4], &qd[..4], &u[..4], h)?;
     }
 
     #[test]
-    fn implicit_derivatives_match_central_differences_wam7((q, qd, u) in state(7), h in 1e-4..0.01f64) {
+    fn implicit_derivatives_match_central_differences_wam7((q, qd, u) in state(7), h in steps()) {
         check_derivatives(&wam(7), &q, &qd, &u, h)?;
     }
 
     #[test]
-    fn implicit_derivatives_match_central_differences_wam4((q, qd, u) in state(4), h in 1e-4..0.01f64) {
+    fn implicit_derivatives_match_central_differences_wam4((q, qd, u) in state(4), h in steps()) {
         check_derivatives(&wam(4), &q, &qd, &u, h)?;
     }
 
-    /// The explicit forward dynamics is the h = 0 case, bit for bit.
+    /// The explicit forward dynamics and its derivatives are the h = 0 case,
+    /// bit for bit.
     #[test]
     fn at_h_zero_the_implicit_functions_are_the_explicit_ones((q, qd, u) in state(7)) {
         let model = wam(7);
         let mut data = Data::new(&model);
         let (mut a, mut b) = (vec![0.0; 7], vec![0.0; 7]);
-        wam_model::implicit_aba(&model, &mut data, &q, &qd, &u, 0.0, &mut a);
-        wam_model::aba(&model, &mut data, &q, &qd, &u, &mut b);
+        wam_model::implicit_forward_dynamics(&model, &mut data, &q, &qd, &u, 0.0, &mut a);
+        wam_model::forward_dynamics(&model, &mut data, &q, &qd, &u, &mut b);
         prop_assert_eq!(&a, &b);
         let mut di = ForwardDynamicsDerivatives::new(&model);
         let mut de = ForwardDynamicsDerivatives::new(&model);
@@ -135,60 +146,61 @@ proptest! {
         prop_assert_eq!(di.dqdd_du, de.dqdd_du);
     }
 
-    /// d(q̇) q̇ = b(q̇), d ≥ 0, and d' against central differences, on both
-    /// sides of the series switch at s|q̇| = 1e-3.
+    /// The velocity map q̇ ↦ q̇ + h ā of a joint contracts under any torque and
+    /// any step, where an explicit step of dt = 2 ms does not at the wrist.
     #[test]
-    fn the_secant_slope_reproduces_the_friction(qd in prop::collection::vec(prop_oneof![-3.0..3.0f64, -1e-4..1e-4f64], 7)) {
+    fn the_implicit_velocity_map_contracts_joint_by_joint((q, qd, u) in state(7), h in steps()) {
         let model = wam(7);
-        let (mut b, mut d, mut dd, mut db) = (vec![0.0; 7], vec![0.0; 7], vec![0.0; 7], vec![0.0; 7]);
-        wam_model::friction_torque(&model, &qd, &mut b);
-        wam_model::friction_secant(&model, &qd, &mut d);
-        wam_model::friction_secant_derivative(&model, &qd, &mut dd);
-        wam_model::friction_derivative(&model, &qd, &mut db);
+        let mut data = Data::new(&model);
+        let mut d = ForwardDynamicsDerivatives::new(&model);
+        wam_model::implicit_forward_dynamics_derivatives(&model, &mut data, &q, &qd, &u, h, &mut d);
         for i in 0..7 {
-            prop_assert!(d[i] >= 0.0);
-            prop_assert!((d[i] * qd[i] - b[i]).abs() <= 1e-14 * (1.0 + b[i].abs()));
-            // The arctan is concave for q̇ > 0: the secant lies above the tangent.
-            prop_assert!(d[i] >= db[i] - 1e-12);
-            let h = 1e-7;
-            let (mut p, mut m) = (qd.clone(), qd.clone());
-            p[i] += h;
-            m[i] -= h;
-            let (mut dp, mut dm) = (vec![0.0; 7], vec![0.0; 7]);
-            wam_model::friction_secant(&model, &p, &mut dp);
-            wam_model::friction_secant(&model, &m, &mut dm);
-            let fd = (dp[i] - dm[i]) / (2.0 * h);
-            prop_assert!((fd - dd[i]).abs() <= 1e-5 * (1.0 + dd[i].abs()), "joint {}: d' {} vs {}", i, dd[i], fd);
+            // Diagonal of ∂q̇'/∂q̇ = I + h ∂ā/∂q̇: in (0, 1] up to the Coriolis
+            // terms, which are small beside the friction at these speeds.
+            let diag = 1.0 + h * d.dqdd_dqd[i + i * 7];
+            prop_assert!(diag < 1.0 + 0.05 && diag > -0.05, "joint {i}: {diag}");
         }
     }
+
 }
 
+/// A joint too stiff for any explicit step (h·b'(0)/I = 1000) is brought to
+/// rest monotonically from any speed, without torque.
 #[test]
-fn at_rest_the_secant_is_the_tangent_and_flat() {
-    let model = wam(7);
-    let zero = [0.0; 7];
-    let (mut d, mut db, mut dd) = ([0.0; 7], [0.0; 7], [1.0; 7]);
-    wam_model::friction_secant(&model, &zero, &mut d);
-    wam_model::friction_derivative(&model, &zero, &mut db);
-    wam_model::friction_secant_derivative(&model, &zero, &mut dd);
-    assert_eq!(d, db);
-    assert_eq!(dd, [0.0; 7]);
-    // The two branches of φ(z) = atan(z)/z meet at the switch.
-    let s = model.friction.steepness;
-    for z in [1e-3 * (1.0 - 1e-12), 1e-3 * (1.0 + 1e-12)] {
-        let qd = [z / s; 7];
-        wam_model::friction_secant(&model, &qd, &mut d);
-        wam_model::friction_torque(&model, &qd, &mut db);
-        for i in 0..7 {
-            assert!((d[i] * qd[i] - db[i]).abs() <= 1e-15 * db[i].abs().max(1e-300));
+fn a_stiff_wrist_stops_monotonically() {
+    let mut model = wam(7);
+    // h·b'(0)/I ≈ 1000 on the palm at h = 2 ms: the armature ÷ 60.
+    let mut arm = model.armature.clone();
+    arm[6] /= 60.0;
+    model = model.with_armature(&arm).unwrap();
+    let mut data = Data::new(&model);
+    let q = [0.0, -0.89, 0.0, 2.0, 0.0, 0.0, 0.0];
+    let mut g = [0.0; 7];
+    wam_model::gravity(&model, &mut data, &q, &mut g);
+    let h = 0.002;
+    for v0 in [1e-6, 0.01, 0.1, 3.0] {
+        let mut qd = [0.0; 7];
+        qd[6] = v0;
+        let mut a = [0.0; 7];
+        for _ in 0..50 {
+            wam_model::implicit_forward_dynamics(&model, &mut data, &q, &qd, &g, h, &mut a);
+            let next = qd[6] + h * a[6];
+            assert!(
+                next.abs() <= qd[6].abs() && next * v0 >= 0.0,
+                "{v0}: {} then {next}",
+                qd[6]
+            );
+            for i in 0..7 {
+                qd[i] += h * a[i];
+            }
         }
+        assert!(qd[6].abs() < 1e-6 * v0.max(1.0), "{v0}: {}", qd[6]);
     }
 }
 
 /// A mass matrix that is not positive definite gives NaN, not a panic.
 #[test]
 fn a_singular_mass_matrix_gives_nan_not_a_panic() {
-    // Friction off: h·D would otherwise make W = M + h D regular.
     let mut model = wam(4)
         .with_armature(&[0.0; 4])
         .unwrap()
@@ -201,8 +213,12 @@ fn a_singular_mass_matrix_gives_nan_not_a_panic() {
     wam_model::forward_dynamics(&model, &mut data, &[0.0; 4], &[0.0; 4], &[1.0; 4], &mut qdd);
     assert!(qdd.iter().all(|v| v.is_nan()));
     let mut d = ForwardDynamicsDerivatives::new(&model);
+    wam_model::forward_dynamics_derivatives(
+        &model, &mut data, &[0.0; 4], &[0.0; 4], &[1.0; 4], &mut d,
+    );
+    assert!(d.qdd.iter().chain(&d.dqdd_dq).all(|v| v.is_nan()));
     wam_model::implicit_forward_dynamics_derivatives(
         &model, &mut data, &[0.0; 4], &[0.0; 4], &[1.0; 4], 0.002, &mut d,
     );
-    assert!(d.qdd.iter().chain(&d.dqdd_dq).all(|v| v.is_nan()));
+    assert!(d.qdd.iter().chain(&d.dqdd_du).all(|v| v.is_nan()));
 }

@@ -147,7 +147,9 @@ fn parse_target(s: &str) -> Result<(String, [f64; 3]), ExperimentError> {
 
 /// One explicit step of dt on a light joint with a steep friction slope is
 /// unstable at rest: the model oscillates where the arm stops, and the plan's
-/// feedback gains push that joint instead of damping it.
+/// feedback gains push that joint instead of damping it. The advice names only
+/// settings that are allowed: the implicit step (the default), and sub-steps
+/// when at most [`ofc_costs::MAX_SUBSTEPS`] of them suffice.
 fn warn_unstable_integration(t: &ofc_costs::Task) {
     let needed = t.stable_substeps();
     if needed <= t.config.solver.substeps {
@@ -160,11 +162,18 @@ fn warn_unstable_integration(t: &ofc_costs::Task) {
         .filter(|(_, s)| **s >= t.stability_limit())
         .map(|(j, s)| format!("{} {s:.2}", t.model.joints[j].name))
         .collect();
+    let or_substeps = if needed <= ofc_costs::MAX_SUBSTEPS {
+        format!(" or [solver] substeps = {needed}")
+    } else {
+        String::new()
+    };
     eprintln!(
-        "warning: {} sub-step(s) of dt = {} s are unstable at rest for the friction of {} \
+        "warning: {} sub-step(s) of {:?} at dt = {} s are unstable at rest for the friction of {} \
          (h·b'(0)/M at or above {}: the discrete model oscillates where the arm stops and the feedback \
-         gains there push instead of damp); set [solver] substeps = {needed} (docs/ofc-costs.md)",
+         gains there push instead of damp); set [solver] integrator = \"implicit-euler\" (the default){or_substeps} \
+         (docs/ofc-costs.md)",
         t.config.solver.substeps,
+        t.config.solver.integrator,
         t.dt,
         stiff.join(", "),
         t.stability_limit()
