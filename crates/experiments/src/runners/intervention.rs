@@ -1,0 +1,71 @@
+//! The minimum-intervention principle: where the trial-to-trial spread goes, OFC against PD.
+
+use super::*;
+
+pub(super) fn intervention(exp: &Experiment, trials: usize) -> Section {
+    let mut sec = Section::default();
+    let mjc = &exp.config.min_jerk;
+    let mut md = String::from(
+        "| task | controller | posture variance, task space [rad²] | null space [rad²] | null-space share | tool variance [mm²] |\n|---|---|---|---|---|---|\n",
+    );
+    for (tr, task) in &exp.tasks {
+        let (r, _) = solve(task, &tr.name);
+        let n = task.nq();
+        let kk = task.steps;
+        let mj = MinJerk {
+            q0: task.q0.clone(),
+            qf: r.policy.x_nominal[kk][..n].to_vec(),
+            duration: task.dt * kk as f64,
+            dt: task.dt,
+        };
+        let plant = check_rate(task, &exp.plant);
+        let umax = task.limits.u_max.clone();
+        let model = task.model.clone();
+        let runs: Vec<(&str, Vec<Episode>)> = vec![
+            (
+                "ILQG",
+                run_trials(task, &plant, trials, exp.config.seed, || {
+                    Box::new(OfcController { policy: &r.policy })
+                }),
+            ),
+            (
+                "FF+PD (2000, 40)",
+                run_trials(task, &plant, trials, exp.config.seed, || {
+                    Box::new(MinJerkPd::feedforward_pd(
+                        mj.clone(),
+                        vec![mjc.factory_p; n],
+                        vec![mjc.stable_d; n],
+                        umax.clone(),
+                        model.clone(),
+                    ))
+                }),
+            ),
+        ];
+        for (label, eps) in runs {
+            let finals: Vec<Vec<f64>> = eps
+                .iter()
+                .map(|e| e.state(e.reach_end)[..n].to_vec())
+                .collect();
+            let s = intervention_split(&task.model, &finals);
+            let _ = writeln!(
+                md,
+                "| {} | {label} | {:.3e} | {:.3e} | {:.2} | {:.3} |",
+                tr.name,
+                s.task_variance,
+                s.null_variance,
+                s.null_share,
+                1e6 * s.tool_variance
+            );
+            sec.headline.insert(
+                format!(
+                    "{}.{}.null_share",
+                    tr.name,
+                    label.split(' ').next().unwrap_or("?")
+                ),
+                s.null_share,
+            );
+        }
+    }
+    sec.markdown = md;
+    sec
+}

@@ -1,0 +1,248 @@
+//! The experiments: each turns a loaded [`Experiment`] into a report section
+//! (markdown table, raw CSV, SVG figures, policy files), computed on every run.
+
+use std::collections::BTreeMap;
+use std::fmt::Write;
+use std::time::Instant;
+
+use ofc_costs::{LimitKind, ReachResult, Task};
+use plant_sim::{
+    intervention_split, largest_velocity_gain, max_diagonal_gains, run_episode, Controller,
+    Episode, MinJerk, MinJerkPd, OfcController, Plant, PlantConfig,
+};
+use wam_model::Data;
+
+use crate::config::{Experiment, Kind, TaskRef};
+use crate::figures::{bars, line_panels, trials_figure, Series};
+use crate::policy_file::PolicyFile;
+
+mod barriers;
+mod compliance;
+mod computation;
+mod gains;
+mod intervention;
+mod min_jerk;
+mod orientation;
+mod reaching;
+
+/// One experiment's part of the report.
+#[derive(Clone, Debug, Default)]
+pub struct Section {
+    /// Experiment name.
+    pub name: String,
+    /// Title.
+    pub title: String,
+    /// Markdown (tables and notes).
+    pub markdown: String,
+    /// Files to write, relative to the output directory, with their contents.
+    pub files: Vec<(String, String)>,
+    /// Headline figures (for regression tests and the summary).
+    pub headline: BTreeMap<String, f64>,
+    /// Wall time (s).
+    pub wall_s: f64,
+}
+
+/// Mean and sample standard deviation.
+pub fn mean_std(v: &[f64]) -> (f64, f64) {
+    let n = v.len() as f64;
+    if v.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    let m = v.iter().sum::<f64>() / n;
+    let s = if v.len() > 1 {
+        (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt()
+    } else {
+        0.0
+    };
+    (m, s)
+}
+
+fn pm(v: &[f64], digits: usize) -> String {
+    let (m, s) = mean_std(v);
+    format!("{m:.digits$} ± {s:.digits$}")
+}
+
+fn paper_pm(p: &BTreeMap<String, f64>, key: &str, digits: usize) -> String {
+    match (p.get(key), p.get(&format!("{key}_std"))) {
+        (Some(m), Some(s)) => format!("{m:.digits$} ± {s:.digits$}"),
+        (Some(m), None) => format!("{m:.digits$}"),
+        _ => "–".into(),
+    }
+}
+
+fn progress(msg: &str) {
+    eprintln!("  {msg}");
+}
+
+/// Runs `trials` episodes of `task` on plants drawn from `plant` with seeds
+/// seed, seed+1, …, each under a fresh controller from `make`.
+pub fn run_trials<'a>(
+    task: &Task,
+    plant: &PlantConfig,
+    trials: usize,
+    seed: u64,
+    mut make: impl FnMut() -> Box<dyn Controller + 'a>,
+) -> Vec<Episode> {
+    (0..trials)
+        .map(|i| {
+            let mut p = Plant::sample(&task.model, plant, seed + i as u64);
+            let mut c = make();
+            run_episode(
+                &task.model,
+                &mut p,
+                c.as_mut(),
+                &task.q0,
+                task.steps,
+                plant.dt,
+                plant.hold_before,
+                plant.hold_after,
+            )
+        })
+        .collect()
+}
+
+fn check_rate(task: &Task, plant: &PlantConfig) -> PlantConfig {
+    // The plant runs at the task's control rate.
+    PlantConfig {
+        dt: task.dt,
+        ..plant.clone()
+    }
+}
+
+fn csv_trials(name: &str, row: &str, episodes: &[Episode], task: &Task, seed: u64) -> String {
+    let mut s = String::new();
+    for (i, ep) in episodes.iter().enumerate() {
+        let (vq, vqd) =
+            ep.limit_violations(&task.limits.q_min, &task.limits.q_max, &task.limits.qd_max);
+        let _ = writeln!(
+            s,
+            "{name},{row},{},{},{:.6},{:.3},{:.6},{:.4},{:.6},{:.6}",
+            i + 1,
+            seed + i as u64,
+            ep.final_error_mm(task.target_position),
+            ep.energy(),
+            ep.final_velocity(),
+            ep.peak_torque(),
+            vq,
+            vqd
+        );
+    }
+    s
+}
+
+const CSV_HEADER: &str = "experiment,row,trial,seed,error_mm,energy_Nm,final_speed_rad_s,peak_torque_Nm,max_q_violation_rad,max_qd_violation_rad_s\n";
+
+fn solve(task: &Task, label: &str) -> (ReachResult, f64) {
+    let t = Instant::now();
+    let r = task.solve(&mut ());
+    let s = t.elapsed().as_secs_f64();
+    progress(&format!(
+        "{label}: {:?} after {} iterations in {:.0} ms, plan error {:.2} mm",
+        r.solution.status,
+        r.solution.iterations,
+        1e3 * s,
+        r.error_mm
+    ));
+    (r, s)
+}
+
+/// Where a plan leaves the joint limits (soft barriers, eq. 14), computed from
+/// the plan: each joint past its angle limit, and the largest velocity excess.
+fn plan_limits(task: &Task, r: &ReachResult) -> String {
+    let name = |j: usize| task.model.joints[j].name.as_str();
+    let mut parts: Vec<String> = r
+        .limit_violations
+        .iter()
+        .filter(|v| v.kind == LimitKind::Position)
+        .map(|v| {
+            format!(
+                "`{}` {:.3} rad past its angle limit at t = {:.2} s",
+                name(v.joint),
+                v.excess,
+                v.knot as f64 * task.dt
+            )
+        })
+        .collect();
+    let fastest = r
+        .limit_violations
+        .iter()
+        .filter(|v| v.kind == LimitKind::Velocity)
+        .max_by(|a, b| a.excess.total_cmp(&b.excess));
+    if let Some(v) = fastest {
+        parts.push(format!(
+            "velocity up to {:.3} rad/s past its limit (`{}`)",
+            v.excess,
+            name(v.joint)
+        ));
+    }
+    if parts.is_empty() {
+        "inside all limits".into()
+    } else {
+        parts.join(", ")
+    }
+}
+
+/// The largest |q_j − q̄_j| over the reach of all trials, and its joint.
+fn largest_excursion(task: &Task, r: &ReachResult, eps: &[Episode]) -> (f64, usize) {
+    let mut worst = (0.0, 0);
+    for ep in eps {
+        for k in 0..=task.steps {
+            let x = ep.state(ep.reach_start + k);
+            for j in 0..task.nq() {
+                let d = (x[j] - r.policy.x_nominal[k][j]).abs();
+                if d > worst.0 {
+                    worst = (d, j);
+                }
+            }
+        }
+    }
+    worst
+}
+
+fn policy_file(exp: &str, row: &str, task: &Task, r: &ReachResult) -> (String, String) {
+    (
+        format!("policies/{exp}-{row}.json"),
+        PolicyFile::from_task(task, &r.policy).to_json(),
+    )
+}
+
+/// Runs one experiment.
+pub fn run(exp: &Experiment, trials: Option<usize>) -> Section {
+    let start = Instant::now();
+    let trials = trials.unwrap_or(exp.config.trials);
+    eprintln!("== {} ({} trials)", exp.config.title, trials);
+    let mut sec = match exp.config.kind {
+        Kind::Reaching => reaching::reaching(exp, trials),
+        Kind::Orientation => orientation::orientation(exp, trials),
+        Kind::MinJerk => min_jerk::min_jerk(exp, trials),
+        Kind::Gains => gains::gains(exp, trials),
+        Kind::Barriers => barriers::barriers(exp, trials),
+        Kind::Compliance => compliance::compliance(exp, trials),
+        Kind::Computation => computation::computation(exp),
+        Kind::Intervention => intervention::intervention(exp, trials),
+    };
+    sec.name = exp.config.name.clone();
+    sec.title = exp.config.title.clone();
+    if !exp.config.notes.is_empty() {
+        sec.markdown.push('\n');
+        for n in &exp.config.notes {
+            let _ = writeln!(sec.markdown, "- {n}");
+        }
+    }
+    sec.wall_s = start.elapsed().as_secs_f64();
+    let _ = writeln!(
+        sec.markdown,
+        "\n_Wall time of this experiment: {:.1} s._",
+        sec.wall_s
+    );
+    sec
+}
+
+fn first_task(exp: &Experiment) -> (&TaskRef, &Task) {
+    let (r, t) = &exp.tasks[0];
+    (r, t)
+}
+
+fn variant(task: &Task, f: impl FnOnce(&mut ofc_costs::TaskConfig)) -> Task {
+    task.variant(f).expect("variant of a valid task")
+}

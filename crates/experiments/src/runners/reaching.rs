@@ -1,0 +1,86 @@
+//! Tables II and III: ILQG reaches on the plant, error and energy per target.
+
+use super::*;
+
+pub(super) fn reaching(exp: &Experiment, trials: usize) -> Section {
+    let mut sec = Section::default();
+    let name = &exp.config.name;
+    let mut md = String::new();
+    let _ = writeln!(md, "| target | error [mm] ours | error [mm] paper | energy [N·m] ours | energy [N·m] paper | ILQG iterations ours | paper | solve time [ms] | plan error [mm] | largest \\|q − q̄\\| on the plant [rad] | largest L_D(i,i) [N m s/rad] |");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|");
+    let mut csv = CSV_HEADER.to_string();
+    let mut limits = vec![];
+    for (tr, task) in &exp.tasks {
+        let (r, solve_s) = solve(task, &tr.name);
+        limits.push(format!("{}: {}", tr.name, plan_limits(task, &r)));
+        let plant = check_rate(task, &exp.plant);
+        let eps = run_trials(task, &plant, trials, exp.config.seed, || {
+            Box::new(OfcController { policy: &r.policy })
+        });
+        let err: Vec<f64> = eps
+            .iter()
+            .map(|e| e.final_error_mm(task.target_position))
+            .collect();
+        let en: Vec<f64> = eps.iter().map(Episode::energy).collect();
+        let (excursion, ej) = largest_excursion(task, &r, &eps);
+        let (gain, gj) = largest_velocity_gain(&r.policy);
+        let joint = |j: usize| task.model.joints[j].name.as_str();
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {} | {} | {:.0} | {:.2} | {excursion:.3} (`{}`) | {gain:+.2} (`{}`) |",
+            tr.name,
+            pm(&err, 3),
+            paper_pm(&tr.paper, "error_mm", 3),
+            pm(&en, 0),
+            paper_pm(&tr.paper, "energy", 0),
+            r.solution.iterations,
+            tr.paper
+                .get("iterations")
+                .map_or("–".into(), |v| format!("{v:.0}")),
+            1e3 * solve_s,
+            r.error_mm,
+            joint(ej),
+            joint(gj)
+        );
+        sec.headline
+            .insert(format!("{}.largest_excursion_rad", tr.name), excursion);
+        sec.headline
+            .insert(format!("{}.largest_velocity_gain", tr.name), gain);
+        csv.push_str(&csv_trials(name, &tr.name, &eps, task, exp.config.seed));
+        let (me, _) = mean_std(&err);
+        let (mn, _) = mean_std(&en);
+        sec.headline.insert(format!("{}.error_mm", tr.name), me);
+        sec.headline.insert(format!("{}.energy", tr.name), mn);
+        sec.headline.insert(
+            format!("{}.iterations", tr.name),
+            r.solution.iterations as f64,
+        );
+        sec.files.push(policy_file(name, &tr.name, task, &r));
+    }
+    sec.files.push((format!("{name}.csv"), csv));
+    // Computed comparison with the paper, row by row.
+    let mut ratios = vec![];
+    for (tr, _) in &exp.tasks {
+        if let (Some(pe), Some(pn)) = (tr.paper.get("error_mm"), tr.paper.get("energy")) {
+            let e = sec.headline[&format!("{}.error_mm", tr.name)];
+            let n = sec.headline[&format!("{}.energy", tr.name)];
+            ratios.push(format!(
+                "{}: error {:.2}×, energy {:.2}×",
+                tr.name,
+                e / pe,
+                n / pn
+            ));
+        }
+    }
+    if !ratios.is_empty() {
+        let _ = writeln!(md, "\nOurs / paper: {}.", ratios.join("; "));
+    }
+    let _ = writeln!(
+        md,
+        "\nJoint limits along the plans (soft barriers, eq. 14): {}.",
+        limits.join("; ")
+    );
+    let _ = writeln!(md, "\nRaw trials: [`{name}.csv`]({name}.csv).");
+    sec.markdown = md;
+    sec
+}
