@@ -45,6 +45,13 @@ pub struct SubstepsWorkspace<W> {
     fu_tmp: Mat<f64>,
 }
 
+impl<W> SubstepsWorkspace<W> {
+    /// The inner system's workspace.
+    pub fn inner(&mut self) -> &mut W {
+        &mut self.inner
+    }
+}
+
 impl<D: Step> Step for Substeps<D> {
     type Workspace = SubstepsWorkspace<D::Workspace>;
     fn nx(&self) -> usize {

@@ -2,17 +2,10 @@
 
 use serde::{Deserialize, Serialize};
 
-/// The plant's integrator over each control period.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum PlantIntegrator {
-    /// Explicit Euler (the planner's, for replay checks).
-    Euler,
-    /// Semi-implicit Euler.
-    SemiImplicitEuler,
-    /// Fourth-order Runge–Kutta (default).
-    Rk4,
-}
+/// The plant's integrator over each control period: `ilqg`'s schemes
+/// (`"euler"`, `"semi-implicit-euler"`, `"rk4"`, the default, or
+/// `"implicit-euler"`), stepped `substeps` times per period.
+pub type PlantIntegrator = ilqg::Scheme;
 
 /// A compliant sphere on the path ("the balloon", paper Fig. 7): a spring-damper
 /// contact on the tool point, F = max(0, k·δ + c·δ̇) along the outward normal,

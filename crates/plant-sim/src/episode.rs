@@ -64,10 +64,10 @@ pub fn run_episode(
         contact_force: Vec::with_capacity(total),
         penetration: Vec::with_capacity(total),
     };
-    let mut pmodel_data = Data::new(&plant.model);
+    let mut pmodel_data = Data::new(plant.model());
     let record_state = |ep: &mut Episode, plant: &Plant, d: &mut Data| {
         ep.x.extend_from_slice(plant.state());
-        wam_model::forward_kinematics(&plant.model, d, &plant.state()[..n]);
+        wam_model::forward_kinematics(plant.model(), d, &plant.state()[..n]);
         ep.tool.push(d.tool_position());
     };
     record_state(&mut ep, plant, &mut pmodel_data);

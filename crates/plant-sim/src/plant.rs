@@ -1,29 +1,156 @@
 //! The true robot: its own (perturbed) dynamics, integrated finely over every
-//! control period, with sensors and actuators that are not ideal.
+//! control period through `ilqg`'s integrators, with sensors and actuators that
+//! are not ideal.
 
+use ilqg::{Discretized, IntegratorWorkspace, Step, Substeps, SubstepsWorkspace, VectorField};
 use wam_model::{Data, Model};
 
-use crate::config::{PlantConfig, PlantIntegrator};
+use crate::config::{Obstacle, PlantConfig};
 use crate::rng::Rng;
 
-/// One sampled "real" robot and its state.
+/// The true robot's continuous dynamics: the perturbed rigid-body model with
+/// the friction of eq. 10, stiction the planning model ignores, and the contact
+/// force of an obstacle on the tool point. Its velocity-implicit field (for the
+/// `implicit-euler` integrator) takes the friction of eq. 10 implicitly and the
+/// stiction and contact explicitly.
 #[derive(Clone, Debug)]
-pub struct Plant {
-    /// The true dynamics (perturbed copy of the planning model).
+pub struct TrueArm {
+    /// The true model (perturbed copy of the planning model).
     pub model: Model,
     /// Stiction amplitude per joint (N m).
     pub stiction: Vec<f64>,
-    cfg: PlantConfig,
-    rng: Rng,
+    /// Stiction velocity scale v_s (rad/s).
+    pub stiction_velocity: f64,
+    /// The obstacle, if any.
+    pub obstacle: Option<Obstacle>,
+}
+
+/// Workspace of [`TrueArm`].
+pub struct TrueArmWorkspace {
     data: Data,
-    /// True state x = (q, q̇).
-    x: Vec<f64>,
-    pending: Vec<f64>,
     tau: Vec<f64>,
-    k: [Vec<f64>; 4],
-    xs: Vec<f64>,
     jac: Vec<f64>,
     jac_tau_contact: Vec<f64>,
+}
+
+impl TrueArm {
+    /// τ = u − stiction(q̇) + Jₚᵀ F_contact at `x`, into `ws.tau`.
+    fn torque(&self, ws: &mut TrueArmWorkspace, x: &[f64], u: &[f64]) {
+        let n = self.model.nq();
+        contact_at(self, ws, x, true);
+        let vs = self.stiction_velocity;
+        for i in 0..n {
+            let z = x[n + i] / vs;
+            let stiction =
+                self.stiction[i] * std::f64::consts::FRAC_2_PI * z.atan() * (-z * z).exp();
+            ws.tau[i] = u[i] - stiction + ws.jac_tau_contact[i];
+        }
+    }
+}
+
+impl VectorField for TrueArm {
+    type Workspace = TrueArmWorkspace;
+    fn nx(&self) -> usize {
+        2 * self.model.nq()
+    }
+    fn nu(&self) -> usize {
+        self.model.nq()
+    }
+    fn workspace(&self) -> TrueArmWorkspace {
+        let n = self.model.nq();
+        TrueArmWorkspace {
+            data: Data::new(&self.model),
+            tau: vec![0.0; n],
+            jac: vec![0.0; 6 * n],
+            jac_tau_contact: vec![0.0; n],
+        }
+    }
+    fn is_second_order(&self) -> bool {
+        true
+    }
+    fn derivative(&self, ws: &mut TrueArmWorkspace, x: &[f64], u: &[f64], xdot: &mut [f64]) {
+        let n = self.model.nq();
+        self.torque(ws, x, u);
+        let (q, qd) = x.split_at(n);
+        xdot[..n].copy_from_slice(qd);
+        wam_model::aba(&self.model, &mut ws.data, q, qd, &ws.tau, &mut xdot[n..]);
+    }
+    fn implicit_derivative(
+        &self,
+        ws: &mut TrueArmWorkspace,
+        h: f64,
+        x: &[f64],
+        u: &[f64],
+        xdot: &mut [f64],
+    ) {
+        let n = self.model.nq();
+        self.torque(ws, x, u);
+        let (q, qd) = x.split_at(n);
+        xdot[..n].copy_from_slice(qd);
+        wam_model::implicit_forward_dynamics(
+            &self.model,
+            &mut ws.data,
+            q,
+            qd,
+            &ws.tau,
+            h,
+            &mut xdot[n..],
+        );
+    }
+}
+
+/// Contact force (N) and penetration (m) at `x`; with `store = true` also the
+/// joint torques Jₚᵀ F into `ws.jac_tau_contact`.
+fn contact_at(arm: &TrueArm, ws: &mut TrueArmWorkspace, x: &[f64], store: bool) -> (f64, f64) {
+    let n = arm.model.nq();
+    if store {
+        ws.jac_tau_contact.fill(0.0);
+    }
+    let Some(o) = &arm.obstacle else {
+        return (0.0, 0.0);
+    };
+    let (q, qd) = x.split_at(n);
+    wam_model::tool_jacobian(&arm.model, &mut ws.data, q, &mut ws.jac);
+    let p = ws.data.tool_position();
+    let r = [p[0] - o.center[0], p[1] - o.center[1], p[2] - o.center[2]];
+    let dist = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
+    let pen = o.radius - dist;
+    if pen <= 0.0 || dist < 1e-12 {
+        return (0.0, pen.max(0.0));
+    }
+    let normal = [r[0] / dist, r[1] / dist, r[2] / dist];
+    // tool velocity along the normal: ṗ = Jₚ q̇
+    let mut vn = 0.0;
+    for j in 0..n {
+        for a in 0..3 {
+            vn += normal[a] * ws.jac[6 * j + a] * qd[j];
+        }
+    }
+    let force = (o.stiffness * pen - o.damping * vn).max(0.0);
+    if store {
+        for j in 0..n {
+            let mut t = 0.0;
+            for a in 0..3 {
+                t += ws.jac[6 * j + a] * normal[a] * force;
+            }
+            ws.jac_tau_contact[j] = t;
+        }
+    }
+    (force, pen)
+}
+
+/// One sampled "real" robot and its state.
+pub struct Plant {
+    /// The true dynamics, integrated in `substeps` steps of the configured
+    /// scheme per control period.
+    dynamics: Substeps<Discretized<TrueArm>>,
+    ws: SubstepsWorkspace<IntegratorWorkspace<TrueArmWorkspace>>,
+    cfg: PlantConfig,
+    rng: Rng,
+    /// True state x = (q, q̇).
+    x: Vec<f64>,
+    x_next: Vec<f64>,
+    pending: Vec<f64>,
     /// Contact force magnitude at the end of the last period (N).
     pub contact_force: f64,
     /// Penetration into the obstacle at the end of the last period (m).
@@ -66,28 +193,47 @@ impl Plant {
             .iter()
             .map(|b| cfg.stiction_factor * b * fc)
             .collect();
-        let data = Data::new(&model);
+        let substeps = cfg.substeps.max(1);
+        let dynamics = Substeps {
+            inner: Discretized {
+                system: TrueArm {
+                    model,
+                    stiction,
+                    stiction_velocity: cfg.stiction_velocity,
+                    obstacle: cfg.obstacle.clone(),
+                },
+                scheme: cfg.integrator,
+                dt: cfg.dt / substeps as f64,
+            },
+            substeps,
+        };
+        let ws = dynamics.workspace();
         Self {
-            stiction,
+            dynamics,
+            ws,
             cfg: cfg.clone(),
             rng,
-            data,
             x: vec![0.0; 2 * n],
+            x_next: vec![0.0; 2 * n],
             pending: vec![0.0; n],
-            tau: vec![0.0; n],
-            k: std::array::from_fn(|_| vec![0.0; 2 * n]),
-            xs: vec![0.0; 2 * n],
-            jac: vec![0.0; 6 * n],
-            jac_tau_contact: vec![0.0; n],
             contact_force: 0.0,
             penetration: 0.0,
-            model,
         }
+    }
+
+    /// The true dynamics (the perturbed model, stiction, contact).
+    pub fn true_arm(&self) -> &TrueArm {
+        &self.dynamics.inner.system
+    }
+
+    /// The true model (perturbed copy of the planning model).
+    pub fn model(&self) -> &Model {
+        &self.true_arm().model
     }
 
     /// Number of joints.
     pub fn nq(&self) -> usize {
-        self.model.nq()
+        self.model().nq()
     }
 
     /// Puts the robot at rest at `q` and clears the actuator queue.
@@ -132,119 +278,19 @@ impl Plant {
             };
             let mut a = cmd + self.cfg.torque_noise * self.rng.normal();
             if self.cfg.saturate_torques {
-                let m = self.model.tau_max[i];
+                let m = self.model().tau_max[i];
                 a = a.clamp(-m, m);
             }
             applied[i] = a;
         }
         self.pending.copy_from_slice(u);
-        let h = self.cfg.dt / self.cfg.substeps as f64;
-        for _ in 0..self.cfg.substeps {
-            match self.cfg.integrator {
-                PlantIntegrator::Euler => {
-                    self.derivative_into(0, applied, None);
-                    for i in 0..2 * n {
-                        self.x[i] += h * self.k[0][i];
-                    }
-                }
-                PlantIntegrator::SemiImplicitEuler => {
-                    self.derivative_into(0, applied, None);
-                    for i in 0..n {
-                        self.x[n + i] += h * self.k[0][n + i];
-                        self.x[i] += h * self.x[n + i];
-                    }
-                }
-                PlantIntegrator::Rk4 => {
-                    self.derivative_into(0, applied, None);
-                    for (s, c) in [(1usize, 0.5), (2, 0.5), (3, 1.0)] {
-                        for i in 0..2 * n {
-                            self.xs[i] = self.x[i] + c * h * self.k[s - 1][i];
-                        }
-                        self.derivative_into(s, applied, Some(()));
-                    }
-                    for i in 0..2 * n {
-                        self.x[i] += h / 6.0
-                            * (self.k[0][i]
-                                + 2.0 * self.k[1][i]
-                                + 2.0 * self.k[2][i]
-                                + self.k[3][i]);
-                    }
-                }
-            }
-        }
+        self.dynamics
+            .step(&mut self.ws, 0, &self.x, applied, &mut self.x_next);
+        std::mem::swap(&mut self.x, &mut self.x_next);
         // Contact state at the end of the period, for the logs.
-        let (f, d) = self.contact_at(false);
+        let arm = &self.dynamics.inner.system;
+        let (f, d) = contact_at(arm, self.ws.inner().inner(), &self.x, false);
         self.contact_force = f;
         self.penetration = d;
-    }
-
-    /// k[slot] = f(x or xs, u): ẋ of the true robot with stiction and contact.
-    fn derivative_into(&mut self, slot: usize, u: &[f64], staged: Option<()>) {
-        let n = self.nq();
-        let use_staged = staged.is_some();
-        if use_staged {
-            std::mem::swap(&mut self.x, &mut self.xs);
-        }
-        self.contact_at(true);
-        let vs = self.cfg.stiction_velocity;
-        for i in 0..n {
-            let v = self.x[n + i];
-            let z = v / vs;
-            let stiction =
-                self.stiction[i] * std::f64::consts::FRAC_2_PI * z.atan() * (-z * z).exp();
-            self.tau[i] = u[i] - stiction + self.tau_contact_buf(i);
-        }
-        let (q, qd) = self.x.split_at(n);
-        let out = &mut self.k[slot];
-        out[..n].copy_from_slice(qd);
-        wam_model::aba(&self.model, &mut self.data, q, qd, &self.tau, &mut out[n..]);
-        if use_staged {
-            std::mem::swap(&mut self.x, &mut self.xs);
-        }
-    }
-
-    #[inline]
-    fn tau_contact_buf(&self, i: usize) -> f64 {
-        self.jac_tau_contact[i]
-    }
-
-    /// Contact force (N) and penetration (m) at the current state; with
-    /// `store = true` also stores the joint torques Jₚᵀ F.
-    fn contact_at(&mut self, store: bool) -> (f64, f64) {
-        let n = self.nq();
-        if store {
-            self.jac_tau_contact.fill(0.0);
-        }
-        let Some(o) = self.cfg.obstacle.clone() else {
-            return (0.0, 0.0);
-        };
-        let (q, qd) = self.x.split_at(n);
-        wam_model::tool_jacobian(&self.model, &mut self.data, q, &mut self.jac);
-        let p = self.data.tool_position();
-        let r = [p[0] - o.center[0], p[1] - o.center[1], p[2] - o.center[2]];
-        let dist = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
-        let pen = o.radius - dist;
-        if pen <= 0.0 || dist < 1e-12 {
-            return (0.0, pen.max(0.0));
-        }
-        let normal = [r[0] / dist, r[1] / dist, r[2] / dist];
-        // tool velocity along the normal: ṗ = Jₚ q̇
-        let mut vn = 0.0;
-        for j in 0..n {
-            for a in 0..3 {
-                vn += normal[a] * self.jac[6 * j + a] * qd[j];
-            }
-        }
-        let force = (o.stiffness * pen - o.damping * vn).max(0.0);
-        if store {
-            for j in 0..n {
-                let mut t = 0.0;
-                for a in 0..3 {
-                    t += self.jac[6 * j + a] * normal[a] * force;
-                }
-                self.jac_tau_contact[j] = t;
-            }
-        }
-        (force, pen)
     }
 }

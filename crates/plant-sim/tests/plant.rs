@@ -1,5 +1,6 @@
-//! The plant and the controllers: replay identities, integration accuracy,
-//! energy, reproducibility, feedback vs open loop, minimum-jerk boundary values.
+//! The plant and the controllers: replay identities, integration accuracy (its
+//! own, and on a whole perturbed reach), energy, reproducibility, feedback vs
+//! open loop, minimum-jerk boundary values.
 
 use ofc_costs::Task;
 use plant_sim::{
@@ -38,7 +39,15 @@ fn ideal(dt: f64) -> PlantConfig {
 #[test]
 fn ideal_plant_with_the_planners_integrator_replays_the_plan_exactly() {
     let (task, policy) = solved();
-    let cfg = ideal(task.dt);
+    // The plan's own scheme (the tasks' default, implicit in the friction).
+    assert_eq!(
+        task.config.solver.integrator,
+        PlantIntegrator::ImplicitEuler
+    );
+    let cfg = PlantConfig {
+        integrator: task.config.solver.integrator,
+        ..ideal(task.dt)
+    };
     let mut plant = Plant::sample(&task.model, &cfg, 0);
     let mut c = OfcController { policy };
     let ep = run_episode(
@@ -167,7 +176,7 @@ fn passive_plant_conserves_energy_without_friction_and_loses_it_with() {
             ..PlantConfig::ideal()
         };
         let mut plant = Plant::sample(&task.model, &cfg, 0);
-        let mut data = Data::new(&plant.model);
+        let mut data = Data::new(plant.model());
         let ep = run_episode(
             &task.model,
             &mut plant,
@@ -178,7 +187,7 @@ fn passive_plant_conserves_energy_without_friction_and_loses_it_with() {
             0.0,
             0.0,
         );
-        let model = Plant::sample(&task.model, &cfg, 0).model;
+        let model = Plant::sample(&task.model, &cfg, 0).model().clone();
         let energies: Vec<f64> = (0..=500)
             .map(|s| energy(&model, &mut data, ep.state(s)))
             .collect();
@@ -341,4 +350,43 @@ fn factory_gain_pd_is_stiff_against_an_obstacle_and_ofc_is_not() {
         f_pd > 1.5 * f_ofc,
         "peak contact force: PD {f_pd} N vs OFC {f_ofc} N"
     );
+}
+
+/// The default plant (RK4, 4 sub-steps per 2 ms period) is an accurate model of
+/// the continuous robot, independent of the planner's discretisation: on a
+/// whole perturbed reach of the WAM4 and the WAM7 under their OFC plans (noise,
+/// stiction, mass and friction errors, seeded alike), the tool ends within
+/// 0.1 mm of where the same plant integrated with 64 sub-steps ends.
+#[test]
+fn the_default_plants_integration_error_on_a_reach_is_below_a_tenth_of_a_millimetre() {
+    for file in ["wam4_center", "wam7_center"] {
+        let task = Task::from_toml_file(configs().join(format!("tasks/{file}.toml"))).unwrap();
+        let r = task.solve(&mut ());
+        assert!(r.converged(), "{file}");
+        let end = |substeps: usize| {
+            let cfg = PlantConfig {
+                dt: task.dt,
+                substeps,
+                ..PlantConfig::default()
+            };
+            let mut plant = Plant::sample(&task.model, &cfg, 3);
+            let mut c = OfcController { policy: &r.policy };
+            let ep = run_episode(
+                &task.model,
+                &mut plant,
+                &mut c,
+                &task.q0,
+                task.steps,
+                cfg.dt,
+                cfg.hold_before,
+                cfg.hold_after,
+            );
+            ep.tool[ep.reach_end]
+        };
+        let (a, b) = (end(PlantConfig::default().substeps), end(64));
+        let d =
+            1e3 * ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt();
+        assert!(d < 0.1, "{file}: {d} mm between 4 and 64 sub-steps");
+        eprintln!("{file}: {d:.2e} mm between 4 and 64 RK4 sub-steps per period");
+    }
 }
