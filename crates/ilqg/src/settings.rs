@@ -96,9 +96,9 @@ pub struct Settings {
     pub structured_products: bool,
     /// Full DDP: add the dynamics' curvature Σᵢ V'_x,ᵢ ∇²F_i to Q (Gauss–Newton
     /// iLQG leaves it out). Needs a [`crate::SecondOrderStructure`] (without one
-    /// `Solver::new` refuses the setting) and an acceleration affine in u; computed by differencing the
-    /// acceleration Jacobian along the 2n state directions: 2n extra
-    /// linearisations per knot, in the (sequential) backward pass. The local model
+    /// `Solver::new` refuses the setting); computed by differencing the
+    /// acceleration Jacobian along every state and control direction: nx + nu
+    /// extra linearisations per knot, in the (sequential) backward pass. The local model
     /// becomes exact to second order, but where the problem is not convex Q_uu is
     /// indefinite and μ must cover it (docs/performance.md). Default false.
     pub second_order_dynamics: bool,

@@ -1133,10 +1133,10 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
     }
 
     /// Full DDP at knot k: h_q = ∇²_z (λ_aᵀ a(z)) with λ_a = Eᵀ V'_x(k+1), the
-    /// curvature term Σᵢ V'_x,ᵢ ∇²F_i of the structured dynamics. Columns for the
-    /// 2n state directions by forward differences of G_kᵀ λ_a, the state–control
-    /// block from the same rows by symmetry; ∇²_uu (λ_aᵀ a) is taken as zero, i.e.
-    /// the acceleration affine in u (true for torque-driven rigid bodies).
+    /// curvature term Σᵢ V'_x,ᵢ ∇²F_i of the structured dynamics, by forward
+    /// differences of G_kᵀ λ_a along every state and control direction (an
+    /// acceleration need not be affine in u: under a step implicit in the
+    /// friction it is not).
     fn dynamics_curvature(&mut self, problem: &Problem<D, C>, st: SecondOrderStructure, k: usize) {
         let nx = self.nx;
         let n = nx / 2;
@@ -1160,8 +1160,10 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
         self.h_z[nx..].copy_from_slice(uk);
         let (fx, fu) = self.lin_scratch.split_at_mut(nx * nx);
         self.h_q.fill(0.0);
-        // Column j of the Hessian: (G(z + h e_j) − G(z))ᵀ λ_a / h, j over states.
-        for j in 0..nx {
+        // Column j of the Hessian: (G(z + h e_j) − G(z))ᵀ λ_a / h, j over every
+        // state and control direction; each entry is estimated twice (as (r, j)
+        // and as (j, r)) and averaged.
+        for j in 0..nz {
             let z0 = self.h_z[j];
             let h = 1e-6 * (1.0 + z0.abs());
             self.h_z[j] = z0 + h;
@@ -1182,16 +1184,9 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
                 for i in 0..n {
                     d += (self.h_g1[i + r * n] - self.h_g0[i + r * n]) * self.s_ev[i];
                 }
-                // H[r, j] (and H[j, r] for the control rows r ≥ nx).
                 let d = d / h;
-                if r < nx {
-                    // state–state block: average the two differenced entries.
-                    self.h_q[r + j * nz] += 0.5 * d;
-                    self.h_q[j + r * nz] += 0.5 * d;
-                } else {
-                    self.h_q[r + j * nz] += d;
-                    self.h_q[j + r * nz] += d;
-                }
+                self.h_q[r + j * nz] += 0.5 * d;
+                self.h_q[j + r * nz] += 0.5 * d;
             }
         }
     }

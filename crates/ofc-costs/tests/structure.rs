@@ -147,9 +147,16 @@ fn structured_backward_pass_matches_the_dense_one() {
 fn full_ddp_curvature_is_the_hessian_of_the_costate_weighted_dynamics() {
     // Σᵢ λᵢ ∇²F_i as the solver computes it (differenced analytic Jacobians)
     // against central second differences of λᵀF(x, u) from `step` alone.
-    for file in ["bench/wam7_center.toml", "tasks/wam7_center.toml"] {
+    for (file, integrator) in [
+        ("bench/wam7_center.toml", None),
+        ("tasks/wam7_center.toml", Some(ofc_costs::Integrator::Euler)),
+        ("tasks/wam7_center.toml", None),
+    ] {
         let path = format!("{}/../../configs/{file}", env!("CARGO_MANIFEST_DIR"));
-        let task = Task::from_toml_file(path).unwrap();
+        let mut task = Task::from_toml_file(path).unwrap();
+        if let Some(i) = integrator {
+            task = task.variant(|c| c.solver.integrator = i).unwrap();
+        }
         let problem = task.problem();
         let settings = Settings {
             max_iterations: 3,
@@ -196,7 +203,7 @@ fn full_ddp_curvature_is_the_hessian_of_the_costate_weighted_dynamics() {
             }
             assert!(
                 worst < 1e-3,
-                "{file} knot {k}: curvature off by {worst:e} of its scale {scale:e}"
+                "{file} ({integrator:?}) knot {k}: curvature off by {worst:e} of its scale {scale:e}"
             );
         }
     }

@@ -84,10 +84,9 @@ fn solve(l: &[f64], n: usize, inv_diag: &[f64], b: &mut [f64]) {
     }
 }
 
-/// Solves `M ā + b(q̇ + h ā) = τ'` (M in `data.m`, τ' in `data.imp_tau`) into `a`;
-/// leaves in `data.chol` the Cholesky factor of `W = M + h diag(b'(q̇ + h ā))`
-/// (at ā, or within a relative 1e-8 of it) and in `data.tmp2` that diagonal
-/// b'(q̇ + h ā). False if M is not positive definite.
+/// Solves `M ā + b(q̇ + h ā) = τ'` (M in `data.m`, τ' in `data.imp_tau`) into `a`
+/// (to rounding: it stops after a Newton step below 1e-8 of ā, whose error is of
+/// order its square). False if M is not positive definite.
 fn solve_implicit(model: &Model, data: &mut Data, qd: &[f64], h: f64, a: &mut [f64]) -> bool {
     let n = model.nq();
     let Data {
@@ -166,8 +165,7 @@ fn solve_implicit(model: &Model, data: &mut Data, qd: &[f64], h: f64, a: &mut [f
         let size = step.iter().fold(0.0f64, |m, v| m.max(v.abs()));
         if size <= 1e-8 * scale {
             // Newton converges quadratically: after a step this short the error
-            // is of order its square, below rounding. W was factored at the ā
-            // before it, 1e-8 away: the derivatives are W(ā)'s to that.
+            // is of order its square, below rounding.
             for i in 0..n {
                 a[i] += step[i];
             }
@@ -203,13 +201,26 @@ fn solve_implicit(model: &Model, data: &mut Data, qd: &[f64], h: f64, a: &mut [f
             break;
         }
     }
-    // W = M + h B'(q̇') at the returned ā (w = q̇ + h ā).
-    friction_derivative(model, w, slope);
-    chol.copy_from_slice(m);
-    for j in 0..n {
-        chol[j + j * n] += h * slope[j];
+    true
+}
+
+/// `data.chol` = the Cholesky factor of `W = M + h B'(q̇ + h ā)` and `data.tmp2`
+/// = `b'(q̇ + h ā)`, exactly at `a` (the solve may leave W of the iterate
+/// before its last, negligible step). False if W is not positive definite.
+fn factor_at(model: &Model, data: &mut Data, qd: &[f64], h: f64, a: &[f64]) -> bool {
+    let n = model.nq();
+    if !model.friction.enabled || h == 0.0 {
+        return true; // the linear case's factor is exact already
     }
-    factor(chol, n, inv_diag)
+    for i in 0..n {
+        data.imp_w[i] = qd[i] + h * a[i];
+    }
+    friction_derivative(model, &data.imp_w, &mut data.tmp2);
+    data.chol.copy_from_slice(&data.m);
+    for j in 0..n {
+        data.chol[j + j * n] += h * data.tmp2[j];
+    }
+    factor(&mut data.chol, n, &mut data.imp_inv_diag)
 }
 
 /// Kinematics, the ā = 0 passes (bias in `data.tmp`), CRBA, and τ' = u − C q̇ − g
@@ -277,7 +288,8 @@ pub fn implicit_forward_dynamics_derivatives(
     check(n, "out.dqdd_dqd", out.dqdd_dqd.len(), n * n);
     check(n, "out.dqdd_du", out.dqdd_du.len(), n * n);
     prepare(model, data, q, qd, u);
-    if !solve_implicit(model, data, qd, h, &mut out.qdd) {
+    if !solve_implicit(model, data, qd, h, &mut out.qdd) || !factor_at(model, data, qd, h, &out.qdd)
+    {
         out.fill_nan();
         return;
     }
