@@ -11,7 +11,7 @@ fn root() -> &'static Path {
 fn reduced_pipeline_writes_a_complete_sane_report() {
     let out = std::env::temp_dir().join(format!("ofc-pipeline-{}", std::process::id()));
     let files = experiments::experiment_files(&root().join("configs/experiments")).unwrap();
-    assert_eq!(files.len(), 9, "one experiment file per table/figure");
+    assert_eq!(files.len(), 10, "one experiment file per table/figure");
     let sections = experiments::run_all(&files, &out, Some(2), true).unwrap();
     let md = std::fs::read_to_string(out.join("results.md")).unwrap();
     for title in [
@@ -24,6 +24,7 @@ fn reduced_pipeline_writes_a_complete_sane_report() {
         "Fig. 7",
         "Sec. IV-C",
         "Minimum intervention",
+        "Fig. 3",
     ] {
         assert!(
             md.contains(&format!("## {title}")),
@@ -50,6 +51,7 @@ fn reduced_pipeline_writes_a_complete_sane_report() {
         "fig5_trajectories.svg",
         "fig4_barriers.svg",
         "fig7_contact.svg",
+        "fig3_steepness.svg",
         "headline.json",
         "policies/table2-t_center.json",
         "policies/table4-t_down.json",

@@ -27,6 +27,8 @@ pub enum Kind {
     Computation,
     /// The minimum-intervention principle, OFC vs PD.
     Intervention,
+    /// Fig. 3: the friction steepness s under the explicit and the implicit step.
+    Steepness,
 }
 
 /// One task of an experiment, with the paper's figures for it.
@@ -115,6 +117,29 @@ impl Default for ComputationConfig {
     }
 }
 
+/// `[steepness]`: Fig. 3's friction steepnesses and integrators.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SteepnessConfig {
+    /// The arctan steepnesses s (s/rad). Default 20, 50, 200 (the paper's
+    /// Fig. 3 shows 20 and 200).
+    pub values: Vec<f64>,
+    /// The integrators. Default the paper's explicit Euler and the implicit step.
+    pub integrators: Vec<ofc_costs::Integrator>,
+}
+
+impl Default for SteepnessConfig {
+    fn default() -> Self {
+        Self {
+            values: vec![20.0, 50.0, 200.0],
+            integrators: vec![
+                ofc_costs::Integrator::Euler,
+                ofc_costs::Integrator::ImplicitEuler,
+            ],
+        }
+    }
+}
+
 /// An experiment file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -151,6 +176,9 @@ pub struct ExperimentConfig {
     /// Sec. IV-C settings.
     #[serde(default)]
     pub computation: ComputationConfig,
+    /// Fig. 3 settings.
+    #[serde(default)]
+    pub steepness: SteepnessConfig,
 }
 
 fn default_trials() -> usize {

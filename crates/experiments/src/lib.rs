@@ -26,7 +26,8 @@ pub use bench::{
     REFERENCE_TOLERANCE,
 };
 pub use config::{
-    ComplianceConfig, ComputationConfig, Experiment, ExperimentConfig, Kind, MinJerkConfig, TaskRef,
+    ComplianceConfig, ComputationConfig, Experiment, ExperimentConfig, Kind, MinJerkConfig,
+    SteepnessConfig, TaskRef,
 };
 pub use error::{refuse_existing, write_new, ExperimentError};
 pub use policy_file::{PolicyFile, POLICY_FORMAT};

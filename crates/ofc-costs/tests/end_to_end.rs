@@ -3,7 +3,7 @@
 //! the issue asks to report (run with `--nocapture`).
 
 use ilqg::Status;
-use ofc_costs::{LimitKind, ReachResult, Task};
+use ofc_costs::{Integrator, LimitKind, ReachResult, Task};
 
 /// The per-joint report names each joint that leaves a limit, by the excess
 /// found at its knot; its worst entry, and the reported maximum, are the
@@ -134,14 +134,26 @@ fn largest_velocity_gain(t: &Task, r: &ReachResult, from: usize) -> f64 {
         .fold(f64::NEG_INFINITY, f64::max)
 }
 
+/// The task with the paper's explicit Euler step (eq. 4).
+fn explicit(t: &Task) -> Task {
+    t.variant(|c| c.solver.integrator = Integrator::Euler)
+        .unwrap()
+}
+
 #[test]
-fn one_euler_step_is_unstable_for_the_wrist_friction_and_three_sub_steps_are_not() {
-    let t = task(7, "center");
+fn one_euler_step_is_unstable_for_the_wrist_friction_and_three_sub_steps_or_the_implicit_step_are_not(
+) {
+    let implicit = task(7, "center");
+    assert_eq!(implicit.config.solver.integrator, Integrator::ImplicitEuler);
+    let t = explicit(&implicit);
     let stiff = t.friction_stiffness();
     assert!(stiff[..4].iter().all(|&s| s < 0.5), "{stiff:?}");
     assert!(stiff[4..].iter().all(|&s| s > 2.0), "{stiff:?}");
     assert_eq!(t.stable_substeps(), 3);
-    assert_eq!(task(4, "center").stable_substeps(), 1);
+    assert_eq!(explicit(&task(4, "center")).stable_substeps(), 1);
+    // The implicit step is stable at any stiffness: one step suffices.
+    assert_eq!(implicit.stability_limit(), f64::INFINITY);
+    assert_eq!(implicit.stable_substeps(), 1);
     let no_friction = t.variant(|c| c.robot.friction = false).unwrap();
     assert!(no_friction.friction_stiffness().iter().all(|&s| s == 0.0));
     let r1 = t.solve(&mut ());
@@ -162,7 +174,15 @@ fn one_euler_step_is_unstable_for_the_wrist_friction_and_three_sub_steps_are_not
         largest_velocity_gain(&t, &r1, 4),
         largest_velocity_gain(&t3, &r3, 4),
     );
-    eprintln!("largest wrist L_D(i,i): one step {g1:+.3}, three sub-steps {g3:+.3} N m s/rad");
+    // The implicit step: one step per knot, no velocity gain that pushes.
+    let ri = implicit.solve(&mut ());
+    assert_eq!(ri.solution.status, Status::Converged);
+    assert!(ri.error_mm < 5.0, "{} mm", ri.error_mm);
+    let gi = largest_velocity_gain(&implicit, &ri, 0);
+    eprintln!(
+        "largest wrist L_D(i,i): one explicit step {g1:+.3}, three sub-steps {g3:+.3}, implicit {gi:+.3} N m s/rad"
+    );
     assert!(g1 > 1.0, "{g1}");
     assert!(g3 < 0.1 * g1, "{g3} vs {g1}");
+    assert!(gi < 0.05, "{gi}");
 }

@@ -9,6 +9,9 @@ pub(super) fn computation(exp: &Experiment) -> Section {
         "| task | method | iterations | time [ms] | ms / iteration | linearise ms / iteration | final cost |\n|---|---|---|---|---|---|---|\n",
     );
     let mut stiffness = vec![];
+    let mut schemes = String::from(
+        "| task | integrator | stable at rest | linearise [ms] | rollout [ms] |\n|---|---|---|---|---|\n",
+    );
     for (tr, task) in &exp.tasks {
         let row = |md: &mut String, label: &str, r: &ReachResult| {
             let s = &r.solution;
@@ -32,7 +35,9 @@ pub(super) fn computation(exp: &Experiment) -> Section {
         );
         // Coarse to fine (Sec. IV-C): dt = T/coarse, resample, refine.
         let coarse_task = variant(task, |c| c.horizon.steps = cc.coarse_steps);
+        // Of the paper's explicit step, whatever the task integrates with.
         let stiffest = |t: &Task| {
+            let t = variant(t, |c| c.solver.integrator = ofc_costs::Integrator::Euler);
             let s = t.friction_stiffness();
             let j = (0..s.len())
                 .max_by(|&a, &b| s[a].total_cmp(&s[b]))
@@ -53,22 +58,16 @@ pub(super) fn computation(exp: &Experiment) -> Section {
         ));
         let t0 = Instant::now();
         let (coarse, _) = solve(&coarse_task, &format!("{} coarse", tr.name));
-        let mut guess = vec![0.0; task.steps * task.nq()];
-        ilqg::resample_controls(
-            coarse.solution.u_nominal(),
-            task.nq(),
-            coarse_task.dt,
-            task.dt,
-            task.steps,
-            ilqg::Interpolation::ZeroOrderHold,
-            &mut guess,
-        );
+        // The coarse policy resampled to the fine knots (x̄ interpolated, ū and L
+        // held) and replayed closed loop from x0: its rollout stays near the
+        // coarse trajectory, where replaying the torques open loop drifts.
+        let resampled = coarse.policy.resample(coarse_task.dt, task.dt, task.steps);
         let problem = task.problem();
         let mut solver =
             ilqg::Solver::new(&problem, task.settings.clone()).expect("valid settings");
         let fine = solver
-            .solve(&problem, &guess, &mut ())
-            .expect("valid guess")
+            .solve_from_policy(&problem, &resampled, &mut ())
+            .expect("a resampled policy of the task's own shape")
             .clone();
         let total = t0.elapsed().as_secs_f64();
         let fine = task.report(&problem, fine);
@@ -82,7 +81,7 @@ pub(super) fn computation(exp: &Experiment) -> Section {
         );
         row(
             &mut md,
-            "refinement at dt = 0.002 from the resampled coarse solution",
+            "refinement at dt = 0.002 from the coarse policy, resampled, closed loop",
             &fine,
         );
         let _ = writeln!(
@@ -139,6 +138,7 @@ pub(super) fn computation(exp: &Experiment) -> Section {
             1e3 * lin_an,
             1e3 * lin_fd
         );
+        schemes.push_str(&scheme_rows(tr, task, cold.solution.u_nominal(), &mut sec));
     }
     let _ = writeln!(md, "\nPaper: refinement 2–4 iterations; analytic derivatives ≥ 10× faster; 2–5 s per 7-DoF solve (2008 laptop, finite differences).");
     let _ = writeln!(
@@ -146,8 +146,76 @@ pub(super) fn computation(exp: &Experiment) -> Section {
         "\nLargest friction stiffness h·b'(0)·(M⁻¹)_ii of one explicit Euler step at rest (from 2 the step is unstable, docs/ofc-costs.md): {}.",
         stiffness.join("; ")
     );
+    let _ = writeln!(
+        md,
+        "\nThe integrators on the same plan (the cold solve's controls), best of {LINEARISE_REPEATS} each: one linearisation (dynamics and cost derivatives at every knot) and one rollout (the step alone, what each line-search trial costs):\n\n{schemes}"
+    );
     sec.markdown = md;
     sec
+}
+
+/// The cost of one linearisation and one rollout of `task` under the paper's
+/// explicit Euler step, the same with the sub-steps that make it stable at
+/// rest, RK4 and the implicit step, along the controls `u`.
+fn scheme_rows(tr: &TaskRef, task: &Task, u: &[f64], sec: &mut Section) -> String {
+    use ofc_costs::Integrator;
+    let stable = variant(task, |c| c.solver.integrator = Integrator::Euler).stable_substeps();
+    let mut rows = String::new();
+    for (label, integrator, substeps) in [
+        ("explicit Euler (eq. 4)".to_string(), Integrator::Euler, 1),
+        (
+            format!("explicit Euler, {stable} sub-steps"),
+            Integrator::Euler,
+            stable,
+        ),
+        ("RK4".to_string(), Integrator::Rk4, 1),
+        (
+            "implicit Euler (default)".to_string(),
+            Integrator::ImplicitEuler,
+            1,
+        ),
+    ] {
+        if substeps == 1 && label.contains("sub-steps") {
+            continue;
+        }
+        let t = variant(task, |c| {
+            c.solver.integrator = integrator;
+            c.solver.substeps = substeps;
+        });
+        let at_rest = t
+            .friction_stiffness()
+            .iter()
+            .all(|v| *v < t.stability_limit());
+        let lin = best_linearisation(&t, u);
+        let roll = best_rollout(&t, u);
+        let key = format!("{}.{label}", tr.name);
+        sec.headline
+            .insert(format!("{key}.linearize_ms"), 1e3 * lin);
+        sec.headline.insert(format!("{key}.rollout_ms"), 1e3 * roll);
+        let _ = writeln!(
+            rows,
+            "| {} | {label} | {} | {:.2} | {:.2} |",
+            tr.name,
+            if at_rest { "yes" } else { "no" },
+            1e3 * lin,
+            1e3 * roll
+        );
+    }
+    rows
+}
+
+/// The shortest of [`LINEARISE_REPEATS`] open-loop rollouts (s) of `task`'s
+/// problem with the controls `u` (steps and running cost).
+fn best_rollout(task: &Task, u: &[f64]) -> f64 {
+    let problem = task.problem();
+    let mut x = vec![0.0; (task.steps + 1) * 2 * task.nq()];
+    (0..LINEARISE_REPEATS)
+        .map(|_| {
+            let t = Instant::now();
+            let _ = problem.rollout(u, &mut x);
+            t.elapsed().as_secs_f64()
+        })
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// Repeats of the linearisation timing in the computational-cost experiment.

@@ -24,6 +24,7 @@ mod intervention;
 mod min_jerk;
 mod orientation;
 mod reaching;
+mod steepness;
 
 /// One experiment's part of the report.
 #[derive(Clone, Debug, Default)]
@@ -220,6 +221,7 @@ pub fn run(exp: &Experiment, trials: Option<usize>) -> Section {
         Kind::Compliance => compliance::compliance(exp, trials),
         Kind::Computation => computation::computation(exp),
         Kind::Intervention => intervention::intervention(exp, trials),
+        Kind::Steepness => steepness::steepness(exp, trials),
     };
     sec.name = exp.config.name.clone();
     sec.title = exp.config.title.clone();
