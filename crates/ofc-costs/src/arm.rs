@@ -60,6 +60,68 @@ impl Arm {
 pub struct ArmWorkspace {
     data: Data,
     d: ForwardDynamicsDerivatives,
+    solves: SolveMemo,
+}
+
+/// The implicit accelerations ā of the latest calls, by their exact inputs
+/// (x, u, h): the linearisation at the states of the accepted rollout finds
+/// the rollout's solves here and skips its own Newton solve (the derivatives
+/// are the same to the bit, `wam_model::implicit_derivatives_at_solution`).
+/// Direct-mapped, a fixed number of slots, allocated once.
+struct SolveMemo {
+    n: usize,
+    /// Per slot: the key (x: 2n, u: n, h: 1) then ā (n).
+    slots: Vec<f64>,
+    /// Per slot: whether it holds an entry.
+    used: Vec<bool>,
+}
+
+/// Slots of [`SolveMemo`]: well above the knots of the paper's horizon
+/// (K = 800), so that most of a rollout's solves survive until the
+/// linearisation.
+const MEMO_SLOTS: usize = 4096;
+
+impl SolveMemo {
+    fn new(n: usize) -> Self {
+        Self {
+            n,
+            slots: vec![0.0; MEMO_SLOTS * (4 * n + 1)],
+            used: vec![false; MEMO_SLOTS],
+        }
+    }
+    /// Entries per slot: the key (3n + 1) and ā (n).
+    fn stride(&self) -> usize {
+        4 * self.n + 1
+    }
+    fn slot(x: &[f64], u: &[f64], h: f64) -> usize {
+        // FNV-1a over the bits of the inputs.
+        let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
+        for v in x.iter().chain(u).chain(std::iter::once(&h)) {
+            hash ^= v.to_bits();
+            hash = hash.wrapping_mul(0x0100_0000_01b3);
+        }
+        ((hash ^ (hash >> 29)) % MEMO_SLOTS as u64) as usize
+    }
+    fn store(&mut self, x: &[f64], u: &[f64], h: f64, a: &[f64]) {
+        let (i, w, n) = (Self::slot(x, u, h), self.stride(), self.n);
+        let s = &mut self.slots[i * w..(i + 1) * w];
+        s[..2 * n].copy_from_slice(x);
+        s[2 * n..3 * n].copy_from_slice(u);
+        s[3 * n] = h;
+        s[3 * n + 1..].copy_from_slice(a);
+        self.used[i] = true;
+    }
+    /// ā stored for exactly these inputs (bit for bit), if any.
+    fn find(&self, x: &[f64], u: &[f64], h: f64) -> Option<&[f64]> {
+        let (i, w, n) = (Self::slot(x, u, h), self.stride(), self.n);
+        let s = &self.slots[i * w..(i + 1) * w];
+        let same = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(p, q)| p.to_bits() == q.to_bits());
+        (self.used[i]
+            && same(&s[..2 * n], x)
+            && same(&s[2 * n..3 * n], u)
+            && s[3 * n].to_bits() == h.to_bits())
+        .then(|| &s[3 * n + 1..])
+    }
 }
 
 impl VectorField for Arm {
@@ -74,6 +136,7 @@ impl VectorField for Arm {
         ArmWorkspace {
             data: Data::new(&self.model),
             d: ForwardDynamicsDerivatives::new(&self.model),
+            solves: SolveMemo::new(self.model.nq()),
         }
     }
     fn is_second_order(&self) -> bool {
@@ -105,6 +168,7 @@ impl VectorField for Arm {
             h,
             &mut xdot[n..],
         );
+        ws.solves.store(x, u, h, &xdot[n..]);
     }
 }
 
@@ -135,15 +199,15 @@ impl ContinuousDynamics for Arm {
     ) {
         let n = self.model.nq();
         let (q, qd) = x.split_at(n);
-        wam_model::implicit_forward_dynamics_derivatives(
-            &self.model,
-            &mut ws.data,
-            q,
-            qd,
-            u,
-            h,
-            &mut ws.d,
-        );
+        let ArmWorkspace { data, d, solves } = ws;
+        match solves.find(x, u, h) {
+            Some(a) => {
+                wam_model::implicit_derivatives_at_solution(&self.model, data, q, qd, u, h, a, d)
+            }
+            None => {
+                wam_model::implicit_forward_dynamics_derivatives(&self.model, data, q, qd, u, h, d)
+            }
+        }
         self.write_jacobians(ws, qd, xdot, fx, fu);
     }
 }

@@ -143,6 +143,9 @@ fn solve_implicit(model: &Model, data: &mut Data, qd: &[f64], h: f64, a: &mut [f
         b_w[i] = trial[i];
         norm += r[i] * r[i];
     }
+    if at_rounding(r, tau, b_w) {
+        return true;
+    }
     // Newton on r(ā) = 0, backtracking on |r|²: the Newton step δ = −W⁻¹ r is a
     // descent direction of |r|² (slope −2|r|²), and W = M + h B' is positive
     // definite, so the only stationary point of |r|² is the solution. Along
@@ -196,12 +199,22 @@ fn solve_implicit(model: &Model, data: &mut Data, qd: &[f64], h: f64, a: &mut [f
             }
             t *= 0.5;
         }
-        if !accepted {
-            // No decrease left in floating point: ā is the solution to rounding.
+        if !accepted || at_rounding(r, tau, b_w) {
+            // Solved to rounding, or no decrease left in floating point.
             break;
         }
     }
     true
+}
+
+/// Whether every residual r_i = (M ā)_i + b_i − τ'_i is at rounding level
+/// beside the terms it balances: |r_i| ≤ 1e-13 (|τ'_i| + |b_i|). Then ā is
+/// within W⁻¹ r of the solution, below 1e-8 rad/s² on the WAM (λ_min(W) ≥
+/// λ_min(M) ≈ 4e-4 kg m²).
+fn at_rounding(r: &[f64], tau: &[f64], b: &[f64]) -> bool {
+    r.iter()
+        .zip(tau.iter().zip(b))
+        .all(|(r, (t, b))| r.abs() <= 1e-13 * (t.abs() + b.abs()))
 }
 
 /// `data.chol` = the Cholesky factor of `W = M + h B'(q̇ + h ā)` and `data.tmp2`
@@ -294,5 +307,42 @@ pub fn implicit_forward_dynamics_derivatives(
         return;
     }
     // data.chol = W, data.tmp2 = b'(q̇'): what the post-solve derivatives need.
+    derivatives_after_solve(model, data, out);
+}
+
+/// [`implicit_forward_dynamics_derivatives`] at a known solution `a` (the ā
+/// that [`implicit_forward_dynamics`] returned for the same q, q̇, u and h,
+/// e.g. in the rollout the linearisation follows): the same outputs, to the
+/// bit, without solving again. `out.qdd` is set to `a`.
+pub fn implicit_derivatives_at_solution(
+    model: &Model,
+    data: &mut Data,
+    q: &[f64],
+    qd: &[f64],
+    u: &[f64],
+    h: f64,
+    a: &[f64],
+    out: &mut ForwardDynamicsDerivatives,
+) {
+    let n = model.nq();
+    check(n, "a", a.len(), n);
+    check(n, "out.qdd", out.qdd.len(), n);
+    check(n, "out.dqdd_dq", out.dqdd_dq.len(), n * n);
+    check(n, "out.dqdd_dqd", out.dqdd_dqd.len(), n * n);
+    check(n, "out.dqdd_du", out.dqdd_du.len(), n * n);
+    prepare(model, data, q, qd, u);
+    out.qdd.copy_from_slice(a);
+    if !model.friction.enabled || h == 0.0 {
+        // The linear case: W = M and B' = b'(q̇), as the solve leaves them.
+        data.chol.copy_from_slice(&data.m);
+        if cholesky_in_place(&mut data.chol, n).is_err() {
+            out.fill_nan();
+            return;
+        }
+        friction_derivative(model, qd, &mut data.tmp2);
+    } else if !factor_at(model, data, qd, h, a) {
+        out.fill_nan();
+        return;
+    }
     derivatives_after_solve(model, data, out);
 }

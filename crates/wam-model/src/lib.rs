@@ -60,5 +60,8 @@ pub use algorithms::{
 };
 pub use data::Data;
 pub use error::ModelError;
-pub use implicit::{implicit_forward_dynamics, implicit_forward_dynamics_derivatives};
+pub use implicit::{
+    implicit_derivatives_at_solution, implicit_forward_dynamics,
+    implicit_forward_dynamics_derivatives,
+};
 pub use model::{Friction, Joint, JointKind, Model, Placement, PAPER_STEEPNESS, STANDARD_GRAVITY};

@@ -126,6 +126,23 @@ proptest! {
         check_derivatives(&wam(4), &q, &qd, &u, h)?;
     }
 
+    /// The derivatives at a known solution are the full routine's, to the bit.
+    #[test]
+    fn derivatives_at_the_solution_are_the_full_routines((q, qd, u) in state(7), h in prop_oneof![Just(0.0), steps()]) {
+        let model = wam(7);
+        let mut data = Data::new(&model);
+        let mut a = vec![0.0; 7];
+        wam_model::implicit_forward_dynamics(&model, &mut data, &q, &qd, &u, h, &mut a);
+        let mut full = ForwardDynamicsDerivatives::new(&model);
+        let mut at = ForwardDynamicsDerivatives::new(&model);
+        wam_model::implicit_forward_dynamics_derivatives(&model, &mut data, &q, &qd, &u, h, &mut full);
+        wam_model::implicit_derivatives_at_solution(&model, &mut data, &q, &qd, &u, h, &a, &mut at);
+        prop_assert_eq!(full.qdd, at.qdd);
+        prop_assert_eq!(full.dqdd_dq, at.dqdd_dq);
+        prop_assert_eq!(full.dqdd_dqd, at.dqdd_dqd);
+        prop_assert_eq!(full.dqdd_du, at.dqdd_du);
+    }
+
     /// The explicit forward dynamics and its derivatives are the h = 0 case,
     /// bit for bit.
     #[test]

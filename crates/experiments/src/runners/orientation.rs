@@ -50,11 +50,23 @@ pub(super) fn orientation(exp: &Experiment, trials: usize) -> Section {
         }
         pose_sum[3][3] = 1.0;
         let plan_ypr = r.orientation_error_ypr.unwrap_or([f64::NAN; 3]);
+        let (excursion, ej) = largest_excursion(task, &r, &eps);
+        let (gain, gj) = largest_velocity_gain(&r.policy);
+        let joint = |j: usize| task.model.joints[j].name.as_str();
         let _ = writeln!(
             md,
-            "**{}** (ILQG: {} iterations; plan: position error {:.2} mm, yaw/pitch/roll error {:.4} / {:.4} / {:.4} rad; joint limits: {})\n",
+            "**{}** (ILQG: {} iterations; plan: position error {:.2} mm, yaw/pitch/roll error {:.4} / {:.4} / {:.4} rad, largest L_D(i,i) {gain:+.2} N m s/rad (`{}`); largest |q − q̄| on the plant {excursion:.3} rad (`{}`); joint limits: {})\n",
             tr.name, r.solution.iterations, r.error_mm, plan_ypr[0].abs(), plan_ypr[1].abs(), plan_ypr[2].abs(),
+            joint(gj), joint(ej),
             plan_limits(task, &r)
+        );
+        sec.headline
+            .insert(format!("{}.largest_excursion_rad", tr.name), excursion);
+        sec.headline
+            .insert(format!("{}.largest_velocity_gain", tr.name), gain);
+        sec.headline.insert(
+            format!("{}.iterations", tr.name),
+            r.solution.iterations as f64,
         );
         let _ = writeln!(md, "| measure | ours | paper |\n|---|---|---|");
         let _ = writeln!(
