@@ -1,0 +1,283 @@
+//! The task file's schema: serde structs with their defaults, strict (unknown
+//! keys are errors).
+
+use std::path::PathBuf;
+
+use ilqg::Settings;
+use serde::{Deserialize, Serialize};
+
+use crate::arm::{Derivatives, Integrator};
+
+/// `[robot]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotConfig {
+    /// The URDF, relative to the task file.
+    pub urdf: PathBuf,
+    /// The tool (tip) link. Default "tool".
+    #[serde(default = "default_tip")]
+    pub tip: String,
+    /// The base link (default: the URDF root).
+    #[serde(default)]
+    pub base: Option<String>,
+    /// Friction of eq. 10 on or off. Default on.
+    #[serde(default = "yes")]
+    pub friction: bool,
+    /// The arctan steepness s (default 20, the paper's).
+    #[serde(default)]
+    pub steepness: Option<f64>,
+    /// Viscous friction B per joint (default: URDF `damping`).
+    #[serde(default)]
+    pub viscous: Option<Vec<f64>>,
+    /// Coulomb friction b_c per joint (default: URDF `friction`).
+    #[serde(default)]
+    pub coulomb: Option<Vec<f64>>,
+    /// Reflected rotor inertia per joint (default none).
+    #[serde(default)]
+    pub armature: Option<Vec<f64>>,
+}
+
+fn default_tip() -> String {
+    "tool".into()
+}
+fn yes() -> bool {
+    true
+}
+
+/// `[start]`: the initial posture (q̇0 = 0).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StartConfig {
+    /// q0 (rad), one entry per joint.
+    pub q0: Vec<f64>,
+}
+
+/// `[target]`: a position, or a 4×4 pose (position and orientation).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TargetConfig {
+    /// Tool position in the base frame (m).
+    #[serde(default)]
+    pub position: Option<[f64; 3]>,
+    /// Homogeneous tool pose in the base frame (rows).
+    #[serde(default)]
+    pub pose: Option<[[f64; 4]; 4]>,
+}
+
+/// `[horizon]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HorizonConfig {
+    /// Movement time T (s). Default 1.6 (paper Sec. IV-A).
+    #[serde(default = "default_duration")]
+    pub duration: f64,
+    /// Number of steps K; dt = T/K. Default 800 (500 Hz).
+    #[serde(default = "default_steps")]
+    pub steps: usize,
+}
+
+fn default_duration() -> f64 {
+    1.6
+}
+fn default_steps() -> usize {
+    800
+}
+
+impl Default for HorizonConfig {
+    fn default() -> Self {
+        Self {
+            duration: default_duration(),
+            steps: default_steps(),
+        }
+    }
+}
+
+/// `[weights]`: the paper's cost weights; 0 switches a term off.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Weights {
+    /// Terminal position w_p. Default 50000.
+    pub w_p: f64,
+    /// Terminal velocity w_v. Default 5000.
+    pub w_v: f64,
+    /// Energy w_e. Default 1.
+    pub w_e: f64,
+    /// Joint-angle barrier w_pb. Default 50 (the paper's; see docs for why a
+    /// larger one is needed to stay inside the limits).
+    pub w_pb: f64,
+    /// Joint-velocity barrier w_vb. Default 100.
+    pub w_vb: f64,
+    /// Soft-start/stop ramp K_s (steps). Default 10.
+    pub k_s: usize,
+    /// Scale of the soft-start/stop weight w*_v. Default 1 (the paper's).
+    pub w_soft: f64,
+    /// Terminal orientation w_o (used with a pose target). Default 5000.
+    pub w_o: f64,
+}
+
+impl Default for Weights {
+    fn default() -> Self {
+        Self {
+            w_p: 50000.0,
+            w_v: 5000.0,
+            w_e: 1.0,
+            w_pb: 50.0,
+            w_vb: 100.0,
+            k_s: 10,
+            w_soft: 1.0,
+            w_o: 5000.0,
+        }
+    }
+}
+
+/// `[limits]`: overrides of the URDF's limits.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LimitsConfig {
+    /// Lower joint limits (rad); default: URDF.
+    #[serde(default)]
+    pub q_min: Option<Vec<f64>>,
+    /// Upper joint limits (rad); default: URDF.
+    #[serde(default)]
+    pub q_max: Option<Vec<f64>>,
+    /// Symmetric velocity limits (rad/s); default: min(URDF, `velocity_cap`).
+    #[serde(default)]
+    pub qd_max: Option<Vec<f64>>,
+    /// Cap applied to the URDF velocity limits when `qd_max` is not given
+    /// (rad/s). Default 3.0.
+    #[serde(default)]
+    pub velocity_cap: Option<f64>,
+    /// Symmetric torque limits (N m); default: URDF effort. Enforced by the solver.
+    #[serde(default)]
+    pub u_max: Option<Vec<f64>>,
+    /// The joint-angle barrier acts from this distance inside the limits (rad),
+    /// so that the small residual violation of a quadratic penalty stays inside
+    /// the real limits. Default 0 (the paper's formulation).
+    #[serde(default)]
+    pub position_margin: f64,
+    /// Same for the joint-velocity barrier (rad/s). Default 0.
+    #[serde(default)]
+    pub velocity_margin: f64,
+}
+
+/// The initial control sequence.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum InitialGuess {
+    /// u_k = g(q0) for all k, the paper's choice.
+    Gravity,
+    /// u_k = 0.
+    Zero,
+}
+
+/// `[solver]`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SolverConfig {
+    /// Integrator. Default `implicit-euler`: explicit in the rigid-body terms,
+    /// implicit in the friction of eq. 10, stable at any friction stiffness
+    /// (without friction it is the semi-implicit Euler step). `euler` is the
+    /// paper's eq. 4 (docs/ofc-costs.md).
+    pub integrator: Integrator,
+    /// Integrator steps per knot, the control held (≥ 1). Default 1. On a light
+    /// link with a steep friction slope one explicit step of dt is unstable
+    /// (λ·dt ≥ 2, see [`Task::friction_stiffness`]); m sub-steps divide λ·dt by
+    /// m. The implicit step needs none.
+    pub substeps: usize,
+    /// Derivatives. Default analytic.
+    pub derivatives: Derivatives,
+    /// Initial guess. Default gravity compensation.
+    pub initial_guess: InitialGuess,
+    /// Add the k = K state terms of the running sum to the terminal cost. Default false.
+    pub final_knot_in_running_sum: bool,
+    /// ilqg's settings (`[solver.settings]`). Without the table:
+    /// [`task_settings`] for the integrator. A table starts from ilqg's own
+    /// defaults (`ilqg::Settings::default()`), with the keys it gives.
+    pub settings: Option<Settings>,
+}
+
+impl SolverConfig {
+    /// The solver settings in force: the `[solver.settings]` table, or
+    /// [`task_settings`] for the integrator.
+    pub fn settings(&self) -> Settings {
+        self.settings
+            .clone()
+            .unwrap_or_else(|| task_settings(self.integrator))
+    }
+
+    /// The settings to edit (a variant of a task): the table, created from
+    /// [`task_settings`] if there was none.
+    pub fn settings_mut(&mut self) -> &mut Settings {
+        let default = task_settings(self.integrator);
+        self.settings.get_or_insert(default)
+    }
+}
+
+/// The solver settings a task starts from: ilqg's defaults with a relative
+/// cost tolerance of 1e-7 ("the cost cannot be significantly decreased anymore",
+/// paper Sec. II-A), up to 1000 iterations, and torque bounds handled
+/// unconstrained-first (the WAM's torque limits are inactive at its optima; the
+/// paper: "control constraints are rarely violated"). With the arctan friction the last
+/// digits of the cost come in steps of 1e-7 relative over hundreds of iterations
+/// that change the trajectory by micrometres (docs/ofc-costs.md).
+///
+/// The regularisation follows ilqg's trust-region schedule, except under the
+/// paper's explicit Euler step, where it is the plain schedule of Tassa et al.
+/// (μ lowered after every accepted step, Δ₀ = 2), which needs fewer iterations
+/// there (128/123/162 vs 396/173/108 on the 7-DoF targets). Under the implicit
+/// step the trust region needs fewer (811 vs 905 iterations over the eight WAM
+/// tasks, docs/performance.md).
+pub fn task_settings(integrator: Integrator) -> Settings {
+    let settings = Settings {
+        tol_rel_cost: 1e-7,
+        max_iterations: 1000,
+        bounds_strategy: ilqg::BoundsStrategy::UnconstrainedFirst,
+        ..Settings::default()
+    };
+    match integrator {
+        Integrator::Euler => Settings {
+            mu_factor: 2.0,
+            mu_increase_below_step: 0.0,
+            mu_decrease_from_step: 1e-3,
+            ..settings
+        },
+        _ => settings,
+    }
+}
+
+impl Default for SolverConfig {
+    fn default() -> Self {
+        Self {
+            integrator: Integrator::ImplicitEuler,
+            substeps: 1,
+            derivatives: Derivatives::Analytic,
+            initial_guess: InitialGuess::Gravity,
+            final_knot_in_running_sum: false,
+            settings: None,
+        }
+    }
+}
+
+/// A whole task file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TaskConfig {
+    /// `[robot]`.
+    pub robot: RobotConfig,
+    /// `[start]`.
+    pub start: StartConfig,
+    /// `[target]`.
+    pub target: TargetConfig,
+    /// `[horizon]`.
+    #[serde(default)]
+    pub horizon: HorizonConfig,
+    /// `[weights]`.
+    #[serde(default)]
+    pub weights: Weights,
+    /// `[limits]`.
+    #[serde(default)]
+    pub limits: LimitsConfig,
+    /// `[solver]`.
+    #[serde(default)]
+    pub solver: SolverConfig,
+}

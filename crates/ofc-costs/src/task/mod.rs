@@ -1,0 +1,289 @@
+//! A reaching task from TOML: robot, start, target, horizon, weights, limits and
+//! solver choices, strictly parsed (unknown keys are errors) and validated with
+//! errors that name the key and the value. The schema is in `config`, its
+//! validation in `validate`, the stability of the task's integration in
+//! `stability`, the report of a solved task in `report`.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use ilqg::{Observer, Problem, Settings, Solver};
+use serde::{Deserialize, Serialize};
+use wam_model::{Data, Model, ModelError};
+
+use crate::arm::ArmDynamics;
+use crate::cost::ReachingCost;
+use crate::terms::{LimitBarrier, SoftStartStop, SquaredNorm, TargetOrientation, TargetPosition};
+
+mod config;
+mod report;
+mod stability;
+mod validate;
+
+pub use config::{
+    task_settings, HorizonConfig, InitialGuess, LimitsConfig, RobotConfig, SolverConfig,
+    StartConfig, TargetConfig, TaskConfig, Weights,
+};
+pub use report::{LimitKind, LimitViolation, ReachResult};
+pub use validate::reach_of;
+
+/// The most integrator sub-steps per knot a task may ask for (`[solver]
+/// substeps`).
+pub const MAX_SUBSTEPS: usize = 64;
+
+/// The paper's joint-velocity cap used where no velocity limit is configured
+/// (rad/s); see docs/ofc-costs.md.
+pub const DEFAULT_VELOCITY_CAP: f64 = 3.0;
+
+/// Everything that can be wrong with a task.
+#[derive(Debug, thiserror::Error)]
+pub enum TaskError {
+    /// The task file could not be read.
+    #[error("cannot read task file {path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// TOML syntax, an unknown or missing key, or a value of the wrong type.
+    #[error("{path}: {message}")]
+    Toml {
+        /// The file (or `<string>`).
+        path: String,
+        /// toml's message (names the key and line).
+        message: String,
+    },
+    /// The robot could not be loaded.
+    #[error("robot.urdf {path}: {source}")]
+    Model {
+        /// The URDF.
+        path: PathBuf,
+        /// Why.
+        source: ModelError,
+    },
+    /// A value out of range or inconsistent with the robot.
+    #[error("{key} = {value}: {reason}")]
+    Invalid {
+        /// The config key, e.g. `limits.q_min`.
+        key: String,
+        /// The offending value.
+        value: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The target is farther from the first joint than the arm can reach.
+    #[error("target {target:?} is {distance:.3} m from the arm's first joint, beyond its reach of {reach:.3} m")]
+    OutOfReach {
+        /// The target position.
+        target: [f64; 3],
+        /// Its distance from the first joint.
+        distance: f64,
+        /// The arm's reach (sum of link lengths plus the tool offset).
+        reach: f64,
+    },
+}
+
+fn invalid(key: &str, value: impl std::fmt::Debug, reason: impl Into<String>) -> TaskError {
+    TaskError::Invalid {
+        key: key.to_string(),
+        value: format!("{value:?}"),
+        reason: reason.into(),
+    }
+}
+
+/// Limits in force for a task (all n entries).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Limits {
+    /// Lower joint limits (rad).
+    pub q_min: Vec<f64>,
+    /// Upper joint limits (rad).
+    pub q_max: Vec<f64>,
+    /// Velocity limits (rad/s).
+    pub qd_max: Vec<f64>,
+    /// Torque limits (N m).
+    pub u_max: Vec<f64>,
+}
+
+/// A validated task, ready to build its `ilqg` problem.
+#[derive(Clone, Debug)]
+pub struct Task {
+    /// The configuration it came from (paths as given).
+    pub config: TaskConfig,
+    /// The URDF path, resolved.
+    pub urdf_path: PathBuf,
+    /// The robot model (friction and armature as configured).
+    pub model: Arc<Model>,
+    /// q0.
+    pub q0: Vec<f64>,
+    /// Target position (m).
+    pub target_position: [f64; 3],
+    /// Target orientation, if the target is a pose.
+    pub target_rotation: Option<wam_model::spatial::Mat3>,
+    /// dt = T/K (s).
+    pub dt: f64,
+    /// K.
+    pub steps: usize,
+    /// The limits in force.
+    pub limits: Limits,
+    /// The solver settings in force ([`SolverConfig::settings`]).
+    pub settings: Settings,
+}
+
+impl Task {
+    /// Reads and validates a task file (paths inside are relative to it).
+    pub fn from_toml_file(path: impl AsRef<Path>) -> Result<Self, TaskError> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|source| TaskError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let dir = path.parent().unwrap_or(Path::new("."));
+        let config: TaskConfig = toml::from_str(&text).map_err(|e| TaskError::Toml {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        })?;
+        Self::from_config(config, dir)
+    }
+
+    /// Parses and validates TOML text; relative paths resolve against `dir`.
+    pub fn from_toml_str(text: &str, dir: &Path) -> Result<Self, TaskError> {
+        let config: TaskConfig = toml::from_str(text).map_err(|e| TaskError::Toml {
+            path: "<string>".into(),
+            message: e.to_string(),
+        })?;
+        Self::from_config(config, dir)
+    }
+
+    /// This task with its configuration changed by `edit` (another target, horizon,
+    /// derivatives, solver settings…), validated like a task file. The URDF stays
+    /// the one this task loaded, wherever its file was.
+    pub fn variant(&self, edit: impl FnOnce(&mut TaskConfig)) -> Result<Self, TaskError> {
+        let mut config = self.config.clone();
+        edit(&mut config);
+        config.robot.urdf = self.urdf_path.clone();
+        // The path is resolved already (absolute, or relative to the working
+        // directory, as `urdf_path` is), so it is joined to nothing.
+        Self::from_config(config, Path::new(""))
+    }
+
+    /// Number of joints.
+    pub fn nq(&self) -> usize {
+        self.model.nq()
+    }
+
+    /// x0 = (q0, 0).
+    pub fn x0(&self) -> Vec<f64> {
+        let mut x = self.q0.clone();
+        x.resize(2 * self.nq(), 0.0);
+        x
+    }
+
+    /// The discrete arm dynamics of the task.
+    pub fn dynamics(&self) -> ArmDynamics {
+        let s = &self.config.solver;
+        ArmDynamics::new(
+            self.model.clone(),
+            s.integrator,
+            s.derivatives,
+            self.dt,
+            s.substeps,
+        )
+    }
+
+    /// The cost of the task (eq. 12–15 with the configured weights).
+    pub fn cost(&self) -> ReachingCost {
+        let w = &self.config.weights;
+        let l = &self.limits;
+        let mut c = ReachingCost::new(self.model.clone(), self.dt, self.steps);
+        if w.w_p > 0.0 {
+            c.target_position = Some(TargetPosition {
+                weight: w.w_p,
+                target: self.target_position,
+            });
+        }
+        if let (Some(r), true) = (self.target_rotation, w.w_o > 0.0) {
+            c.target_orientation = Some(TargetOrientation {
+                weight: w.w_o,
+                rotation: r,
+            });
+        }
+        c.final_velocity = SquaredNorm { weight: w.w_v };
+        c.energy = SquaredNorm { weight: w.w_e };
+        let (pm, vm) = (
+            self.config.limits.position_margin,
+            self.config.limits.velocity_margin,
+        );
+        c.position_barrier = LimitBarrier {
+            weight: w.w_pb,
+            lower: l.q_min.iter().map(|v| v + pm).collect(),
+            upper: l.q_max.iter().map(|v| v - pm).collect(),
+        };
+        c.velocity_barrier = LimitBarrier {
+            weight: w.w_vb,
+            lower: l.qd_max.iter().map(|v| -(v - vm)).collect(),
+            upper: l.qd_max.iter().map(|v| v - vm).collect(),
+        };
+        c.soft_start_stop = SoftStartStop {
+            k_s: w.k_s,
+            horizon: self.steps,
+            scale: w.w_soft,
+        };
+        c.final_knot_in_running_sum = self.config.solver.final_knot_in_running_sum;
+        c
+    }
+
+    /// The `ilqg` problem: dynamics, cost, x0, K and the torque bounds ±u_max.
+    pub fn problem(&self) -> Problem<ArmDynamics, ReachingCost> {
+        let u_max = self.limits.u_max.clone();
+        Problem::new(self.dynamics(), self.cost(), self.x0(), self.steps)
+            .and_then(|p| p.with_control_bounds(u_max.iter().map(|v| -v).collect(), u_max))
+            .expect("validated task")
+    }
+
+    /// Gravity compensation u_k = g(q0) (the paper's initial guess and u_init).
+    pub fn gravity_compensation(&self) -> Vec<f64> {
+        let mut data = Data::new(&self.model);
+        let mut g = vec![0.0; self.nq()];
+        wam_model::gravity(&self.model, &mut data, &self.q0, &mut g);
+        g
+    }
+
+    /// The configured initial control sequence (K·n).
+    pub fn initial_guess(&self) -> Vec<f64> {
+        let u0 = match self.config.solver.initial_guess {
+            InitialGuess::Gravity => self.gravity_compensation(),
+            InitialGuess::Zero => vec![0.0; self.nq()],
+        };
+        u0.iter()
+            .copied()
+            .cycle()
+            .take(self.steps * self.nq())
+            .collect()
+    }
+
+    /// Solves the task from its initial guess and reports the result.
+    pub fn solve(&self, observer: &mut dyn Observer) -> ReachResult {
+        let problem = self.problem();
+        let mut solver = Solver::new(&problem, self.settings.clone()).expect("validated settings");
+        let guess = self.initial_guess();
+        let sol = solver
+            .solve(&problem, &guess, observer)
+            .expect("validated inputs")
+            .clone();
+        self.report(&problem, sol)
+    }
+
+    /// Solves the task from the given initial control sequence (K·n), e.g. from an
+    /// [`crate::InitLibrary`] or a coarse solution.
+    pub fn solve_from(
+        &self,
+        guess: &[f64],
+        observer: &mut dyn Observer,
+    ) -> Result<ReachResult, ilqg::ProblemError> {
+        let problem = self.problem();
+        let mut solver = Solver::new(&problem, self.settings.clone())?;
+        let sol = solver.solve(&problem, guess, observer)?.clone();
+        Ok(self.report(&problem, sol))
+    }
+}

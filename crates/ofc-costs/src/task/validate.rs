@@ -1,0 +1,324 @@
+//! Turning a [`TaskConfig`] into a [`Task`]: every value checked, with an error
+//! naming the key and the value.
+
+use std::path::Path;
+use std::sync::Arc;
+
+use wam_model::{Data, Model};
+
+use super::{invalid, Limits, Task, TaskConfig, TaskError, DEFAULT_VELOCITY_CAP, MAX_SUBSTEPS};
+
+impl Task {
+    /// Validates a configuration; relative paths resolve against `dir`.
+    pub fn from_config(config: TaskConfig, dir: &Path) -> Result<Self, TaskError> {
+        let urdf_path = if config.robot.urdf.is_absolute() {
+            config.robot.urdf.clone()
+        } else {
+            dir.join(&config.robot.urdf)
+        };
+        let r = &config.robot;
+        let mut model =
+            Model::from_urdf_file(&urdf_path, r.base.as_deref(), &r.tip).map_err(|source| {
+                TaskError::Model {
+                    path: urdf_path.clone(),
+                    source,
+                }
+            })?;
+        let n = model.nq();
+        let check_len = |key: &str, v: &[f64]| -> Result<(), TaskError> {
+            if v.len() != n {
+                return Err(invalid(
+                    key,
+                    v,
+                    format!("expected {n} entries (one per joint of the model)"),
+                ));
+            }
+            if let Some(x) = v.iter().find(|x| x.is_nan()) {
+                return Err(invalid(key, v, format!("contains {x}")));
+            }
+            Ok(())
+        };
+        model = model.with_friction_enabled(r.friction);
+        if let Some(s) = r.steepness {
+            model = model
+                .with_steepness(s)
+                .map_err(|_| invalid("robot.steepness", s, "must be finite and > 0"))?;
+        }
+        if r.viscous.is_some() || r.coulomb.is_some() {
+            let b = r
+                .viscous
+                .clone()
+                .unwrap_or_else(|| model.friction.viscous.clone());
+            let c = r
+                .coulomb
+                .clone()
+                .unwrap_or_else(|| model.friction.coulomb.clone());
+            check_len("robot.viscous", &b)?;
+            check_len("robot.coulomb", &c)?;
+            model = model
+                .with_friction_coefficients(&b, &c)
+                .map_err(|e| invalid("robot.viscous/coulomb", (&b, &c), e.to_string()))?;
+        }
+        if let Some(a) = &r.armature {
+            check_len("robot.armature", a)?;
+            model = model
+                .with_armature(a)
+                .map_err(|_| invalid("robot.armature", a, "must be finite and >= 0"))?;
+        }
+
+        // Horizon.
+        let h = &config.horizon;
+        if !(h.duration.is_finite() && h.duration > 0.0) {
+            return Err(invalid(
+                "horizon.duration",
+                h.duration,
+                "must be finite and > 0",
+            ));
+        }
+        if h.steps == 0 {
+            return Err(invalid("horizon.steps", h.steps, "must be at least 1"));
+        }
+        let dt = h.duration / h.steps as f64;
+
+        // Limits.
+        let lc = &config.limits;
+        let q_min = lc.q_min.clone().unwrap_or_else(|| model.q_min.clone());
+        let q_max = lc.q_max.clone().unwrap_or_else(|| model.q_max.clone());
+        check_len("limits.q_min", &q_min)?;
+        check_len("limits.q_max", &q_max)?;
+        for i in 0..n {
+            if q_min[i] >= q_max[i] {
+                return Err(invalid(
+                    &format!("limits.q_min[{i}] / limits.q_max[{i}]"),
+                    (q_min[i], q_max[i]),
+                    "q_min must be < q_max",
+                ));
+            }
+        }
+        let cap = lc.velocity_cap.unwrap_or(DEFAULT_VELOCITY_CAP);
+        if cap.is_nan() || cap <= 0.0 {
+            return Err(invalid("limits.velocity_cap", cap, "must be > 0"));
+        }
+        let qd_max = match &lc.qd_max {
+            Some(v) => v.clone(),
+            None => model.qd_max.iter().map(|v| v.min(cap)).collect(),
+        };
+        check_len("limits.qd_max", &qd_max)?;
+        if let Some((i, v)) = qd_max.iter().enumerate().find(|(_, v)| **v <= 0.0) {
+            return Err(invalid(
+                &format!("limits.qd_max[{i}]"),
+                v,
+                "velocity limits are symmetric: must be > 0",
+            ));
+        }
+        for (key, m) in [
+            ("limits.position_margin", lc.position_margin),
+            ("limits.velocity_margin", lc.velocity_margin),
+        ] {
+            if !(m.is_finite() && m >= 0.0) {
+                return Err(invalid(key, m, "must be finite and >= 0"));
+            }
+        }
+        for i in 0..n {
+            if q_max[i] - q_min[i] <= 2.0 * lc.position_margin {
+                return Err(invalid(
+                    "limits.position_margin",
+                    lc.position_margin,
+                    format!("leaves no range for joint {i}"),
+                ));
+            }
+            if qd_max[i] <= lc.velocity_margin {
+                return Err(invalid(
+                    "limits.velocity_margin",
+                    lc.velocity_margin,
+                    format!("is not below qd_max[{i}] = {}", qd_max[i]),
+                ));
+            }
+        }
+        let u_max = lc.u_max.clone().unwrap_or_else(|| model.tau_max.clone());
+        check_len("limits.u_max", &u_max)?;
+        if let Some((i, v)) = u_max.iter().enumerate().find(|(_, v)| **v <= 0.0) {
+            return Err(invalid(
+                &format!("limits.u_max[{i}]"),
+                v,
+                "torque limits are symmetric: must be > 0",
+            ));
+        }
+
+        // Start.
+        let q0 = config.start.q0.clone();
+        check_len("start.q0", &q0)?;
+        if let Some(x) = q0.iter().find(|x| !x.is_finite()) {
+            return Err(invalid("start.q0", &q0, format!("contains {x}")));
+        }
+        for i in 0..n {
+            if q0[i] < q_min[i] || q0[i] > q_max[i] {
+                return Err(invalid(
+                    &format!("start.q0[{i}]"),
+                    q0[i],
+                    format!(
+                        "outside the joint limits [{}, {}] of {}",
+                        q_min[i], q_max[i], model.joints[i].name
+                    ),
+                ));
+            }
+        }
+
+        // Target.
+        let (target_position, target_rotation) =
+            match (&config.target.position, &config.target.pose) {
+                (Some(p), None) => (*p, None),
+                (None, Some(t)) => {
+                    let rot = [
+                        [t[0][0], t[0][1], t[0][2]],
+                        [t[1][0], t[1][1], t[1][2]],
+                        [t[2][0], t[2][1], t[2][2]],
+                    ];
+                    check_rotation(&rot, t)?;
+                    ([t[0][3], t[1][3], t[2][3]], Some(rot))
+                }
+                (Some(_), Some(_)) => {
+                    return Err(invalid(
+                        "target",
+                        "position and pose",
+                        "give either target.position or target.pose, not both",
+                    ))
+                }
+                (None, None) => {
+                    return Err(invalid(
+                        "target",
+                        "{}",
+                        "missing target.position or target.pose",
+                    ))
+                }
+            };
+        if let Some(x) = target_position.iter().find(|x| !x.is_finite()) {
+            return Err(invalid(
+                "target.position",
+                target_position,
+                format!("contains {x}"),
+            ));
+        }
+        let (distance, reach) = reach_of(&model, target_position);
+        if distance > reach {
+            return Err(TaskError::OutOfReach {
+                target: target_position,
+                distance,
+                reach,
+            });
+        }
+
+        // Weights.
+        let w = &config.weights;
+        for (key, v) in [
+            ("weights.w_p", w.w_p),
+            ("weights.w_v", w.w_v),
+            ("weights.w_e", w.w_e),
+            ("weights.w_pb", w.w_pb),
+            ("weights.w_vb", w.w_vb),
+            ("weights.w_soft", w.w_soft),
+            ("weights.w_o", w.w_o),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(invalid(key, v, "weights must be finite and >= 0"));
+            }
+        }
+        if w.k_s * 2 > h.steps {
+            return Err(invalid(
+                "weights.k_s",
+                w.k_s,
+                format!("the ramps overlap: must be at most K/2 = {}", h.steps / 2),
+            ));
+        }
+        if !(1..=MAX_SUBSTEPS).contains(&config.solver.substeps) {
+            return Err(invalid(
+                "solver.substeps",
+                config.solver.substeps,
+                format!("must be between 1 and {MAX_SUBSTEPS}"),
+            ));
+        }
+        let settings = config.solver.settings();
+        settings.validate().map_err(|e| {
+            invalid(
+                &format!("solver.settings.{}", e.field),
+                e.value,
+                e.requirement,
+            )
+        })?;
+
+        Ok(Task {
+            urdf_path,
+            model: Arc::new(model),
+            q0,
+            target_position,
+            target_rotation,
+            dt,
+            steps: h.steps,
+            limits: Limits {
+                q_min,
+                q_max,
+                qd_max,
+                u_max,
+            },
+            settings,
+            config,
+        })
+    }
+}
+
+fn check_rotation(r: &wam_model::spatial::Mat3, t: &[[f64; 4]; 4]) -> Result<(), TaskError> {
+    if t.iter().flatten().any(|v| !v.is_finite()) {
+        return Err(invalid("target.pose", t, "contains a non-finite entry"));
+    }
+    if t[3] != [0.0, 0.0, 0.0, 1.0] {
+        return Err(invalid(
+            "target.pose",
+            t[3],
+            "the last row of a homogeneous pose must be [0, 0, 0, 1]",
+        ));
+    }
+    let mut worst = 0.0f64;
+    for i in 0..3 {
+        for j in 0..3 {
+            let d: f64 = (0..3).map(|k| r[k][i] * r[k][j]).sum();
+            worst = worst.max((d - if i == j { 1.0 } else { 0.0 }).abs());
+        }
+    }
+    let det = r[0][0] * (r[1][1] * r[2][2] - r[1][2] * r[2][1])
+        - r[0][1] * (r[1][0] * r[2][2] - r[1][2] * r[2][0])
+        + r[0][2] * (r[1][0] * r[2][1] - r[1][1] * r[2][0]);
+    if worst > 1e-6 || det < 0.0 {
+        return Err(invalid(
+            "target.pose",
+            r,
+            format!(
+                "the rotation part is not a rotation (RᵀR − I up to {worst:.1e}, det {det:.6})"
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// (distance of `target` from the first joint's origin, reach) where the reach is
+/// the sum of the distances between consecutive joint origins plus the tool
+/// offset: no configuration puts the tool farther from the first joint.
+pub fn reach_of(model: &Model, target: [f64; 3]) -> (f64, f64) {
+    let n = model.nq();
+    let mut data = Data::new(model);
+    wam_model::forward_kinematics(model, &mut data, &vec![0.0; n]);
+    let norm = |a: [f64; 3], b: [f64; 3]| {
+        ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+    };
+    let mut reach = 0.0;
+    for i in 1..n {
+        reach += norm(data.body_placement(i).1, data.body_placement(i - 1).1);
+    }
+    reach += norm(data.tool_position(), data.body_placement(n - 1).1);
+    // Prismatic joints extend the reach by their stroke.
+    for (i, j) in model.joints.iter().enumerate() {
+        if j.kind == wam_model::JointKind::Prismatic {
+            reach += model.q_min[i].abs().max(model.q_max[i].abs());
+        }
+    }
+    (norm(target, data.body_placement(0).1), reach)
+}
