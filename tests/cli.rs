@@ -48,9 +48,12 @@ fn solve(task: &Path, policy: &Path, extra: &[&str]) -> std::process::Output {
         .unwrap()
 }
 
-/// `ofc solve TASK -o POLICY --quiet --force`, which must succeed; its stderr.
-fn solve_warnings(task: &Path, policy: &Path) -> String {
-    let out = solve(task, policy, &["--force"]);
+/// `ofc solve TASK -o POLICY --quiet --force` with `extra` flags, which must
+/// succeed; its stderr.
+fn solve_warnings(task: &Path, policy: &Path, extra: &[&str]) -> String {
+    let mut args = vec!["--force"];
+    args.extend(extra);
+    let out = solve(task, policy, &args);
     let err = String::from_utf8_lossy(&out.stderr).into_owned();
     assert!(out.status.success(), "{err}");
     err
@@ -109,36 +112,53 @@ fn solve_then_simulate() {
 #[test]
 fn a_plan_that_leaves_a_limit_is_reported_by_joint() {
     // Velocity limits far below what a 0.32 s reach needs: the soft barriers
-    // (eq. 14) cannot keep the plan inside them, and `solve` must say so.
+    // (eq. 14) cannot keep the plan inside them, and `solve` must say so. The
+    // plan also ends far from its target: not written without --allow-far.
     let task = short_task("slow.toml", |t| {
         t.replace("duration = 1.6", "duration = 0.32")
             + "\n[limits]\nqd_max = [0.2, 0.2, 0.2, 0.2]\n"
     });
     let policy = tmp("slow.json");
-    let err = solve_warnings(&task, &policy);
+    let _ = std::fs::remove_file(&policy);
+    let out = solve(&task, &policy, &[]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{err}");
+    assert!(
+        err.contains("from the target, beyond [target] tolerance = 10.0 mm")
+            && err.contains("--allow-far"),
+        "{err}"
+    );
+    assert!(!policy.exists());
+    let err = solve_warnings(&task, &policy, &["--allow-far"]);
     assert!(
         err.contains("warning: the plan leaves j2_shoulder_pitch's velocity limit ±0.200 rad/s by"),
         "{err}"
     );
+    assert!(policy.exists());
     let _ = std::fs::remove_file(&policy);
     let _ = std::fs::remove_file(&task);
 }
 
 #[test]
-fn a_solve_that_stops_early_says_so() {
+fn a_solve_that_stops_early_writes_no_policy_without_force_partial() {
     let task = short_task("early.toml", |t| {
         t + "\n[solver.settings]\nmax_iterations = 2\n"
     });
     let policy = tmp("early.json");
-    let err = solve_warnings(&task, &policy);
+    let _ = std::fs::remove_file(&policy);
+    let out = solve(&task, &policy, &[]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{err}");
     assert!(
-        err.contains("warning: the solve did not converge (IterationLimit: it reached [solver.settings] max_iterations)"),
+        err.contains("the solve stopped without converging (IterationLimit after 2 iterations)")
+            && err.contains("raise [solver.settings] max_iterations")
+            && err.contains("--force-partial"),
         "{err}"
     );
-    assert!(
-        policy.exists(),
-        "the last accepted iterate is still written"
-    );
+    assert!(!policy.exists(), "nothing written");
+    let err = solve_warnings(&task, &policy, &["--force-partial", "--allow-far"]);
+    assert!(err.contains("IterationLimit"), "{err}");
+    assert!(policy.exists(), "the last accepted iterate, asked for");
     let _ = std::fs::remove_file(&policy);
     let _ = std::fs::remove_file(&task);
 }
@@ -151,7 +171,7 @@ fn an_unstable_integration_of_the_wrist_friction_is_named() {
         t + "\n[solver]\nintegrator = \"euler\"\n[solver.settings]\nmax_iterations = 1\n"
     });
     let policy = tmp("wam7.json");
-    let err = solve_warnings(&task, &policy);
+    let err = solve_warnings(&task, &policy, &["--force-partial", "--allow-far"]);
     assert!(
         err.contains("warning: 1 sub-step(s) of Euler at dt = 0.002 s are unstable at rest")
             && err.contains("j7_palm_twist 4.31")
@@ -166,7 +186,7 @@ fn an_unstable_integration_of_the_wrist_friction_is_named() {
     let task = task_copy("wam7-implicit.toml", "wam7_center", |t| {
         t + "\n[solver.settings]\nmax_iterations = 1\n"
     });
-    let err = solve_warnings(&task, &policy);
+    let err = solve_warnings(&task, &policy, &["--force-partial", "--allow-far"]);
     assert!(!err.contains("unstable"), "{err}");
     let _ = std::fs::remove_file(&policy);
     let _ = std::fs::remove_file(&task);

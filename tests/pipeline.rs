@@ -121,7 +121,7 @@ fn reduced_pipeline_writes_a_complete_sane_report() {
     assert_eq!(h("fig4", "wam4_center_no_friction.2.plan_violation"), 0.0);
     // A written policy reads back and validates.
     let p = experiments::PolicyFile::read(&out.join("policies/table2-t_center.json")).unwrap();
-    assert_eq!(p.format, "ofc-policy/1");
+    assert_eq!(p.format, "ofc-policy/2");
     assert_eq!(p.x_nominal.len(), 801);
     assert_eq!(p.feedback_gains[0].len(), 4);
     assert_eq!(p.feedback_gains[0][0].len(), 8);

@@ -20,8 +20,20 @@
 //! in another checkout. Relative paths given on the command line are taken
 //! relative to the current directory.
 
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode};
+
+/// One line to standard output; a closed pipe (`| head`) ends the command
+/// quietly instead of panicking as `println!` does.
+fn say(line: &str) -> Result<(), String> {
+    let mut out = std::io::stdout().lock();
+    match writeln!(out, "{line}") {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Err(String::new()),
+        Err(e) => Err(format!("cannot write to standard output: {e}")),
+    }
+}
 
 const USAGE: &str = "usage: cargo xtask reproduce-tables [--out DIR] [--trials N] [--force]\n       cargo xtask bench [--json FILE] [--crocoddyl SUMMARY.json] [--force]";
 
@@ -71,6 +83,9 @@ fn ofc(root: &Path, args: &[&str]) -> Result<(), String> {
         .map_err(|e| format!("cannot run cargo: {e}"))?;
     if status.success() {
         Ok(())
+    } else if status.code() == Some(141) {
+        // Standard output closed: end as quietly as ofc did.
+        Err(String::new())
     } else {
         Err(format!("ofc {} failed ({status})", args.join(" ")))
     }
@@ -89,11 +104,11 @@ fn reproduce_tables(
         "--target=right=0.55,-0.3,0.25",
     ];
     for urdf in ["configs/wam4.urdf", "configs/wam7.urdf"] {
-        println!("== model check: {urdf}");
+        say(&format!("== model check: {urdf}"))?;
         let mut args = vec!["check-model", urdf, "--tip", "tool", "--q0=0,-0.89,0,2.0"];
         args.extend(targets);
         ofc(root, &args)?;
-        println!();
+        say("")?;
     }
     let mut args = vec!["run-all", "configs/experiments", "--out", out];
     if force {
@@ -103,7 +118,7 @@ fn reproduce_tables(
         args.extend(["--trials", t]);
     }
     ofc(root, &args)?;
-    println!("report: {out}/results.md");
+    say(&format!("report: {out}/results.md"))?;
     Ok(())
 }
 
@@ -115,8 +130,9 @@ fn main() -> ExitCode {
         .and_then(|(cwd, root)| dispatch(&args, &cwd, &root));
     match result {
         Ok(()) => ExitCode::SUCCESS,
+        Err(e) if e.is_empty() => ExitCode::from(141),
         Err(e) => {
-            eprintln!("error: {e}");
+            let _ = writeln!(std::io::stderr(), "error: {e}");
             ExitCode::FAILURE
         }
     }

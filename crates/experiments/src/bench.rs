@@ -163,10 +163,10 @@ pub fn run_bench(
                         }
                     }
                 }
-                eprintln!(
+                crate::console::note(format_args!(
                     "  {robot} {target} {problem}: {} iterations, {:.0} ms",
                     b.iterations, b.solve_ms
-                );
+                ));
                 rows.push(b);
                 if target == "center" && problem == "paper" {
                     // Finite differences (the paper's derivatives), capped.
@@ -231,10 +231,10 @@ pub fn run_bench(
                     message: e.to_string(),
                 })?;
             rows.push(row(robot, name, "paper, library warm start", &warm));
-            eprintln!(
+            crate::console::note(format_args!(
                 "  {robot} {name}: cold {} iterations, library {} iterations",
                 cold.solution.iterations, warm.solution.iterations
-            );
+            ));
         }
     }
     for robot in ["wam4", "wam7"] {
@@ -283,11 +283,11 @@ pub fn dense_library(root: &Path, robot: &str) -> Result<Vec<BenchRow>, Experime
             }
         }
     }
-    eprintln!(
+    crate::console::note(format_args!(
         "  {robot} dense library: 27 targets {:.0} mm apart solved in {:.1} s",
         1e3 * h,
         t0.elapsed().as_secs_f64()
-    );
+    ));
     let invalid = |e: ilqg::ProblemError| ExperimentError::Invalid {
         what: "dense library warm start".into(),
         message: e.to_string(),
@@ -338,14 +338,14 @@ pub fn dense_library(root: &Path, robot: &str) -> Result<Vec<BenchRow>, Experime
             "paper, dense library: screened, 100 ms budget",
             &quick,
         )));
-        eprintln!(
+        crate::console::note(format_args!(
             "  {robot} {name}: cold {} iterations ({:.0} ms), screened library {} ({:.0} ms), budget: cost {:+.3} % vs cold",
             cold.solution.iterations,
             1e3 * cold.solution.timings.total_s,
             warm.solution.iterations,
             1e3 * warm.solution.timings.total_s + screen_ms,
             100.0 * (quick.cost.total / cold.cost.total - 1.0)
-        );
+        ));
     }
     Ok(rows)
 }
@@ -467,7 +467,7 @@ pub fn warm_iteration(
     let mut b = row(robot, "center", &what, &r);
     b.solve_ms = 1e3 * best;
     b.ms_per_iter = 1e3 * best;
-    eprintln!(
+    crate::console::note(format_args!(
         "  {robot} K = 160 {} ({schedule}): {:.2} ms",
         if replan {
             "re-planning iteration"
@@ -475,7 +475,7 @@ pub fn warm_iteration(
             "warm iteration"
         },
         b.solve_ms
-    );
+    ));
     Ok(b)
 }
 

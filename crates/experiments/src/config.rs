@@ -201,26 +201,46 @@ pub struct Experiment {
     pub plant: plant_sim::PlantConfig,
 }
 
+/// The most trials a row (an experiment, `ofc simulate`) may ask for.
+pub const MAX_TRIALS: usize = 100_000;
+
 impl Experiment {
     /// Reads and validates an experiment file and everything it names.
     pub fn load(path: &Path) -> Result<Self, ExperimentError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ExperimentError::io(path, e))?;
-        let config: ExperimentConfig =
-            toml::from_str(&text).map_err(|e| ExperimentError::Invalid {
-                what: path.display().to_string(),
-                message: e.to_string(),
-            })?;
-        if config.tasks.is_empty() {
-            return Err(ExperimentError::Invalid {
-                what: format!("{}: tasks", path.display()),
-                message: "at least one task is needed".into(),
-            });
+        let config: ExperimentConfig = ofc_costs::read_toml(path)?;
+        let bad = |key: &str, message: String| ExperimentError::Invalid {
+            what: format!("{}: {key}", path.display()),
+            message,
+        };
+        if !crate::output::is_file_name_safe(&config.name) {
+            return Err(bad(
+                "name",
+                format!(
+                    "{:?} must be a file name: letters, digits, '-', '_' or '.', not first (it names the experiment's outputs)",
+                    config.name
+                ),
+            ));
         }
-        if config.trials == 0 {
-            return Err(ExperimentError::Invalid {
-                what: format!("{}: trials", path.display()),
-                message: "must be at least 1".into(),
-            });
+        if config.tasks.is_empty() {
+            return Err(bad("tasks", "at least one task is needed".into()));
+        }
+        if !(1..=MAX_TRIALS).contains(&config.trials) {
+            return Err(bad(
+                "trials",
+                format!("{} must be between 1 and {MAX_TRIALS}", config.trials),
+            ));
+        }
+        let mut rows = std::collections::BTreeMap::new();
+        for t in &config.tasks {
+            if let Some(other) = rows.insert(crate::output::slug(&t.name), &t.name) {
+                return Err(bad(
+                    "tasks.name",
+                    format!(
+                        "{:?} and {other:?} name the same output files: give the rows distinct names",
+                        t.name
+                    ),
+                ));
+            }
         }
         let dir = path.parent().unwrap_or(Path::new("."));
         let mut tasks = vec![];
@@ -238,10 +258,19 @@ impl Experiment {
             None => plant_sim::PlantConfig::default(),
             Some(p) => {
                 let pp = dir.join(p);
-                let text = std::fs::read_to_string(&pp).map_err(|e| ExperimentError::io(&pp, e))?;
-                plant_sim::PlantConfig::from_toml_str(&text, &pp.display().to_string())?
+                let c: plant_sim::PlantConfig = ofc_costs::read_toml(&pp)?;
+                c.validate()?;
+                c
             }
         };
+        for (t, task) in &tasks {
+            plant.at_period(task.dt).map_err(|e| {
+                bad(
+                    "plant",
+                    format!("{e} (task {:?} has dt = {} s)", t.name, task.dt),
+                )
+            })?;
+        }
         Ok(Self {
             config,
             path: path.to_path_buf(),

@@ -3,6 +3,14 @@
 
 use std::path::Path;
 
+/// The exit status of a command that ends with this error (the `ofc`
+/// command's convention, README "Exit status").
+pub const EXIT_ERROR: u8 = 1;
+/// The exit status when a plan is unfit to run and was not written.
+pub const EXIT_UNFIT: u8 = 3;
+/// The exit status when standard output was closed (SIGPIPE's 128 + 13).
+pub const EXIT_BROKEN_PIPE: u8 = 141;
+
 /// What can go wrong.
 #[derive(Debug, thiserror::Error)]
 pub enum ExperimentError {
@@ -34,6 +42,20 @@ pub enum ExperimentError {
         /// The file.
         path: String,
     },
+    /// A bad policy file.
+    #[error(transparent)]
+    Policy(#[from] ofc_policy::PolicyError),
+    /// A plan unfit to run (not converged, far from its target…), not written
+    /// without the flag that accepts the risk.
+    #[error("{message}")]
+    Unfit {
+        /// What is wrong and which flag keeps the plan anyway.
+        message: String,
+    },
+    /// Standard output was closed (piped into `head`): the command ends
+    /// quietly.
+    #[error("standard output closed")]
+    BrokenPipe,
 }
 
 impl ExperimentError {
@@ -43,39 +65,13 @@ impl ExperimentError {
             message: e.to_string(),
         }
     }
-}
 
-/// Fails on the first of `paths` that exists, unless `force`: called before any
-/// work, so that a long run does not end in a refused write.
-pub fn refuse_existing<'a>(
-    paths: impl IntoIterator<Item = &'a Path>,
-    force: bool,
-) -> Result<(), ExperimentError> {
-    match paths.into_iter().find(|p| p.exists()) {
-        Some(p) if !force => Err(ExperimentError::Exists {
-            path: p.display().to_string(),
-        }),
-        _ => Ok(()),
-    }
-}
-
-/// Writes `text` to `path` through a temporary file and a rename, so that no
-/// partial file is left behind; refuses to overwrite unless `force`.
-pub fn write_new(path: &Path, text: &str, force: bool) -> Result<(), ExperimentError> {
-    refuse_existing([path], force)?;
-    if let Some(dir) = path.parent() {
-        if !dir.as_os_str().is_empty() {
-            std::fs::create_dir_all(dir).map_err(|e| ExperimentError::io(dir, e))?;
+    /// The exit status this error ends a command with.
+    pub fn exit_status(&self) -> u8 {
+        match self {
+            Self::Unfit { .. } => EXIT_UNFIT,
+            Self::BrokenPipe => EXIT_BROKEN_PIPE,
+            _ => EXIT_ERROR,
         }
     }
-    let tmp = path.with_extension(format!(
-        "{}.tmp-{}",
-        path.extension().and_then(|e| e.to_str()).unwrap_or(""),
-        std::process::id()
-    ));
-    std::fs::write(&tmp, text).map_err(|e| ExperimentError::io(&tmp, e))?;
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        ExperimentError::io(path, e)
-    })
 }

@@ -216,9 +216,20 @@ pub fn trials_figure(
     policy: &ilqg::AffinePolicy,
     episodes: &[plant_sim::Episode],
 ) -> String {
+    trials_figure_for(title, &task.model, task.dt, policy, episodes)
+}
+
+/// [`trials_figure`] for a model and control period (a policy without a task).
+pub fn trials_figure_for(
+    title: &str,
+    model: &wam_model::Model,
+    dt: f64,
+    policy: &ilqg::AffinePolicy,
+    episodes: &[plant_sim::Episode],
+) -> String {
     let kk = policy.horizon();
-    let t = |k: usize| k as f64 * task.dt;
-    let panels: Vec<_> = (0..task.nq())
+    let t = |k: usize| k as f64 * dt;
+    let panels: Vec<_> = (0..model.nq())
         .map(|j| {
             let mut series = vec![Series {
                 label: "ILQG plan".into(),
@@ -240,7 +251,7 @@ pub fn trials_figure(
                     dashed: false,
                 });
             }
-            (format!("{} q [rad]", task.model.joints[j].name), series)
+            (format!("{} q [rad]", model.joints[j].name), series)
         })
         .collect();
     line_panels(title, "t [s]", &panels)

@@ -14,8 +14,10 @@
 
 mod bench;
 mod config;
+pub mod console;
 mod error;
 pub mod figures;
+pub mod output;
 mod policy_file;
 mod report;
 mod runners;
@@ -27,12 +29,14 @@ pub use bench::{
 };
 pub use config::{
     ComplianceConfig, ComputationConfig, Experiment, ExperimentConfig, Kind, MinJerkConfig,
-    SteepnessConfig, TaskRef,
+    SteepnessConfig, TaskRef, MAX_TRIALS,
 };
-pub use error::{refuse_existing, write_new, ExperimentError};
-pub use policy_file::{PolicyFile, POLICY_FORMAT};
+pub use error::{ExperimentError, EXIT_BROKEN_PIPE, EXIT_ERROR, EXIT_UNFIT};
+pub use ofc_policy::{PolicyFile, FORMAT as POLICY_FORMAT};
+pub use output::{refuse_existing, write_new, Outputs};
+pub use policy_file::{check_against, planning_model, policy_file};
 pub use report::{experiment_files, run_all};
-pub use runners::{mean_std, run, run_trials, Section};
+pub use runners::{mean_std, output_files, run, run_trials, Section};
 
 use std::fmt::Write;
 use std::path::Path;

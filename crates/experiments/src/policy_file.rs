@@ -1,135 +1,185 @@
-//! The policy file (`ofc-policy/1`, docs/policy-format.md): what one hands to a
-//! real-time controller on the robot.
+//! The policy file of a solved task (`ofc-policy/2`, crate `ofc-policy`,
+//! docs/policy-format.md): writing it self-contained, rebuilding its planning
+//! model, and checking it against a task.
 
-use std::path::Path;
-
-use serde::{Deserialize, Serialize};
+use ofc_policy::{PlanningModel, PolicyFile, FORMAT};
+use wam_model::Model;
 
 use crate::error::ExperimentError;
 
-/// Format tag of [`PolicyFile`].
-pub const POLICY_FORMAT: &str = "ofc-policy/1";
-
-/// An ILQG feedback policy with what is needed to run it on the robot.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct PolicyFile {
-    /// Always "ofc-policy/1".
-    pub format: String,
-    /// Control period (s).
-    pub dt: f64,
-    /// Joint names, in state order.
-    pub joint_names: Vec<String>,
-    /// The URDF, as given in the task.
-    pub urdf: String,
-    /// The tool link.
-    pub tip_link: String,
-    /// Whether the planning model had friction (eq. 10).
-    pub friction: bool,
-    /// The planning integrator (`"euler"`, `"semi-implicit-euler"`, `"rk4"`,
-    /// `"implicit-euler"`).
-    pub integrator: ofc_costs::Integrator,
-    /// Integrator steps per knot in the planning model (`[solver] substeps`);
-    /// 1 when absent (files written before it existed).
-    #[serde(default = "one")]
-    pub substeps: usize,
-    /// The task's target position (m).
-    pub target_position: [f64; 3],
-    /// The task's target rotation (rows), for pose targets.
-    pub target_rotation: Option<[[f64; 3]; 3]>,
-    /// x̄_k, K+1 rows of 2n values (q then q̇).
-    pub x_nominal: Vec<Vec<f64>>,
-    /// ū_k, K rows of n.
-    pub u_nominal: Vec<Vec<f64>>,
-    /// L_k, K matrices of n rows × 2n columns: u_k = ū_k + L_k (x − x̄_k).
-    pub feedback_gains: Vec<Vec<Vec<f64>>>,
-    /// Lower torque limits (null = none).
-    pub u_min: Vec<Option<f64>>,
-    /// Upper torque limits (null = none).
-    pub u_max: Vec<Option<f64>>,
+/// The policy file of `policy`, solved for `task`: the law and everything needed
+/// to run it (the URDF text, friction, rotor inertia, gravity, integrator).
+pub fn policy_file(task: &ofc_costs::Task, policy: &ilqg::AffinePolicy) -> PolicyFile {
+    let opt = |v: &[f64]| v.iter().map(|x| x.is_finite().then_some(*x)).collect();
+    let m = &task.model;
+    PolicyFile {
+        format: FORMAT.into(),
+        dt: task.dt,
+        joint_names: m.joint_names(),
+        urdf: task.config.robot.urdf.display().to_string(),
+        tip_link: task.config.robot.tip.clone(),
+        friction: m.friction.enabled,
+        integrator: task.config.solver.integrator,
+        substeps: task.config.solver.substeps,
+        target_position: task.target_position,
+        target_rotation: task.target_rotation,
+        planning_model: Some(PlanningModel {
+            urdf_xml: task.urdf_xml.to_string(),
+            base_link: task.config.robot.base.clone(),
+            steepness: m.friction.steepness,
+            viscous: m.friction.viscous.clone(),
+            coulomb: m.friction.coulomb.clone(),
+            armature: m.armature.clone(),
+            gravity: m.gravity,
+        }),
+        x_nominal: policy.x_nominal.clone(),
+        u_nominal: policy.u_nominal.clone(),
+        feedback_gains: policy.feedback_gains.clone(),
+        u_min: opt(&policy.u_min),
+        u_max: opt(&policy.u_max),
+    }
 }
 
-fn one() -> usize {
-    1
+fn invalid(what: &str, message: String) -> ExperimentError {
+    ExperimentError::Invalid {
+        what: what.to_string(),
+        message,
+    }
 }
 
-impl PolicyFile {
-    /// The policy of a solved task.
-    pub fn from_task(task: &ofc_costs::Task, policy: &ilqg::AffinePolicy) -> Self {
-        let opt = |v: &[f64]| v.iter().map(|x| x.is_finite().then_some(*x)).collect();
-        Self {
-            format: POLICY_FORMAT.into(),
-            dt: task.dt,
-            joint_names: task.model.joint_names(),
-            urdf: task.config.robot.urdf.display().to_string(),
-            tip_link: task.config.robot.tip.clone(),
-            friction: task.config.robot.friction,
-            integrator: task.config.solver.integrator,
-            substeps: task.config.solver.substeps,
-            target_position: task.target_position,
-            target_rotation: task.target_rotation,
-            x_nominal: policy.x_nominal.clone(),
-            u_nominal: policy.u_nominal.clone(),
-            feedback_gains: policy.feedback_gains.clone(),
-            u_min: opt(&policy.u_min),
-            u_max: opt(&policy.u_max),
+/// The planning model a policy file carries (`ofc-policy/2`), rebuilt: the
+/// robot `simulate` runs the policy on when no task is given.
+pub fn planning_model(pf: &PolicyFile, name: &str) -> Result<Model, ExperimentError> {
+    let Some(pm) = &pf.planning_model else {
+        return Err(invalid(
+            name,
+            format!(
+                "{} carries no planning model: give the task it was solved for (--task)",
+                pf.format
+            ),
+        ));
+    };
+    let model = Model::from_urdf_str(&pm.urdf_xml, pm.base_link.as_deref(), &pf.tip_link)
+        .and_then(|m| {
+            m.with_friction_enabled(pf.friction)
+                .with_steepness(pm.steepness)
+        })
+        .and_then(|m| m.with_friction_coefficients(&pm.viscous, &pm.coulomb))
+        .and_then(|m| m.with_armature(&pm.armature))
+        .map(|m| m.with_gravity(pm.gravity))
+        .map_err(|e| invalid(&format!("{name}: planning_model"), e.to_string()))?;
+    if model.joint_names() != pf.joint_names {
+        return Err(invalid(
+            &format!("{name}: joint_names"),
+            format!(
+                "{:?}, but its URDF's chain to {:?} has {:?}",
+                pf.joint_names,
+                pf.tip_link,
+                model.joint_names()
+            ),
+        ));
+    }
+    Ok(model)
+}
+
+/// Checks that `pf` was solved for `task`: every field that must agree, the
+/// first mismatch named with both values.
+pub fn check_against(
+    pf: &PolicyFile,
+    name: &str,
+    task: &ofc_costs::Task,
+    task_name: &str,
+) -> Result<(), ExperimentError> {
+    let mismatch = |field: &str, policy: String, in_task: String| {
+        Err(invalid(
+            &format!("{name} and {task_name}"),
+            format!("{field} differs: {policy} in the policy, {in_task} in the task"),
+        ))
+    };
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * (1.0 + a.abs().max(b.abs()));
+    let close_all =
+        |a: &[f64], b: &[f64]| a.len() == b.len() && a.iter().zip(b).all(|(x, y)| close(*x, *y));
+    if pf.horizon() != task.steps {
+        return mismatch(
+            "K (steps)",
+            pf.horizon().to_string(),
+            task.steps.to_string(),
+        );
+    }
+    if !close(pf.dt, task.dt) {
+        return mismatch("dt", pf.dt.to_string(), task.dt.to_string());
+    }
+    let names = task.model.joint_names();
+    if pf.joint_names != names {
+        return mismatch(
+            "joint_names",
+            format!("{:?}", pf.joint_names),
+            format!("{names:?}"),
+        );
+    }
+    if !close_all(pf.q0(), &task.q0) || pf.x_nominal[0][names.len()..].iter().any(|v| *v != 0.0) {
+        return mismatch(
+            "the start x̄₀ (q0, at rest)",
+            format!("{:?}", pf.x_nominal[0]),
+            format!("{:?}", task.x0()),
+        );
+    }
+    if !close_all(&pf.target_position, &task.target_position) {
+        return mismatch(
+            "target position",
+            format!("{:?}", pf.target_position),
+            format!("{:?}", task.target_position),
+        );
+    }
+    let rot = |r: &Option<[[f64; 3]; 3]>| r.map(|r| r.concat());
+    if rot(&pf.target_rotation).map(|v| v.to_vec())
+        != rot(&task.target_rotation).map(|v| v.to_vec())
+    {
+        return mismatch(
+            "target rotation",
+            format!("{:?}", pf.target_rotation),
+            format!("{:?}", task.target_rotation),
+        );
+    }
+    if pf.integrator != task.config.solver.integrator {
+        return mismatch(
+            "integrator",
+            format!("{:?}", pf.integrator),
+            format!("{:?}", task.config.solver.integrator),
+        );
+    }
+    if pf.substeps != task.config.solver.substeps {
+        return mismatch(
+            "substeps",
+            pf.substeps.to_string(),
+            task.config.solver.substeps.to_string(),
+        );
+    }
+    if pf.friction != task.model.friction.enabled {
+        return mismatch(
+            "friction",
+            pf.friction.to_string(),
+            task.model.friction.enabled.to_string(),
+        );
+    }
+    if let Some(pm) = &pf.planning_model {
+        let m = &task.model;
+        for (field, a, b) in [
+            ("viscous friction", &pm.viscous, &m.friction.viscous),
+            ("Coulomb friction", &pm.coulomb, &m.friction.coulomb),
+            ("armature", &pm.armature, &m.armature),
+        ] {
+            if !close_all(a, b) {
+                return mismatch(field, format!("{a:?}"), format!("{b:?}"));
+            }
+        }
+        if !close(pm.steepness, m.friction.steepness) {
+            return mismatch(
+                "friction steepness",
+                pm.steepness.to_string(),
+                m.friction.steepness.to_string(),
+            );
         }
     }
-
-    /// The `ilqg` policy it holds (validated).
-    pub fn policy(&self) -> Result<ilqg::AffinePolicy, ExperimentError> {
-        let p = ilqg::AffinePolicy {
-            x_nominal: self.x_nominal.clone(),
-            u_nominal: self.u_nominal.clone(),
-            feedback_gains: self.feedback_gains.clone(),
-            u_min: self
-                .u_min
-                .iter()
-                .map(|v| v.unwrap_or(f64::NEG_INFINITY))
-                .collect(),
-            u_max: self
-                .u_max
-                .iter()
-                .map(|v| v.unwrap_or(f64::INFINITY))
-                .collect(),
-        };
-        p.validate().map_err(|e| ExperimentError::Invalid {
-            what: "policy".into(),
-            message: e.0,
-        })?;
-        if p.nu() != self.joint_names.len() || p.nx() != 2 * p.nu() {
-            return Err(ExperimentError::Invalid {
-                what: "policy".into(),
-                message: format!(
-                    "{} joint names but states of {} and controls of {} values",
-                    self.joint_names.len(),
-                    p.nx(),
-                    p.nu()
-                ),
-            });
-        }
-        Ok(p)
-    }
-
-    /// Reads a policy file.
-    pub fn read(path: &Path) -> Result<Self, ExperimentError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ExperimentError::io(path, e))?;
-        let p: PolicyFile = serde_json::from_str(&text).map_err(|e| ExperimentError::Invalid {
-            what: path.display().to_string(),
-            message: e.to_string(),
-        })?;
-        if p.format != POLICY_FORMAT {
-            return Err(ExperimentError::Invalid {
-                what: path.display().to_string(),
-                message: format!("format {:?}, expected {POLICY_FORMAT:?}", p.format),
-            });
-        }
-        p.policy()?;
-        Ok(p)
-    }
-
-    /// As JSON text.
-    pub fn to_json(&self) -> String {
-        serde_json::to_string(self).expect("policy serialises")
-    }
+    Ok(())
 }

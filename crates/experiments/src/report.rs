@@ -5,9 +5,10 @@ use std::fmt::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use crate::config::Experiment;
-use crate::error::{write_new, ExperimentError};
-use crate::runners::{run, Section};
+use crate::config::{Experiment, MAX_TRIALS};
+use crate::error::ExperimentError;
+use crate::output::{manifest_text, read_manifest, write_new, Outputs};
+use crate::runners::{output_files, run, Section};
 
 /// The experiment files of a directory, sorted by name.
 pub fn experiment_files(dir: &Path) -> Result<Vec<PathBuf>, ExperimentError> {
@@ -80,6 +81,12 @@ fn commit() -> String {
 
 /// Loads and runs the given experiment files and writes the report into `out`.
 /// Returns the sections.
+///
+/// The folder belongs to the report (README, "Outputs"): every file this run
+/// writes is known and checked before any work; without `force` none may exist
+/// yet; with it, the previous report's files (listed in its manifest,
+/// [`crate::output::MANIFEST`]) are replaced, and those this run does not write
+/// again are removed. Files the command did not write are never touched.
 pub fn run_all(
     files: &[PathBuf],
     out: &Path,
@@ -87,14 +94,57 @@ pub fn run_all(
     force: bool,
 ) -> Result<Vec<Section>, ExperimentError> {
     let start = Instant::now();
+    if let Some(t) = trials {
+        if !(1..=MAX_TRIALS).contains(&t) {
+            return Err(ExperimentError::Invalid {
+                what: "--trials".into(),
+                message: format!("{t} must be between 1 and {MAX_TRIALS}"),
+            });
+        }
+    }
     // Load everything first: a bad file fails before any work or output.
     let exps: Vec<Experiment> = files
         .iter()
         .map(|f| Experiment::load(f))
         .collect::<Result<_, _>>()?;
-    let results_md = out.join("results.md");
-    crate::error::refuse_existing([results_md.as_path()], force)?;
+    // Every output, named before any work.
+    let mut planned: Vec<String> = vec![
+        "results.md".into(),
+        "headline.json".into(),
+        crate::output::MANIFEST.into(),
+    ];
+    let mut names = std::collections::BTreeSet::new();
+    for e in &exps {
+        if !names.insert(e.config.name.clone()) {
+            return Err(ExperimentError::Invalid {
+                what: e.path.display().to_string(),
+                message: format!(
+                    "name {:?} is used by two experiments of this run",
+                    e.config.name
+                ),
+            });
+        }
+        planned.extend(output_files(e));
+    }
+    let mut outputs = Outputs::new();
+    for rel in &planned {
+        outputs.add(&out.join(rel), rel)?;
+    }
+    outputs.check(force)?;
+    let previous = read_manifest(out);
+    let stale: Vec<&String> = previous.iter().filter(|f| !planned.contains(f)).collect();
+
     let sections: Vec<Section> = exps.iter().map(|e| run(e, trials)).collect();
+    for s in &sections {
+        for (rel, _) in &s.files {
+            if !planned.contains(rel) {
+                return Err(ExperimentError::Invalid {
+                    what: format!("experiment {}", s.name),
+                    message: format!("wrote {rel}, which it did not declare (a bug)"),
+                });
+            }
+        }
+    }
     let mut md = String::new();
     let _ = writeln!(md, "# Results: Mitrovic et al., ICRA 2010, regenerated\n");
     let _ = writeln!(
@@ -131,7 +181,7 @@ pub fn run_all(
     }
     for s in &sections {
         for (rel, text) in &s.files {
-            write_new(&out.join(rel), text, true)?;
+            write_new(&out.join(rel), text, force)?;
         }
     }
     let mut summary = serde_json::Map::new();
@@ -144,14 +194,42 @@ pub fn run_all(
     write_new(
         &out.join("headline.json"),
         &serde_json::to_string_pretty(&summary).unwrap_or_default(),
-        true,
+        force,
     )?;
-    write_new(&results_md, &md, true)?;
-    eprintln!(
-        "wrote {} ({:.1} s)",
+    let results_md = out.join("results.md");
+    write_new(&results_md, &md, force)?;
+    let written: Vec<String> = planned
+        .iter()
+        .filter(|f| f.as_str() != crate::output::MANIFEST)
+        .filter(|f| out.join(f).exists())
+        .cloned()
+        .collect();
+    write_new(
+        &out.join(crate::output::MANIFEST),
+        &manifest_text(&written),
+        force,
+    )?;
+    // The previous report's files that this one does not write again.
+    let mut removed = 0;
+    for rel in stale {
+        let p = out.join(rel);
+        if std::fs::symlink_metadata(&p).is_ok_and(|m| m.is_file())
+            && std::fs::remove_file(&p).is_ok()
+        {
+            removed += 1;
+        }
+    }
+    crate::console::note(format_args!(
+        "wrote {} ({} files{}; {:.1} s)",
         results_md.display(),
+        written.len(),
+        if removed > 0 {
+            format!(", removed {removed} of the previous report")
+        } else {
+            String::new()
+        },
         start.elapsed().as_secs_f64()
-    );
+    ));
     Ok(sections)
 }
 

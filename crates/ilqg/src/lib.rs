@@ -185,7 +185,7 @@ pub use observer::{Control, IterStats, Observer, Recorder, TablePrinter};
 pub use policy::{AffinePolicy, PolicyError};
 pub use problem::{ControlBounds, Problem, ProblemError};
 pub use resample::{resample_controls, Interpolation};
-pub use settings::{BoundsStrategy, Regularization, Settings, SettingsError};
+pub use settings::{BoundsStrategy, Regularization, Settings, SettingsError, MAX_ITERATIONS};
 pub use solver::{Solution, Solver, Status, Timings};
 pub use substeps::{Substeps, SubstepsWorkspace};
 pub use traits::{

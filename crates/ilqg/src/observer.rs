@@ -76,6 +76,12 @@ impl TablePrinter<std::io::Stderr> {
 }
 
 impl<W: Write> TablePrinter<W> {
+    /// The columns, printed once above the table.
+    pub const LEGEND: &'static str = "# iter: iteration; cost: J after it; expected / actual: the cost reduction the local \
+model predicted for the step taken / that it achieved; step: the line search's α (0: rejected); ls: its \
+trials; mu: the regularisation; |k|: the feedforward step, mean over knots of max |k|/(1 + max |u|); \
+ms: the iteration's time";
+
     /// A printer to `out`.
     pub fn new(out: W) -> Self {
         Self {
@@ -88,6 +94,7 @@ impl<W: Write> TablePrinter<W> {
 impl<W: Write> Observer for TablePrinter<W> {
     fn observe(&mut self, s: &IterStats) -> Control {
         if !self.header_done {
+            let _ = writeln!(self.out, "{}", TablePrinter::<W>::LEGEND);
             let _ = writeln!(
                 self.out,
                 "{:>5} {:>16} {:>11} {:>11} {:>8} {:>3} {:>9} {:>10} {:>8}",

@@ -130,6 +130,9 @@ impl Default for Settings {
     }
 }
 
+/// The most iterations a solve may be given (`Settings::max_iterations`).
+pub const MAX_ITERATIONS: usize = 1_000_000;
+
 /// A setting out of its range.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("solver setting {field} = {value}: {requirement}")]
@@ -153,8 +156,12 @@ impl Settings {
             })
         };
         let fin_nonneg = |v: f64| v.is_finite() && v >= 0.0;
-        if self.max_iterations == 0 {
-            return err("max_iterations", 0.0, "must be at least 1");
+        if !(1..=MAX_ITERATIONS).contains(&self.max_iterations) {
+            return err(
+                "max_iterations",
+                self.max_iterations as f64,
+                "must be between 1 and 1000000 (the solve keeps one cost per iteration)",
+            );
         }
         if self.threads == 0 || self.threads > 64 {
             return err("threads", self.threads as f64, "must be between 1 and 64");

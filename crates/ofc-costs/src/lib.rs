@@ -37,7 +37,8 @@ pub use arm::{Arm, ArmDynamics, ArmDynamicsWorkspace, ArmWorkspace, Derivatives,
 pub use cost::{CostBreakdown, ReachingCost, ReachingCostWorkspace};
 pub use library::{InitLibrary, LibraryEntry};
 pub use task::{
-    reach_of, task_settings, HorizonConfig, InitialGuess, LimitKind, LimitViolation, Limits,
-    LimitsConfig, ReachResult, RobotConfig, SolverConfig, StartConfig, TargetConfig, Task,
-    TaskConfig, TaskError, Weights, DEFAULT_VELOCITY_CAP, MAX_SUBSTEPS,
+    parse_toml, reach_of, read_toml, task_settings, HorizonConfig, InitialGuess, LimitKind,
+    LimitViolation, Limits, LimitsConfig, PlanIssue, ReachResult, RobotConfig, SolverConfig,
+    StartConfig, TargetConfig, Task, TaskConfig, TaskError, Weights, DEFAULT_VELOCITY_CAP,
+    DT_RANGE, MAX_CONFIG_BYTES, MAX_STEPS, MAX_SUBSTEPS, MAX_WEIGHT,
 };

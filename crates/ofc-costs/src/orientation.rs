@@ -90,6 +90,12 @@ pub fn orientation_error_ypr(target: &Mat3, achieved: &Mat3) -> [f64; 3] {
     yaw_pitch_roll(&transpose_mul(target, achieved))
 }
 
+/// The angle (rad) of the rotation from `target` to `achieved`: |log(targetᵀ achieved)|.
+pub fn angle_between(target: &Mat3, achieved: &Mat3) -> f64 {
+    let e = log_so3(&transpose_mul(target, achieved));
+    (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -28,7 +28,7 @@ fn bench(c: &mut Criterion) {
                 &mut ctrl,
                 &task.q0,
                 800,
-                cfg.dt,
+                cfg.period(),
                 0.0,
                 0.0,
             )

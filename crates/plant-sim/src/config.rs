@@ -37,8 +37,9 @@ fn default_damping() -> f64 {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PlantConfig {
-    /// Control period (s). Default 0.002 (500 Hz).
-    pub dt: f64,
+    /// Control period (s). Default: the plan's (a plant file that sets one
+    /// different from the policy's is an error, not silently replaced).
+    pub dt: Option<f64>,
     /// Integrator. Default RK4.
     pub integrator: PlantIntegrator,
     /// Integrator steps per control period. Default 4.
@@ -90,7 +91,7 @@ pub struct PlantConfig {
 impl Default for PlantConfig {
     fn default() -> Self {
         Self {
-            dt: 0.002,
+            dt: None,
             integrator: PlantIntegrator::Rk4,
             substeps: 4,
             viscous_factor: 1.2,
@@ -117,6 +118,12 @@ impl Default for PlantConfig {
     }
 }
 
+/// The most integrator sub-steps per control period of a plant.
+pub const MAX_PLANT_SUBSTEPS: usize = 1024;
+
+/// The longest hold before or after a reach (s).
+pub const MAX_HOLD_S: f64 = 60.0;
+
 /// A plant setting out of range.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PlantError {
@@ -141,6 +148,27 @@ pub enum PlantError {
 }
 
 impl PlantConfig {
+    /// The control period: `dt`, or the WAM's 0.002 s (500 Hz) if unset.
+    pub fn period(&self) -> f64 {
+        self.dt.unwrap_or(0.002)
+    }
+
+    /// This plant at the control period `dt` of a plan; an error if the
+    /// plant sets another one.
+    pub fn at_period(&self, dt: f64) -> Result<PlantConfig, PlantError> {
+        match self.dt {
+            Some(d) if (d - dt).abs() > 1e-12 * dt => Err(PlantError::Invalid {
+                key: "dt",
+                value: d.to_string(),
+                reason: "differs from the plan's control period; remove it or make it equal",
+            }),
+            _ => Ok(PlantConfig {
+                dt: Some(dt),
+                ..self.clone()
+            }),
+        }
+    }
+
     /// The plant that *is* the model: no perturbation, no noise, explicit Euler,
     /// one step per period, no holds (for replay checks).
     pub fn ideal() -> Self {
@@ -183,11 +211,25 @@ impl PlantConfig {
                 reason,
             })
         };
-        if !(self.dt.is_finite() && self.dt > 0.0) {
-            return bad("dt", self.dt, "must be finite and > 0");
+        if let Some(dt) = self.dt {
+            if !(dt.is_finite() && (1e-5..=1.0).contains(&dt)) {
+                return bad("dt", dt, "must be between 1e-5 and 1 s");
+            }
         }
-        if self.substeps == 0 {
-            return bad("substeps", 0.0, "must be at least 1");
+        if !(1..=MAX_PLANT_SUBSTEPS).contains(&self.substeps) {
+            return bad(
+                "substeps",
+                self.substeps as f64,
+                "must be between 1 and 1024",
+            );
+        }
+        for (key, v) in [
+            ("hold_before", self.hold_before),
+            ("hold_after", self.hold_after),
+        ] {
+            if v > MAX_HOLD_S {
+                return bad(key, v, "must be at most 60 s");
+            }
         }
         for (key, v) in [
             ("viscous_factor", self.viscous_factor),

@@ -23,7 +23,7 @@
 //! let q0 = vec![0.0, -0.89, 0.0, 2.0];
 //! let traj = MinJerk { q0: q0.clone(), qf: vec![0.0, 0.43, 0.0, 1.96], duration: 1.6, dt: 0.002 };
 //! let mut pd = MinJerkPd::pd(traj, vec![2000.0; 4], vec![500.0; 4], model.tau_max.clone());
-//! let ep = run_episode(&model, &mut plant, &mut pd, &q0, 800, cfg.dt, cfg.hold_before, cfg.hold_after);
+//! let ep = run_episode(&model, &mut plant, &mut pd, &q0, 800, cfg.period(), cfg.hold_before, cfg.hold_after);
 //! assert!(ep.final_error_mm([0.55, 0.0, 0.25]) < 50.0);
 //! # Ok::<(), wam_model::ModelError>(())
 //! ```
@@ -36,7 +36,9 @@ mod minjerk;
 mod plant;
 mod rng;
 
-pub use config::{Obstacle, PlantConfig, PlantError, PlantIntegrator};
+pub use config::{
+    Obstacle, PlantConfig, PlantError, PlantIntegrator, MAX_HOLD_S, MAX_PLANT_SUBSTEPS,
+};
 pub use controllers::{
     largest_velocity_gain, max_diagonal_gains, Controller, MinJerkPd, OfcController,
     OpenLoopController,

@@ -203,7 +203,7 @@ impl Plant {
                     obstacle: cfg.obstacle.clone(),
                 },
                 scheme: cfg.integrator,
-                dt: cfg.dt / substeps as f64,
+                dt: cfg.period() / substeps as f64,
             },
             substeps,
         };

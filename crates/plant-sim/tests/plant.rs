@@ -31,7 +31,7 @@ fn solved() -> &'static (Task, ilqg::AffinePolicy) {
 
 fn ideal(dt: f64) -> PlantConfig {
     PlantConfig {
-        dt,
+        dt: Some(dt),
         ..PlantConfig::ideal()
     }
 }
@@ -56,7 +56,7 @@ fn ideal_plant_with_the_planners_integrator_replays_the_plan_exactly() {
         &mut c,
         &task.q0,
         task.steps,
-        cfg.dt,
+        cfg.period(),
         0.0,
         0.0,
     );
@@ -90,7 +90,7 @@ fn replay_error(integrator: PlantIntegrator, substeps: usize, reference: &[Vec<f
         &mut c,
         &task.q0,
         task.steps,
-        cfg.dt,
+        cfg.period(),
         0.0,
         0.0,
     );
@@ -122,7 +122,7 @@ fn finer_integration_converges_at_the_expected_order() {
         &mut c,
         &task.q0,
         task.steps,
-        cfg.dt,
+        cfg.period(),
         0.0,
         0.0,
     );
@@ -168,7 +168,7 @@ fn passive_plant_conserves_energy_without_friction_and_loses_it_with() {
     for friction in [false, true] {
         let factor = if friction { 1.0 } else { 0.0 };
         let cfg = PlantConfig {
-            dt: 0.002,
+            dt: Some(0.002),
             integrator: PlantIntegrator::Rk4,
             substeps: 4,
             viscous_factor: factor,
@@ -183,7 +183,7 @@ fn passive_plant_conserves_energy_without_friction_and_loses_it_with() {
             &mut Passive,
             &q0,
             500,
-            cfg.dt,
+            cfg.period(),
             0.0,
             0.0,
         );
@@ -208,7 +208,7 @@ fn passive_plant_conserves_energy_without_friction_and_loses_it_with() {
 fn same_seed_same_log_different_seed_different_log() {
     let (task, policy) = solved();
     let cfg = PlantConfig {
-        dt: task.dt,
+        dt: Some(task.dt),
         ..PlantConfig::default()
     };
     let run = |seed| {
@@ -220,7 +220,7 @@ fn same_seed_same_log_different_seed_different_log() {
             &mut c,
             &task.q0,
             task.steps,
-            cfg.dt,
+            cfg.period(),
             cfg.hold_before,
             cfg.hold_after,
         )
@@ -237,11 +237,11 @@ proptest! {
     #[test]
     fn feedback_ends_closer_to_the_target_than_open_loop(seed in any::<u64>()) {
         let (task, policy) = solved();
-        let cfg = PlantConfig { dt: task.dt, ..PlantConfig::default() };
+        let cfg = PlantConfig { dt: Some(task.dt), ..PlantConfig::default() };
         let mut p1 = Plant::sample(&task.model, &cfg, seed);
         let mut p2 = Plant::sample(&task.model, &cfg, seed);
-        let closed = run_episode(&task.model, &mut p1, &mut OfcController { policy }, &task.q0, task.steps, cfg.dt, cfg.hold_before, 0.0);
-        let open = run_episode(&task.model, &mut p2, &mut OpenLoopController { policy }, &task.q0, task.steps, cfg.dt, cfg.hold_before, 0.0);
+        let closed = run_episode(&task.model, &mut p1, &mut OfcController { policy }, &task.q0, task.steps, cfg.period(), cfg.hold_before, 0.0);
+        let open = run_episode(&task.model, &mut p2, &mut OpenLoopController { policy }, &task.q0, task.steps, cfg.period(), cfg.hold_before, 0.0);
         let (ec, eo) = (closed.final_error_mm(task.target_position), open.final_error_mm(task.target_position));
         prop_assert!(ec < eo, "closed loop {} mm vs open loop {} mm", ec, eo);
     }
@@ -305,7 +305,7 @@ fn factory_gain_pd_is_stiff_against_an_obstacle_and_ofc_is_not() {
     ];
     let half = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt() / 2.0;
     let cfg = PlantConfig {
-        dt: task.dt,
+        dt: Some(task.dt),
         obstacle: Some(plant_sim::Obstacle {
             center,
             radius: half + 0.03,
@@ -321,7 +321,7 @@ fn factory_gain_pd_is_stiff_against_an_obstacle_and_ofc_is_not() {
         &mut OfcController { policy },
         &task.q0,
         task.steps,
-        cfg.dt,
+        cfg.period(),
         0.0,
         0.0,
     );
@@ -339,7 +339,7 @@ fn factory_gain_pd_is_stiff_against_an_obstacle_and_ofc_is_not() {
         &mut pd,
         &task.q0,
         task.steps,
-        cfg.dt,
+        cfg.period(),
         0.0,
         0.0,
     );
@@ -365,7 +365,7 @@ fn the_default_plants_integration_error_on_a_reach_is_below_a_tenth_of_a_millime
         assert!(r.converged(), "{file}");
         let end = |substeps: usize| {
             let cfg = PlantConfig {
-                dt: task.dt,
+                dt: Some(task.dt),
                 substeps,
                 ..PlantConfig::default()
             };
@@ -377,7 +377,7 @@ fn the_default_plants_integration_error_on_a_reach_is_below_a_tenth_of_a_millime
                 &mut c,
                 &task.q0,
                 task.steps,
-                cfg.dt,
+                cfg.period(),
                 cfg.hold_before,
                 cfg.hold_after,
             );

@@ -51,6 +51,7 @@ mod implicit;
 pub mod linalg;
 mod model;
 pub mod spatial;
+mod text_file;
 
 pub use algorithms::{
     aba, forward_dynamics, forward_dynamics_derivatives, forward_kinematics, friction_derivative,
@@ -65,3 +66,4 @@ pub use implicit::{
     implicit_forward_dynamics_derivatives,
 };
 pub use model::{Friction, Joint, JointKind, Model, Placement, PAPER_STEEPNESS, STANDARD_GRAVITY};
+pub use text_file::{read_text_file, MAX_URDF_BYTES};

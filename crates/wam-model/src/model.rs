@@ -152,9 +152,11 @@ impl Model {
         tip: &str,
     ) -> Result<Self, ModelError> {
         let path = path.as_ref();
-        let xml = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
-            path: path.to_path_buf(),
-            source,
+        let xml = crate::read_text_file(path, crate::MAX_URDF_BYTES).map_err(|source| {
+            ModelError::Io {
+                path: path.to_path_buf(),
+                source,
+            }
         })?;
         Self::from_urdf_str(&xml, base, tip).map_err(|e| match e {
             ModelError::Parse { message, .. } => ModelError::Parse {

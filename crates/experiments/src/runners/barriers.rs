@@ -2,6 +2,9 @@
 
 use super::*;
 
+/// The barrier settings each task is solved with (none, the paper's, stiff).
+pub(super) const VARIANTS: usize = 3;
+
 pub(super) fn barriers(exp: &Experiment, trials: usize) -> Section {
     let mut sec = Section::default();
     let name = &exp.config.name;
@@ -10,7 +13,7 @@ pub(super) fn barriers(exp: &Experiment, trials: usize) -> Section {
     );
     let mut panels = vec![];
     for (tr, task) in &exp.tasks {
-        let variants: [(&str, Task); 3] = [
+        let variants: [(&str, Task); VARIANTS] = [
             (
                 "none (w_pb = w_vb = 0)",
                 variant(task, |c| {
@@ -115,9 +118,10 @@ pub(super) fn barriers(exp: &Experiment, trials: usize) -> Section {
                 .push(policy_file(name, &format!("{}-{vi}", tr.name), t, &r));
         }
     }
-    let _ = writeln!(md, "\n![barriers](fig4_barriers.svg)");
+    let fig = figure_name(name, "barriers");
+    let _ = writeln!(md, "\n![barriers]({fig})");
     sec.files.push((
-        "fig4_barriers.svg".into(),
+        fig,
         line_panels(
             "Fig. 4: joint trajectories with and without the barrier terms",
             "time step k",

@@ -105,7 +105,7 @@ pub(super) fn compliance(exp: &Experiment, trials: usize) -> Section {
     }
     let series: Vec<Series> = panels.into_iter().map(|(_, s)| s).collect();
     sec.files.push((
-        "fig7_contact.svg".into(),
+        figure_name(name, "contact"),
         line_panels(
             "Fig. 7: contact force against the balloon (trial 1)",
             "time step k",
@@ -116,7 +116,8 @@ pub(super) fn compliance(exp: &Experiment, trials: usize) -> Section {
     sec.headline.insert("pd_over_ilqg_force".into(), ratio);
     let _ = writeln!(
         md,
-        "\nPeak force of high-gain PD / ILQG: **{ratio:.1}×**.\n\n![contact](fig7_contact.svg)"
+        "\nPeak force of high-gain PD / ILQG: **{ratio:.1}×**.\n\n![contact]({})",
+        figure_name(name, "contact")
     );
     sec.files.push(policy_file(name, &tr.name, task, &r));
     sec.markdown = md;

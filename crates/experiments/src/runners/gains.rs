@@ -15,7 +15,7 @@ pub(super) fn gains(exp: &Experiment, trials: usize) -> Section {
     let kk = task.steps;
     let l = &r.policy.feedback_gains;
     sec.files.push((
-        "fig5_trajectories.svg".into(),
+        figure_name(name, "trajectories"),
         trials_figure(
             "Fig. 5: plan (dashed) and executed trials",
             task,
@@ -44,7 +44,7 @@ pub(super) fn gains(exp: &Experiment, trials: usize) -> Section {
         ));
     }
     sec.files.push((
-        "fig5_gains.svg".into(),
+        figure_name(name, "gains"),
         line_panels("Fig. 5: feedback gains over time", "time step k", &panels),
     ));
     // The paper's observations, in numbers.
@@ -100,7 +100,9 @@ pub(super) fn gains(exp: &Experiment, trials: usize) -> Section {
     let _ = writeln!(md, "| joint 1–joint 3 coupling: mean |L_P(1,3)|, |L_P(3,1)| / mean of the other off-diagonals | {coupling:.1}× |");
     let _ = writeln!(
         md,
-        "\n![trajectories](fig5_trajectories.svg)\n\n![gains](fig5_gains.svg)"
+        "\n![trajectories]({})\n\n![gains]({})",
+        figure_name(name, "trajectories"),
+        figure_name(name, "gains")
     );
     sec.headline.insert("max_position_gain".into(), pmax);
     sec.headline.insert("max_velocity_gain".into(), dmax);

@@ -113,9 +113,14 @@ pub(super) fn min_jerk(exp: &Experiment, trials: usize) -> Section {
         "\nEnergy of (c) / ILQG: **{ratio_c:.2}** (with the sampled-stable D: {ratio_cs:.2}); paper: {}.",
         exp.config.paper.get("energy_ratio_c").map_or("–".into(), |v| format!("{v:.2}"))
     );
-    let _ = writeln!(md, "\n![error](fig6_error.svg) ![energy](fig6_energy.svg)\n\nRaw trials: [`{name}.csv`]({name}.csv).");
+    let _ = writeln!(
+        md,
+        "\n![error]({}) ![energy]({})\n\nRaw trials: [`{name}.csv`]({name}.csv).",
+        figure_name(name, "error"),
+        figure_name(name, "energy")
+    );
     sec.files.push((
-        "fig6_error.svg".into(),
+        figure_name(name, "error"),
         bars(
             "Fig. 6: final error, 10 trials (mean ± std)",
             "error [mm]",
@@ -123,14 +128,14 @@ pub(super) fn min_jerk(exp: &Experiment, trials: usize) -> Section {
         ),
     ));
     sec.files.push((
-        "fig6_energy.svg".into(),
+        figure_name(name, "energy"),
         bars(
             "Fig. 6: energy Σ|u| over the reach",
             "energy [N m]",
             &en_bars,
         ),
     ));
-    sec.files.push((format!("{name}.csv"), csv));
+    sec.files.push((csv_name(name), csv));
     sec.files.push(policy_file(name, &tr.name, task, &r));
     sec.markdown = md;
     sec

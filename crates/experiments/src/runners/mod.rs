@@ -14,7 +14,7 @@ use wam_model::Data;
 
 use crate::config::{Experiment, Kind, TaskRef};
 use crate::figures::{bars, line_panels, trials_figure, Series};
-use crate::policy_file::PolicyFile;
+use crate::output::slug;
 
 mod barriers;
 mod compliance;
@@ -72,7 +72,7 @@ fn paper_pm(p: &BTreeMap<String, f64>, key: &str, digits: usize) -> String {
 }
 
 fn progress(msg: &str) {
-    eprintln!("  {msg}");
+    crate::console::note(format_args!("  {msg}"));
 }
 
 /// Runs `trials` episodes of `task` on plants drawn from `plant` with seeds
@@ -86,7 +86,7 @@ pub fn run_trials<'a>(
 ) -> Vec<Episode> {
     (0..trials)
         .map(|i| {
-            let mut p = Plant::sample(&task.model, plant, seed + i as u64);
+            let mut p = Plant::sample(&task.model, plant, seed.wrapping_add(i as u64));
             let mut c = make();
             run_episode(
                 &task.model,
@@ -94,7 +94,7 @@ pub fn run_trials<'a>(
                 c.as_mut(),
                 &task.q0,
                 task.steps,
-                plant.dt,
+                plant.period(),
                 plant.hold_before,
                 plant.hold_after,
             )
@@ -102,12 +102,11 @@ pub fn run_trials<'a>(
         .collect()
 }
 
+/// The plant at the task's control rate (checked when the experiment loaded).
 fn check_rate(task: &Task, plant: &PlantConfig) -> PlantConfig {
-    // The plant runs at the task's control rate.
-    PlantConfig {
-        dt: task.dt,
-        ..plant.clone()
-    }
+    plant
+        .at_period(task.dt)
+        .expect("the experiment's plant period was checked against its tasks at load")
 }
 
 fn csv_trials(name: &str, row: &str, episodes: &[Episode], task: &Task, seed: u64) -> String {
@@ -200,18 +199,72 @@ fn largest_excursion(task: &Task, r: &ReachResult, eps: &[Episode]) -> (f64, usi
     worst
 }
 
+/// The policy file of a row, named by [`policy_name`].
 fn policy_file(exp: &str, row: &str, task: &Task, r: &ReachResult) -> (String, String) {
     (
-        format!("policies/{exp}-{row}.json"),
-        PolicyFile::from_task(task, &r.policy).to_json(),
+        policy_name(exp, row),
+        crate::policy_file::policy_file(task, &r.policy).to_json(),
     )
+}
+
+/// `policies/<experiment>-<row as a file name>.json`.
+fn policy_name(exp: &str, row: &str) -> String {
+    format!("policies/{exp}-{}.json", slug(row))
+}
+
+/// `<experiment>_<stem>.svg`.
+fn figure_name(exp: &str, stem: &str) -> String {
+    format!("{exp}_{stem}.svg")
+}
+
+/// `<experiment>.csv`, the raw trials.
+fn csv_name(exp: &str) -> String {
+    format!("{exp}.csv")
+}
+
+/// Every file `exp`'s section writes (relative to the report folder), known
+/// before it runs: the report checks them all before any work.
+pub fn output_files(exp: &Experiment) -> Vec<String> {
+    let name = exp.config.name.as_str();
+    let rows = || exp.tasks.iter().map(|(tr, _)| policy_name(name, &tr.name));
+    let first = || rows().take(1);
+    let figures = |stems: &[&str]| {
+        stems
+            .iter()
+            .map(|s| figure_name(name, s))
+            .collect::<Vec<_>>()
+    };
+    match exp.config.kind {
+        Kind::Reaching | Kind::Orientation => {
+            std::iter::once(csv_name(name)).chain(rows()).collect()
+        }
+        Kind::MinJerk => figures(&["error", "energy"])
+            .into_iter()
+            .chain([csv_name(name)])
+            .chain(first())
+            .collect(),
+        Kind::Gains => figures(&["trajectories", "gains"])
+            .into_iter()
+            .chain(first())
+            .collect(),
+        Kind::Barriers => figures(&["barriers"])
+            .into_iter()
+            .chain(exp.tasks.iter().flat_map(|(tr, _)| {
+                (0..barriers::VARIANTS)
+                    .map(move |vi| policy_name(name, &format!("{}-{vi}", tr.name)))
+            }))
+            .collect(),
+        Kind::Compliance => figures(&["contact"]).into_iter().chain(first()).collect(),
+        Kind::Computation | Kind::Intervention => vec![],
+        Kind::Steepness => figures(&["steepness"]),
+    }
 }
 
 /// Runs one experiment.
 pub fn run(exp: &Experiment, trials: Option<usize>) -> Section {
     let start = Instant::now();
     let trials = trials.unwrap_or(exp.config.trials);
-    eprintln!("== {} ({} trials)", exp.config.title, trials);
+    crate::console::note(format_args!("== {} ({} trials)", exp.config.title, trials));
     let mut sec = match exp.config.kind {
         Kind::Reaching => reaching::reaching(exp, trials),
         Kind::Orientation => orientation::orientation(exp, trials),

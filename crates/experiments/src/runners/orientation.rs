@@ -112,7 +112,7 @@ pub(super) fn orientation(exp: &Experiment, trials: usize) -> Section {
             .insert(format!("{}.energy", tr.name), mean_std(&en).0);
         sec.files.push(policy_file(name, &tr.name, task, &r));
     }
-    sec.files.push((format!("{name}.csv"), csv));
+    sec.files.push((csv_name(name), csv));
     let _ = writeln!(md, "Raw trials: [`{name}.csv`]({name}.csv).");
     sec.markdown = md;
     sec

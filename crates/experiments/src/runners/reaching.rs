@@ -57,7 +57,7 @@ pub(super) fn reaching(exp: &Experiment, trials: usize) -> Section {
         );
         sec.files.push(policy_file(name, &tr.name, task, &r));
     }
-    sec.files.push((format!("{name}.csv"), csv));
+    sec.files.push((csv_name(name), csv));
     // Computed comparison with the paper, row by row.
     let mut ratios = vec![];
     for (tr, _) in &exp.tasks {

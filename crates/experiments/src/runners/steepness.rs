@@ -100,12 +100,16 @@ pub(super) fn steepness(exp: &Experiment, trials: usize) -> Section {
         }
         verdicts.push(format!("{}: {}", tr.name, verdict(&outcomes)));
     }
-    let _ = writeln!(md, "\n![steepness](fig3_steepness.svg)\n");
+    let _ = writeln!(
+        md,
+        "\n![steepness]({})\n",
+        figure_name(&exp.config.name, "steepness")
+    );
     for v in verdicts {
         let _ = writeln!(md, "{v}\n");
     }
     sec.files.push((
-        "fig3_steepness.svg".into(),
+        figure_name(&exp.config.name, "steepness"),
         line_panels(
             "Fig. 3: cost against iteration from gravity compensation",
             "iteration",

@@ -62,6 +62,22 @@ pub struct TargetConfig {
     /// Homogeneous tool pose in the base frame (rows).
     #[serde(default)]
     pub pose: Option<[[f64; 4]; 4]>,
+    /// How far from the target a plan may end and still count as reaching it
+    /// (m). Default 0.01; a converged plan farther away is reported as such
+    /// (`ofc solve` exits with an error unless `--allow-far`).
+    #[serde(default = "default_tolerance")]
+    pub tolerance: f64,
+    /// The same for the orientation of a pose target: the angle of
+    /// R_tarᵀ R(q_K) (rad). Default 0.05.
+    #[serde(default = "default_orientation_tolerance")]
+    pub orientation_tolerance: f64,
+}
+
+fn default_tolerance() -> f64 {
+    0.01
+}
+fn default_orientation_tolerance() -> f64 {
+    0.05
 }
 
 /// `[horizon]`.

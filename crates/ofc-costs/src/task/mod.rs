@@ -24,12 +24,70 @@ pub use config::{
     task_settings, HorizonConfig, InitialGuess, LimitsConfig, RobotConfig, SolverConfig,
     StartConfig, TargetConfig, TaskConfig, Weights,
 };
-pub use report::{LimitKind, LimitViolation, ReachResult};
+pub use report::{LimitKind, LimitViolation, PlanIssue, ReachResult};
 pub use validate::reach_of;
 
 /// The most integrator sub-steps per knot a task may ask for (`[solver]
 /// substeps`).
 pub const MAX_SUBSTEPS: usize = 64;
+
+/// The most knots a task may have (`[horizon] steps`): 40 s at 500 Hz. The
+/// solver's buffers grow with K (≈ 6 kB per knot for a 7-joint arm).
+pub const MAX_STEPS: usize = 20_000;
+
+/// The shortest and the longest knot period dt = T/K a task may have (s).
+pub const DT_RANGE: (f64, f64) = (1e-5, 1.0);
+
+/// The largest cost weight (`[weights]`): beyond it the cost's squares leave
+/// the range in which the solver's tolerances mean anything.
+pub const MAX_WEIGHT: f64 = 1e12;
+
+/// The largest task, plant or experiment file read (bytes).
+pub const MAX_CONFIG_BYTES: u64 = 1024 * 1024;
+
+/// Reads a TOML configuration file with the project's bounds
+/// ([`MAX_CONFIG_BYTES`], a regular file), refusing JSON (a policy file given
+/// where a task goes), and parses it; errors name the file and are short.
+pub fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, TaskError> {
+    let text =
+        wam_model::read_text_file(path, MAX_CONFIG_BYTES).map_err(|source| TaskError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+    parse_toml(&text, &path.display().to_string())
+}
+
+/// Parses TOML text (see [`read_toml`]); `name` labels the errors.
+pub fn parse_toml<T: serde::de::DeserializeOwned>(text: &str, name: &str) -> Result<T, TaskError> {
+    if text.trim_start().starts_with('{') {
+        return Err(TaskError::Toml {
+            path: name.to_string(),
+            message: "this is JSON (a policy file?), not a TOML configuration".into(),
+        });
+    }
+    toml::from_str(text).map_err(|e| TaskError::Toml {
+        path: name.to_string(),
+        message: shorten_lines(&e.to_string()),
+    })
+}
+
+/// Each line of a parser's message cut to 200 characters: its excerpt of a
+/// long line must not print the whole line.
+fn shorten_lines(message: &str) -> String {
+    message
+        .lines()
+        .map(|l| {
+            if l.chars().count() > 200 {
+                let mut s: String = l.chars().take(200).collect();
+                s.push_str(" …");
+                s
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+}
 
 /// The paper's joint-velocity cap used where no velocity limit is configured
 /// (rad/s); see docs/ofc-costs.md.
@@ -128,30 +186,23 @@ pub struct Task {
     pub limits: Limits,
     /// The solver settings in force ([`SolverConfig::settings`]).
     pub settings: Settings,
+    /// The URDF the model was built from, verbatim (for self-contained
+    /// policy files).
+    pub urdf_xml: Arc<str>,
 }
 
 impl Task {
     /// Reads and validates a task file (paths inside are relative to it).
     pub fn from_toml_file(path: impl AsRef<Path>) -> Result<Self, TaskError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|source| TaskError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
         let dir = path.parent().unwrap_or(Path::new("."));
-        let config: TaskConfig = toml::from_str(&text).map_err(|e| TaskError::Toml {
-            path: path.display().to_string(),
-            message: e.to_string(),
-        })?;
+        let config: TaskConfig = read_toml(path)?;
         Self::from_config(config, dir)
     }
 
     /// Parses and validates TOML text; relative paths resolve against `dir`.
     pub fn from_toml_str(text: &str, dir: &Path) -> Result<Self, TaskError> {
-        let config: TaskConfig = toml::from_str(text).map_err(|e| TaskError::Toml {
-            path: "<string>".into(),
-            message: e.to_string(),
-        })?;
+        let config: TaskConfig = parse_toml(text, "<string>")?;
         Self::from_config(config, dir)
     }
 

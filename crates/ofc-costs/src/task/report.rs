@@ -34,6 +34,102 @@ pub struct ReachResult {
     /// the worst excess. The limits are soft barriers (eq. 14), so a plan may
     /// leave them; empty when it does not.
     pub limit_violations: Vec<LimitViolation>,
+    /// The angle of R_tarᵀ R(q_K) (rad), for pose targets.
+    pub orientation_error_rad: Option<f64>,
+    /// What makes this plan unfit to run, if anything; empty for a converged
+    /// plan that reaches its target.
+    pub issues: Vec<PlanIssue>,
+}
+
+/// Why a plan is unfit to run as it is.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum PlanIssue {
+    /// The solve stopped without converging (the plan is its last accepted
+    /// iterate; with `NonFinite` it diverged and there is no plan).
+    NotConverged {
+        /// How it stopped.
+        status: Status,
+        /// Iterations performed.
+        iterations: usize,
+    },
+    /// The plan ends farther from the target than `[target] tolerance`.
+    FarFromTarget {
+        /// Its distance (mm).
+        error_mm: f64,
+        /// The tolerance (mm).
+        tolerance_mm: f64,
+    },
+    /// The plan's end orientation is off by more than `[target]
+    /// orientation_tolerance`.
+    OrientationOff {
+        /// The angle of R_tarᵀ R(q_K) (rad).
+        error_rad: f64,
+        /// The tolerance (rad).
+        tolerance_rad: f64,
+    },
+    /// The torque limits cannot hold the arm against gravity at q0.
+    CannotHoldGravity {
+        /// The joint.
+        joint: usize,
+        /// |g(q0)| of that joint (N m).
+        torque: f64,
+        /// Its limit (N m).
+        limit: f64,
+    },
+    /// The mass matrix is singular (to 1e-12 relative) somewhere along the
+    /// plan: some joint moves nothing there, and its motion is undetermined.
+    SingularMassMatrix {
+        /// The first such knot.
+        knot: usize,
+    },
+}
+
+impl PlanIssue {
+    /// A stop before convergence (`ofc solve` keeps such a plan only with
+    /// `--force-partial`), as opposed to a plan that converged to something
+    /// unfit (`--allow-far`).
+    pub fn is_partial(&self) -> bool {
+        matches!(self, PlanIssue::NotConverged { .. })
+    }
+}
+
+impl std::fmt::Display for PlanIssue {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            PlanIssue::NotConverged { status, iterations } => write!(
+                f,
+                "the solve stopped without converging ({status:?} after {iterations} iterations)"
+            ),
+            PlanIssue::FarFromTarget {
+                error_mm,
+                tolerance_mm,
+            } => write!(
+                f,
+                "the plan ends {error_mm:.1} mm from the target, beyond [target] tolerance = {:.1} mm",
+                tolerance_mm
+            ),
+            PlanIssue::OrientationOff {
+                error_rad,
+                tolerance_rad,
+            } => write!(
+                f,
+                "the plan's end orientation is {error_rad:.3} rad off, beyond [target] orientation_tolerance = {tolerance_rad} rad"
+            ),
+            PlanIssue::CannotHoldGravity {
+                joint,
+                torque,
+                limit,
+            } => write!(
+                f,
+                "joint {joint} needs {torque:.3} N m to hold the arm against gravity at q0, more than its limit {limit} N m"
+            ),
+            PlanIssue::SingularMassMatrix { knot } => write!(
+                f,
+                "the mass matrix is singular at knot {knot}: some joint moves nothing there"
+            ),
+        }
+    }
 }
 
 /// Which limit of a joint a plan leaves.
@@ -122,7 +218,13 @@ impl Task {
         };
         let (mp, mv) = (largest(LimitKind::Position), largest(LimitKind::Velocity));
         let policy = ilqg::AffinePolicy::from_solution(&solution, problem.bounds());
+        let orientation_error_rad = self
+            .target_rotation
+            .map(|r| crate::orientation::angle_between(&r, &data.tool_rotation()));
+        let issues = self.issues(&solution, error_mm, orientation_error_rad);
         ReachResult {
+            orientation_error_rad,
+            issues,
             policy,
             cost,
             final_tool_position: p,
@@ -140,5 +242,74 @@ impl ReachResult {
     /// Whether the solver converged.
     pub fn converged(&self) -> bool {
         self.solution.status == Status::Converged
+    }
+}
+
+impl Task {
+    /// What makes a solution of this task unfit to run (see [`PlanIssue`]).
+    fn issues(
+        &self,
+        solution: &ilqg::Solution,
+        error_mm: f64,
+        orientation_error_rad: Option<f64>,
+    ) -> Vec<PlanIssue> {
+        let mut issues = vec![];
+        if solution.status != Status::Converged {
+            issues.push(PlanIssue::NotConverged {
+                status: solution.status,
+                iterations: solution.iterations,
+            });
+        }
+        let tol = &self.config.target;
+        // NaN counts as far: only a finite error within tolerance passes.
+        if error_mm.is_nan() || error_mm > 1e3 * tol.tolerance {
+            issues.push(PlanIssue::FarFromTarget {
+                error_mm,
+                tolerance_mm: 1e3 * tol.tolerance,
+            });
+        }
+        if let Some(e) = orientation_error_rad {
+            if e.is_nan() || e > tol.orientation_tolerance {
+                issues.push(PlanIssue::OrientationOff {
+                    error_rad: e,
+                    tolerance_rad: tol.orientation_tolerance,
+                });
+            }
+        }
+        let g = self.gravity_compensation();
+        if let Some(j) = (0..self.nq()).find(|&j| g[j].abs() > self.limits.u_max[j]) {
+            issues.push(PlanIssue::CannotHoldGravity {
+                joint: j,
+                torque: g[j].abs(),
+                limit: self.limits.u_max[j],
+            });
+        }
+        if let Some(knot) = self.singular_knot(solution) {
+            issues.push(PlanIssue::SingularMassMatrix { knot });
+        }
+        issues
+    }
+
+    /// The first knot of the plan where M(q̄_k) is singular to 1e-12 relative
+    /// (the smallest squared Cholesky pivot against the largest diagonal).
+    fn singular_knot(&self, solution: &ilqg::Solution) -> Option<usize> {
+        let n = self.nq();
+        let mut data = Data::new(&self.model);
+        let mut m = vec![0.0; n * n];
+        (0..=self.steps).find(|&k| {
+            let q = &solution.x(k)[..n];
+            if q.iter().any(|v| !v.is_finite()) {
+                return false;
+            }
+            wam_model::mass_matrix(&self.model, &mut data, q, &mut m);
+            let largest = (0..n).map(|i| m[i + i * n]).fold(0.0, f64::max);
+            if wam_model::linalg::cholesky_in_place(&mut m, n).is_err() {
+                return true;
+            }
+            let smallest = (0..n)
+                .map(|i| m[i + i * n].powi(2))
+                .fold(f64::INFINITY, f64::min);
+            smallest.is_nan() || smallest <= 1e-12 * largest
+        })
     }
 }

@@ -6,7 +6,10 @@ use std::sync::Arc;
 
 use wam_model::{Data, Model};
 
-use super::{invalid, Limits, Task, TaskConfig, TaskError, DEFAULT_VELOCITY_CAP, MAX_SUBSTEPS};
+use super::{
+    invalid, Limits, Task, TaskConfig, TaskError, DEFAULT_VELOCITY_CAP, DT_RANGE, MAX_STEPS,
+    MAX_SUBSTEPS, MAX_WEIGHT,
+};
 
 impl Task {
     /// Validates a configuration; relative paths resolve against `dir`.
@@ -17,12 +20,26 @@ impl Task {
             dir.join(&config.robot.urdf)
         };
         let r = &config.robot;
-        let mut model =
-            Model::from_urdf_file(&urdf_path, r.base.as_deref(), &r.tip).map_err(|source| {
-                TaskError::Model {
+        let model_error = |source| TaskError::Model {
+            path: urdf_path.clone(),
+            source,
+        };
+        let urdf_xml =
+            wam_model::read_text_file(&urdf_path, wam_model::MAX_URDF_BYTES).map_err(|source| {
+                model_error(wam_model::ModelError::Io {
                     path: urdf_path.clone(),
                     source,
+                })
+            })?;
+        let mut model =
+            Model::from_urdf_str(&urdf_xml, r.base.as_deref(), &r.tip).map_err(|e| match e {
+                wam_model::ModelError::Parse { message, .. } => {
+                    model_error(wam_model::ModelError::Parse {
+                        path: Some(urdf_path.clone()),
+                        message,
+                    })
                 }
+                other => model_error(other),
             })?;
         let n = model.nq();
         let check_len = |key: &str, v: &[f64]| -> Result<(), TaskError> {
@@ -75,10 +92,24 @@ impl Task {
                 "must be finite and > 0",
             ));
         }
-        if h.steps == 0 {
-            return Err(invalid("horizon.steps", h.steps, "must be at least 1"));
+        if !(1..=MAX_STEPS).contains(&h.steps) {
+            return Err(invalid(
+                "horizon.steps",
+                h.steps,
+                format!("must be between 1 and {MAX_STEPS}"),
+            ));
         }
         let dt = h.duration / h.steps as f64;
+        if !(DT_RANGE.0..=DT_RANGE.1).contains(&dt) {
+            return Err(invalid(
+                "horizon.duration / horizon.steps",
+                (h.duration, h.steps),
+                format!(
+                    "the knot period dt = {dt:e} s must be between {:e} and {} s",
+                    DT_RANGE.0, DT_RANGE.1
+                ),
+            ));
+        }
 
         // Limits.
         let lc = &config.limits;
@@ -199,6 +230,17 @@ impl Task {
                 format!("contains {x}"),
             ));
         }
+        for (key, v) in [
+            ("target.tolerance", config.target.tolerance),
+            (
+                "target.orientation_tolerance",
+                config.target.orientation_tolerance,
+            ),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(invalid(key, v, "must be finite and > 0"));
+            }
+        }
         let (distance, reach) = reach_of(&model, target_position);
         if distance > reach {
             return Err(TaskError::OutOfReach {
@@ -219,8 +261,12 @@ impl Task {
             ("weights.w_soft", w.w_soft),
             ("weights.w_o", w.w_o),
         ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(invalid(key, v, "weights must be finite and >= 0"));
+            if !(v.is_finite() && (0.0..=MAX_WEIGHT).contains(&v)) {
+                return Err(invalid(
+                    key,
+                    v,
+                    format!("weights must be between 0 and {MAX_WEIGHT:e}"),
+                ));
             }
         }
         if w.k_s * 2 > h.steps {
@@ -261,6 +307,7 @@ impl Task {
                 u_max,
             },
             settings,
+            urdf_xml: urdf_xml.into(),
             config,
         })
     }

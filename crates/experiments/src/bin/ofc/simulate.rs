@@ -1,0 +1,186 @@
+//! `ofc simulate`: a policy file on the simulated plant, trial by trial
+//! (streamed: a million trials keep one episode at a time).
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use experiments::console::{note, num};
+use experiments::{ExperimentError, Outputs, PolicyFile, MAX_TRIALS};
+use plant_sim::{Episode, OfcController, Plant, PlantConfig};
+
+use crate::say;
+
+/// `ofc simulate`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// The policy file (ofc-policy/2 carries its planning model; ofc-policy/1
+    /// needs --task).
+    policy: PathBuf,
+    /// The task it was solved for: every field that must agree is checked
+    /// (default: the policy's own planning model, start and target).
+    #[arg(long)]
+    task: Option<PathBuf>,
+    /// Plant file (TOML); default: the default plant.
+    #[arg(long)]
+    plant: Option<PathBuf>,
+    /// Number of seeded trials (1 to 100 000).
+    #[arg(long, default_value_t = 10)]
+    trials: usize,
+    /// Seed of the first trial.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Also draw the executed trials (the first 20) against the plan, joint by
+    /// joint, into this SVG file.
+    #[arg(long)]
+    plot: Option<PathBuf>,
+    /// Also write every trial's figures as JSON.
+    #[arg(long)]
+    json: Option<PathBuf>,
+    /// Overwrite existing output files (regular files only).
+    #[arg(long)]
+    force: bool,
+}
+
+/// Episodes kept for the figure.
+const PLOTTED_TRIALS: usize = 20;
+
+/// One trial's figures.
+#[derive(serde::Serialize)]
+struct Trial {
+    trial: usize,
+    seed: u64,
+    error_mm: f64,
+    energy: f64,
+    final_speed: f64,
+    largest_deviation: f64,
+}
+
+pub fn simulate(a: Args) -> Result<(), ExperimentError> {
+    let mut outputs = Outputs::new();
+    if let Some(p) = &a.plot {
+        outputs.add(p, "plot")?;
+    }
+    if let Some(p) = &a.json {
+        outputs.add(p, "trial figures")?;
+    }
+    outputs.check(a.force)?;
+    if !(1..=MAX_TRIALS).contains(&a.trials) {
+        return Err(ExperimentError::Invalid {
+            what: "--trials".into(),
+            message: format!("{} must be between 1 and {MAX_TRIALS}", a.trials),
+        });
+    }
+    let name = a.policy.display().to_string();
+    let pf = PolicyFile::read(&a.policy)?;
+    let policy = pf.to_affine();
+    // The robot, start and target: the task's (checked against the policy), or
+    // the policy's own.
+    let (model, q0, target, task) = match &a.task {
+        Some(path) => {
+            let t = ofc_costs::Task::from_toml_file(path)?;
+            experiments::check_against(&pf, &name, &t, &path.display().to_string())?;
+            ((*t.model).clone(), t.q0.clone(), t.target_position, Some(t))
+        }
+        None => (
+            experiments::planning_model(&pf, &name)?,
+            pf.q0().to_vec(),
+            pf.target_position,
+            None,
+        ),
+    };
+    let plant = match &a.plant {
+        None => PlantConfig::default(),
+        Some(f) => {
+            let c: PlantConfig = ofc_costs::read_toml(f)?;
+            c.validate()?;
+            c
+        }
+    }
+    .at_period(pf.dt)?;
+    let (n, kk) = (model.nq(), pf.horizon());
+    let started = Instant::now();
+    let mut last_note = Instant::now();
+    let (mut kept, mut trials) = (
+        Vec::<Episode>::new(),
+        Vec::with_capacity(a.trials.min(1 << 16)),
+    );
+    let mut deviation = (0.0f64, 0usize);
+    for i in 0..a.trials {
+        let seed = a.seed.wrapping_add(i as u64);
+        let mut p = Plant::sample(&model, &plant, seed);
+        let ep = plant_sim::run_episode(
+            &model,
+            &mut p,
+            &mut OfcController { policy: &policy },
+            &q0,
+            kk,
+            plant.period(),
+            plant.hold_before,
+            plant.hold_after,
+        );
+        let mut largest = 0.0f64;
+        for k in 0..=kk {
+            let x = ep.state(ep.reach_start + k);
+            for j in 0..n {
+                let d = (x[j] - policy.x_nominal[k][j]).abs();
+                largest = largest.max(d);
+                if d > deviation.0 {
+                    deviation = (d, j);
+                }
+            }
+        }
+        trials.push(Trial {
+            trial: i + 1,
+            seed,
+            error_mm: ep.final_error_mm(target),
+            energy: ep.energy(),
+            final_speed: ep.final_velocity(),
+            largest_deviation: largest,
+        });
+        if kept.len() < PLOTTED_TRIALS && a.plot.is_some() {
+            kept.push(ep);
+        }
+        if last_note.elapsed().as_secs_f64() > 2.0 {
+            note(format_args!(
+                "  trial {}/{} ({:.0} s)",
+                i + 1,
+                a.trials,
+                started.elapsed().as_secs_f64()
+            ));
+            last_note = Instant::now();
+        }
+    }
+    let err: Vec<f64> = trials.iter().map(|t| t.error_mm).collect();
+    let en: Vec<f64> = trials.iter().map(|t| t.energy).collect();
+    let (me, se) = experiments::mean_std(&err);
+    let (mn, sn) = experiments::mean_std(&en);
+    say!(
+        "{} trials: error {} ± {} mm, energy {} ± {} N m; largest |q − q̄| {} rad ({})",
+        a.trials,
+        num(me, 3),
+        num(se, 3),
+        num(mn, 0),
+        num(sn, 0),
+        num(deviation.0, 3),
+        model.joints[deviation.1].name
+    );
+    if let Some(plot) = &a.plot {
+        let title = format!(
+            "{}: plan (dashed) and {} trials on the plant",
+            a.policy.display(),
+            kept.len()
+        );
+        let svg = match &task {
+            Some(t) => experiments::figures::trials_figure(&title, t, &policy, &kept),
+            None => experiments::figures::trials_figure_for(&title, &model, pf.dt, &policy, &kept),
+        };
+        experiments::write_new(plot, &svg, a.force)?;
+        say!("wrote {}", plot.display());
+    }
+    if let Some(json) = &a.json {
+        let text = serde_json::to_string_pretty(&trials).unwrap_or_default();
+        experiments::write_new(json, &text, a.force)?;
+        say!("wrote {}", json.display());
+    }
+    Ok(())
+}

@@ -1,0 +1,268 @@
+//! `ofc solve`: one task, its iteration table, the policy file and the plan's
+//! figure; a plan unfit to run is not written without the flag that accepts it.
+
+use std::path::PathBuf;
+
+use experiments::console::{num, warn};
+use experiments::{ExperimentError, Outputs};
+use ofc_costs::{LimitKind, PlanIssue, ReachResult, Task};
+
+use crate::say;
+
+/// `ofc solve`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// The task file (TOML).
+    task: PathBuf,
+    /// Where to write the policy (ofc-policy/2 JSON); `-` for standard output.
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Also draw the plan (joint angles with their limits, velocities, torques,
+    /// feedback gains) into this SVG file.
+    #[arg(long)]
+    plot: Option<PathBuf>,
+    /// Overwrite existing output files (regular files only).
+    #[arg(long)]
+    force: bool,
+    /// Do not print the iteration table.
+    #[arg(long)]
+    quiet: bool,
+    /// Keep the plan of a solve that converged but is unfit to run (farther
+    /// from the target than `[target] tolerance`, an orientation off, torque
+    /// limits that cannot hold the arm at q0, a singular mass matrix).
+    #[arg(long)]
+    allow_far: bool,
+    /// Keep the plan of a solve that stopped before converging (its last
+    /// accepted iterate). A diverged solve has no plan to keep.
+    #[arg(long)]
+    force_partial: bool,
+}
+
+pub fn solve(a: Args) -> Result<(), ExperimentError> {
+    let to_stdout = a.output.as_os_str() == "-";
+    let mut outputs = Outputs::new();
+    if !to_stdout {
+        outputs.add(&a.output, "policy")?;
+    }
+    if let Some(p) = &a.plot {
+        outputs.add(p, "plot")?;
+    }
+    outputs.check(a.force)?;
+    let t = Task::from_toml_file(&a.task)?;
+    warn_unstable_integration(&t);
+    if t.target_rotation.is_some() && t.nq() < 6 {
+        warn(format_args!(
+            "the arm has {} joints: a pose target constrains 6 coordinates, which it may not reach together",
+            t.nq()
+        ));
+    }
+    let r = if a.quiet {
+        t.solve(&mut ())
+    } else {
+        t.solve(&mut ilqg::TablePrinter::stderr())
+    };
+    // The summary goes to standard error when the policy goes to standard output.
+    let summary = summary(&a.task, &t, &r);
+    if to_stdout {
+        experiments::console::note(format_args!("{summary}"));
+    } else {
+        say!("{summary}");
+    }
+    warn_limit_violations(&t, &r.limit_violations);
+    check_issues(&r, a.allow_far, a.force_partial)?;
+    let json = experiments::policy_file(&t, &r.policy).to_json();
+    if to_stdout {
+        say!("{json}");
+    } else {
+        experiments::write_new(&a.output, &json, a.force)?;
+        say!("wrote {}", a.output.display());
+    }
+    if let Some(plot) = &a.plot {
+        experiments::write_new(plot, &experiments::figures::plan_figure(&t, &r), a.force)?;
+        if to_stdout {
+            experiments::console::note(format_args!("wrote {}", plot.display()));
+        } else {
+            say!("wrote {}", plot.display());
+        }
+    }
+    Ok(())
+}
+
+fn summary(path: &std::path::Path, t: &Task, r: &ReachResult) -> String {
+    let s = &r.solution;
+    let orientation = r
+        .orientation_error_rad
+        .map(|e| {
+            let [y, p, rl] = r.orientation_error_ypr.unwrap_or([f64::NAN; 3]);
+            format!(
+                "; orientation error {} rad (yaw/pitch/roll {} / {} / {})",
+                num(e, 4),
+                num(y.abs(), 4),
+                num(p.abs(), 4),
+                num(rl.abs(), 4)
+            )
+        })
+        .unwrap_or_default();
+    let unit = if t
+        .model
+        .joints
+        .iter()
+        .all(|j| j.kind == wam_model::JointKind::Revolute)
+    {
+        "rad"
+    } else {
+        "rad or m"
+    };
+    format!(
+        "{}: {:?} after {} iterations in {} ms; cost {}; tool error {} mm{orientation}; max joint-limit violation {} {unit}, {} {unit}/s",
+        path.display(),
+        s.status,
+        s.iterations,
+        num(1e3 * s.timings.total_s, 0),
+        num(r.cost.total, 6),
+        num(r.error_mm, 3),
+        num(r.max_position_violation, 4),
+        num(r.max_velocity_violation, 4)
+    )
+}
+
+/// Warns of every issue; refuses the plan unless its flag accepts it.
+fn check_issues(
+    r: &ReachResult,
+    allow_far: bool,
+    force_partial: bool,
+) -> Result<(), ExperimentError> {
+    if r.solution.status == ilqg::Status::NonFinite {
+        return Err(ExperimentError::Invalid {
+            what: "solve".into(),
+            message: format!(
+                "diverged: the dynamics or the cost became NaN or infinite after {} iterations; \
+                 no policy written (check the task's torques, weights and model; a smaller dt helps an explicit integrator)",
+                r.solution.iterations
+            ),
+        });
+    }
+    let (mut partial, mut far) = (vec![], vec![]);
+    for issue in &r.issues {
+        warn(format_args!("{issue}{}", advice(issue)));
+        if issue.is_partial() {
+            partial.push(issue);
+        } else {
+            far.push(issue);
+        }
+    }
+    if !partial.is_empty() && !force_partial {
+        return Err(ExperimentError::Unfit {
+            message: format!(
+                "{}: no policy written (pass --force-partial to keep the last accepted iterate)",
+                partial[0]
+            ),
+        });
+    }
+    if !far.is_empty() && !allow_far {
+        return Err(ExperimentError::Unfit {
+            message: format!(
+                "{}: no policy written (pass --allow-far to keep it)",
+                far[0]
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// The setting to change for an issue.
+fn advice(issue: &PlanIssue) -> &'static str {
+    use ilqg::Status;
+    match issue {
+        PlanIssue::NotConverged { status, .. } => match status {
+            Status::IterationLimit => "; raise [solver.settings] max_iterations",
+            Status::TimeLimit => "; raise [solver.settings] time_limit_s",
+            Status::RegularizationLimit => {
+                "; Q_uu stayed indefinite up to [solver.settings] mu_max: check the cost's weights"
+            }
+            Status::LineSearchFailed => "; no step length decreased the cost any more",
+            _ => "",
+        },
+        PlanIssue::FarFromTarget { .. } => {
+            "; check that the target is reachable in [horizon] duration, or raise [weights] w_p"
+        }
+        PlanIssue::OrientationOff { .. } => {
+            "; raise [weights] w_o, or check that the arm can reach this pose"
+        }
+        PlanIssue::CannotHoldGravity { .. } => "; raise [limits] u_max or change [start] q0",
+        PlanIssue::SingularMassMatrix { .. } => {
+            "; check the URDF's inertias (a moving link without mass)"
+        }
+        _ => "",
+    }
+}
+
+/// One explicit step of dt on a light joint with a steep friction slope is
+/// unstable at rest: the model oscillates where the arm stops, and the plan's
+/// feedback gains push that joint instead of damping it. The advice names only
+/// settings that are allowed: the implicit step (the default), and sub-steps
+/// when at most [`ofc_costs::MAX_SUBSTEPS`] of them suffice.
+fn warn_unstable_integration(t: &Task) {
+    let needed = t.stable_substeps();
+    if needed <= t.config.solver.substeps {
+        return;
+    }
+    let stiff: Vec<String> = t
+        .friction_stiffness()
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| **s >= t.stability_limit())
+        .map(|(j, s)| format!("{} {s:.2}", t.model.joints[j].name))
+        .collect();
+    let or_substeps = if needed <= ofc_costs::MAX_SUBSTEPS {
+        format!(" or [solver] substeps = {needed}")
+    } else {
+        String::new()
+    };
+    warn(format_args!(
+        "{} sub-step(s) of {:?} at dt = {} s are unstable at rest for the friction of {} \
+         (h·b'(0)/M at or above {}: the discrete model oscillates where the arm stops and the feedback \
+         gains there push instead of damp); set [solver] integrator = \"implicit-euler\" (the default){or_substeps} \
+         (docs/ofc-costs.md)",
+        t.config.solver.substeps,
+        t.config.solver.integrator,
+        t.dt,
+        stiff.join(", "),
+        t.stability_limit()
+    ));
+}
+
+/// The limits are soft barriers (eq. 14): a converged plan may still leave
+/// them, and the user should hear which joint, by how much and when.
+fn warn_limit_violations(t: &Task, violations: &[ofc_costs::LimitViolation]) {
+    let l = &t.limits;
+    for v in violations {
+        let j = &t.model.joints[v.joint];
+        let unit = if j.kind == wam_model::JointKind::Prismatic {
+            "m"
+        } else {
+            "rad"
+        };
+        let (what, range, unit, key) = match v.kind {
+            LimitKind::Position => (
+                "position",
+                format!("[{:.3}, {:.3}] {unit}", l.q_min[v.joint], l.q_max[v.joint]),
+                unit.to_string(),
+                "[weights] w_pb or [limits] position_margin",
+            ),
+            LimitKind::Velocity => (
+                "velocity",
+                format!("±{:.3} {unit}/s", l.qd_max[v.joint]),
+                format!("{unit}/s"),
+                "[weights] w_vb or [limits] velocity_margin",
+            ),
+        };
+        warn(format_args!(
+            "the plan leaves {}'s {what} limit {range} by {} {unit} at t = {:.3} s \
+             (the limits are soft barriers, eq. 14; raise {key})",
+            j.name,
+            num(v.excess, 4),
+            v.knot as f64 * t.dt,
+        ));
+    }
+}
