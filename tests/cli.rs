@@ -242,3 +242,71 @@ fn bad_input_is_a_clear_error_and_leaves_no_file() {
     let _ = std::fs::remove_file(&bad);
     let _ = std::fs::remove_file(&garbage);
 }
+
+/// A report folder belongs to the report (README, "Outputs"): a second run
+/// is refused without --force; with it, the previous report's files that the
+/// new one does not write are removed, and a file of the user's is kept.
+#[test]
+fn a_report_folder_belongs_to_the_report() {
+    let dir = tmp("report");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let task = task_copy("report-task.toml", "wam4_center", |t| t);
+    let experiment = |name: &str| {
+        let e = dir.join(format!("{name}.toml"));
+        std::fs::write(
+            &e,
+            format!(
+                "name = {name:?}\ntitle = \"{name}\"\nkind = \"reaching\"\ntrials = 1\n\
+                 plant = \"{}/../../configs/plants/default.toml\"\n\n\
+                 [[tasks]]\nname = \"t_center\"\nfile = {:?}\n",
+                env!("CARGO_MANIFEST_DIR"),
+                task.to_str().unwrap()
+            ),
+        )
+        .unwrap();
+        e
+    };
+    let out = dir.join("out");
+    let run = |name: &str, force: bool| {
+        let e = experiment(name);
+        let mut c = ofc();
+        c.args(["run", e.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        if force {
+            c.arg("--force");
+        }
+        c.output().unwrap()
+    };
+    let r = run("alpha", false);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let alpha_csv = out.join("alpha.csv");
+    assert!(alpha_csv.exists() && out.join("results.md").exists());
+    std::fs::write(out.join("notes.txt"), "mine").unwrap();
+    let results = std::fs::read(out.join("results.md")).unwrap();
+
+    let r = run("beta", false);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("results.md") && err.contains("--force"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read(out.join("results.md")).unwrap(), results);
+    assert!(!out.join("beta.csv").exists());
+
+    let r = run("beta", true);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(r.status.success(), "{err}");
+    assert!(err.contains("removed 2 of the previous report"), "{err}");
+    assert!(out.join("beta.csv").exists());
+    assert!(
+        !alpha_csv.exists(),
+        "the previous report's own file is removed"
+    );
+    assert_eq!(
+        std::fs::read_to_string(out.join("notes.txt")).unwrap(),
+        "mine"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_file(&task);
+}

@@ -66,7 +66,10 @@ fn existing(path: &Path) -> Result<Option<()>, ExperimentError> {
     };
     Err(ExperimentError::Invalid {
         what: path.display().to_string(),
-        message: format!("is {what}; refusing to write over it (choose another output path)"),
+        message: format!(
+            "is {what}; refusing to write over it (choose another output path; \
+             `ofc solve -o -` writes the policy to standard output)"
+        ),
     })
 }
 

@@ -135,7 +135,7 @@ pub enum PlantError {
         /// The value.
         value: String,
         /// What is wrong.
-        reason: &'static str,
+        reason: String,
     },
     /// TOML syntax or an unknown key.
     #[error("{path}: {message}")]
@@ -160,7 +160,9 @@ impl PlantConfig {
             Some(d) if (d - dt).abs() > 1e-12 * dt => Err(PlantError::Invalid {
                 key: "dt",
                 value: d.to_string(),
-                reason: "differs from the plan's control period; remove it or make it equal",
+                reason: format!(
+                    "differs from the plan's control period {dt} s; remove it or make it equal"
+                ),
             }),
             _ => Ok(PlantConfig {
                 dt: Some(dt),
@@ -204,11 +206,11 @@ impl PlantConfig {
 
     /// Checks every range.
     pub fn validate(&self) -> Result<(), PlantError> {
-        let bad = |key, value: f64, reason| {
+        let bad = |key, value: f64, reason: &str| {
             Err(PlantError::Invalid {
                 key,
                 value: value.to_string(),
-                reason,
+                reason: reason.to_string(),
             })
         };
         if let Some(dt) = self.dt {

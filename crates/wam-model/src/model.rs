@@ -531,6 +531,22 @@ fn build(robot: &urdf_rs::Robot, base: Option<&str>, tip: &str) -> Result<Model,
         } else {
             (lim.lower, lim.upper)
         };
+        // A file's limits are finite numbers (a continuous joint's position
+        // limits are not read; 0 velocity or effort means "none given").
+        let unread = if is_continuous { 2 } else { 0 };
+        let limits = [
+            (lim.lower, "lower"),
+            (lim.upper, "upper"),
+            (lim.velocity, "velocity"),
+            (lim.effort, "effort"),
+        ];
+        if let Some(&(value, field)) = limits[unread..].iter().find(|(v, _)| !v.is_finite()) {
+            return Err(ModelError::InvalidLimit {
+                joint: j.name.clone(),
+                field,
+                value,
+            });
+        }
         if lo.is_nan() || hi.is_nan() || lo > hi {
             return Err(ModelError::InvalidLimit {
                 joint: j.name.clone(),

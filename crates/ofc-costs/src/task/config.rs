@@ -197,7 +197,7 @@ pub struct SolverConfig {
     pub integrator: Integrator,
     /// Integrator steps per knot, the control held (≥ 1). Default 1. On a light
     /// link with a steep friction slope one explicit step of dt is unstable
-    /// (λ·dt ≥ 2, see [`Task::friction_stiffness`]); m sub-steps divide λ·dt by
+    /// (λ·dt ≥ 2, see [`Task::friction_stiffness`](crate::Task::friction_stiffness)); m sub-steps divide λ·dt by
     /// m. The implicit step needs none.
     pub substeps: usize,
     /// Derivatives. Default analytic.

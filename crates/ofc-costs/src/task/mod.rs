@@ -131,7 +131,7 @@ pub enum TaskError {
         reason: String,
     },
     /// The target is farther from the first joint than the arm can reach.
-    #[error("target {target:?} is {distance:.3} m from the arm's first joint, beyond its reach of {reach:.3} m")]
+    #[error("[target] position {target:?} is {distance:.3} m from the arm's first joint, beyond its reach of {reach:.3} m")]
     OutOfReach {
         /// The target position.
         target: [f64; 3],

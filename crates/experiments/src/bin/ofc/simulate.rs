@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use experiments::console::{note, num};
+use experiments::console::{note, num, warn};
 use experiments::{ExperimentError, Outputs, PolicyFile, MAX_TRIALS};
 use plant_sim::{Episode, OfcController, Plant, PlantConfig};
 
@@ -53,6 +53,8 @@ struct Trial {
     energy: f64,
     final_speed: f64,
     largest_deviation: f64,
+    /// How far the executed reach leaves a joint's position limits (rad).
+    limit_excursion: f64,
 }
 
 pub fn simulate(a: Args) -> Result<(), ExperimentError> {
@@ -105,6 +107,8 @@ pub fn simulate(a: Args) -> Result<(), ExperimentError> {
         Vec::with_capacity(a.trials.min(1 << 16)),
     );
     let mut deviation = (0.0f64, 0usize);
+    // The largest excursion beyond a position limit: (rad, joint, trial, t).
+    let mut excursion = (0.0f64, 0usize, 0usize, 0.0f64);
     for i in 0..a.trials {
         let seed = a.seed.wrapping_add(i as u64);
         let mut p = Plant::sample(&model, &plant, seed);
@@ -118,7 +122,7 @@ pub fn simulate(a: Args) -> Result<(), ExperimentError> {
             plant.hold_before,
             plant.hold_after,
         );
-        let mut largest = 0.0f64;
+        let (mut largest, mut beyond) = (0.0f64, 0.0f64);
         for k in 0..=kk {
             let x = ep.state(ep.reach_start + k);
             for j in 0..n {
@@ -126,6 +130,11 @@ pub fn simulate(a: Args) -> Result<(), ExperimentError> {
                 largest = largest.max(d);
                 if d > deviation.0 {
                     deviation = (d, j);
+                }
+                let out = (model.q_min[j] - x[j]).max(x[j] - model.q_max[j]);
+                beyond = beyond.max(out);
+                if out > excursion.0 {
+                    excursion = (out, j, i + 1, k as f64 * pf.dt);
                 }
             }
         }
@@ -136,6 +145,7 @@ pub fn simulate(a: Args) -> Result<(), ExperimentError> {
             energy: ep.energy(),
             final_speed: ep.final_velocity(),
             largest_deviation: largest,
+            limit_excursion: beyond,
         });
         if kept.len() < PLOTTED_TRIALS && a.plot.is_some() {
             kept.push(ep);
@@ -164,6 +174,19 @@ pub fn simulate(a: Args) -> Result<(), ExperimentError> {
         num(deviation.0, 3),
         model.joints[deviation.1].name
     );
+    if excursion.0 > 0.0 {
+        let (d, j, trial, t) = excursion;
+        let m = &model;
+        warn(format_args!(
+            "on the plant, {} leaves its position limit [{}, {}] rad by {} rad (trial {trial}, t = {} s into the reach): \
+             the plan's soft barriers (eq. 14) do not hold it; see `ofc solve`'s warnings",
+            m.joints[j].name,
+            num(m.q_min[j], 3),
+            num(m.q_max[j], 3),
+            num(d, 4),
+            num(t, 3)
+        ));
+    }
     if let Some(plot) = &a.plot {
         let title = format!(
             "{}: plan (dashed) and {} trials on the plant",
