@@ -96,6 +96,19 @@ const BRANCHED_URDF: &str = r#"<robot name="branched">
   <joint name="jb" type="revolute"><parent link="base"/><child link="b"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="10" velocity="1"/></joint>
 </robot>"#;
 
+/// Two joints whose only mass is a point on the second's lever: at
+/// q2 = π/2 the point sits on the first joint's axis, which then moves nothing
+/// (M singular), while at q = 0, where the loader checks M, it is regular.
+const SINGULAR_AT_Q0_URDF: &str = r#"<robot name="singular">
+  <link name="base"/>
+  <link name="l1"/>
+  <link name="l2"><inertial><origin xyz="0 0.3 0"/><mass value="1"/><inertia ixx="0" iyy="0" izz="0" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="tool"/>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="50" velocity="3"/></joint>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/><axis xyz="1 0 0"/><limit lower="-3" upper="3" effort="50" velocity="3"/></joint>
+  <joint name="jt" type="fixed"><parent link="l2"/><child link="tool"/><origin xyz="0 0.3 0"/></joint>
+</robot>"#;
+
 fn fresh(name: &str) -> PathBuf {
     let base = std::env::temp_dir().join(format!("ofc-bad-inputs-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&base);
@@ -359,6 +372,21 @@ fn cases() -> Vec<Case> {
             args: solve,
             code: 3,
             says: &["orientation", "4 joints"],
+        },
+        Case {
+            name: "a mass matrix singular at q0 only",
+            setup: |d| {
+                write(d, "arm.urdf", SINGULAR_AT_Q0_URDF);
+                write(
+                    d,
+                    "task.toml",
+                    "[robot]\nurdf = \"arm.urdf\"\nfriction = false\n[start]\nq0 = [0.0, 1.5707963267948966]\n\
+                     [target]\nposition = [0.0, 0.3, 0.0]\n[horizon]\nduration = 1.0\nsteps = 100\n",
+                );
+            },
+            args: solve,
+            code: 3,
+            says: &["mass matrix is singular at knot 0", "--allow-far"],
         },
         // URDF files.
         Case {
