@@ -16,9 +16,9 @@ use std::process::{Command, Stdio};
 
 const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
 
-/// Held by each test that runs commands: a child spawned by one test thread
-/// can hold, for the moment between its fork and exec, the read end of
-/// another test's pipe, which would keep a "closed" standard output open.
+/// Held by each test that runs commands, so that their children do not
+/// compete for the 2 cores with each other's (the cases are quick; running
+/// them one at a time keeps the table's timing out of the picture).
 static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 fn one_at_a_time() -> std::sync::MutexGuard<'static, ()> {
@@ -86,14 +86,15 @@ fn write_experiment(dir: &Path, file: &str, name: &str) {
     );
 }
 
-/// A two-joint URDF whose second moving joint hangs off the base beside the
-/// first: a tree, not a chain.
-const BRANCHED_URDF: &str = r#"<robot name="branched">
+/// A URDF whose link b has two parent joints: a closed loop, neither a chain
+/// nor a tree (a tree loads: branches off the chain are frozen).
+const LOOP_URDF: &str = r#"<robot name="loop">
   <link name="base"/>
   <link name="a"><inertial><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
   <link name="b"><inertial><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
   <joint name="ja" type="revolute"><parent link="base"/><child link="a"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="10" velocity="1"/></joint>
-  <joint name="jb" type="revolute"><parent link="base"/><child link="b"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="10" velocity="1"/></joint>
+  <joint name="jb" type="revolute"><parent link="a"/><child link="b"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="10" velocity="1"/></joint>
+  <joint name="jc" type="revolute"><parent link="base"/><child link="b"/><axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="10" velocity="1"/></joint>
 </robot>"#;
 
 /// Two joints whose only mass is a point on the second's lever: at
@@ -337,8 +338,10 @@ fn cases() -> Vec<Case> {
             name: "torque limits that cannot hold the arm",
             setup: |d| {
                 write_task(d, |t| {
-                    t + "\n[limits]\nu_max = [0.001, 0.001, 0.001, 0.001]\n\
-                         [solver.settings]\nmax_iterations = 5\n"
+                    t.replace(
+                        "mode = \"paper\"",
+                        "mode = \"paper\"\nu_max = [0.001, 0.001, 0.001, 0.001]",
+                    ) + "\n[solver.settings]\nmax_iterations = 5\n"
                 })
             },
             args: solve,
@@ -388,13 +391,42 @@ fn cases() -> Vec<Case> {
             code: 3,
             says: &["mass matrix is singular at knot 0", "--allow-far"],
         },
+        Case {
+            name: "a start outside the hard limits' margin",
+            setup: |d| {
+                write_task(d, |t| {
+                    t.replace("mode = \"paper\"", "mode = \"hard\"\nmargin = 0.2")
+                        .replace("q0 = [0.0, -0.89, 0.0, 2.0]", "q0 = [0.0, -1.9, 0.0, 2.0]")
+                })
+            },
+            args: solve,
+            code: 1,
+            says: &["start.q0[1]", "-1.9", "hard limits", "limits.margin"],
+        },
+        Case {
+            name: "a target no posture inside the hard limits reaches",
+            setup: |d| {
+                // The elbow may not bend beyond 1 rad: the centre target needs 1.7.
+                write_task(d, |t| {
+                    t.replace(
+                        "mode = \"paper\"",
+                        "mode = \"hard\"\nq_min = [-2.6, -2.0, -2.8, -0.9]\nq_max = [2.6, 2.0, 2.8, 2.1]",
+                    )
+                    .replace("q0 = [0.0, -0.89, 0.0, 2.0]", "q0 = [0.0, -0.89, 0.0, 1.0]")
+                    .replace("q_max = [2.6, 2.0, 2.8, 2.1]", "q_max = [2.6, 2.0, 2.8, 1.0]")
+                })
+            },
+            args: solve,
+            code: 3,
+            says: &["from the target", "--allow-far"],
+        },
         // URDF files.
         Case {
-            name: "a URDF that is a tree",
-            setup: |d| write(d, "arm.urdf", BRANCHED_URDF),
+            name: "a URDF with a closed loop",
+            setup: |d| write(d, "arm.urdf", LOOP_URDF),
             args: &["check-model", "arm.urdf", "--tip", "b"],
             code: 1,
-            says: &["arm.urdf", "base"],
+            says: &["arm.urdf", "\"b\"", "jb", "jc"],
         },
         Case {
             name: "a URDF with a NaN mass",
@@ -873,8 +905,10 @@ fn every_bad_input_is_a_clear_error_that_changes_no_file() {
     assert!(failures.is_empty(), "\n{}", failures.join("\n"));
 }
 
-/// A command whose standard output is closed at once (piped into `head`)
-/// ends quietly with the conventional status 141, without a panic.
+/// A command whose standard output is closed (piped into `head`, which has
+/// exited) ends quietly with the conventional status 141, without a panic.
+/// The pipe's read end is closed before the command starts, so that the
+/// command's first write meets the closed pipe however it is scheduled.
 #[test]
 fn a_closed_standard_output_ends_quietly() {
     let _serial = one_at_a_time();
@@ -887,15 +921,15 @@ fn a_closed_standard_output_ends_quietly() {
     ] {
         let _ = std::fs::remove_file(dir.join("p.json"));
         let args: Vec<String> = args.iter().map(|a| a.replace("{root}", ROOT)).collect();
-        let mut child = Command::new(env!("CARGO_BIN_EXE_ofc"))
+        let (reader, writer) = std::io::pipe().unwrap();
+        drop(reader);
+        let out = Command::new(env!("CARGO_BIN_EXE_ofc"))
             .current_dir(&dir)
             .args(&args)
-            .stdout(Stdio::piped())
+            .stdout(writer)
             .stderr(Stdio::piped())
-            .spawn()
+            .output()
             .unwrap();
-        drop(child.stdout.take());
-        let out = child.wait_with_output().unwrap();
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(141), "ofc {args:?}: {err}");
         assert!(!err.contains("panicked"), "ofc {args:?}: {err}");

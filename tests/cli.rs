@@ -115,8 +115,10 @@ fn a_plan_that_leaves_a_limit_is_reported_by_joint() {
     // (eq. 14) cannot keep the plan inside them, and `solve` must say so. The
     // plan also ends far from its target: not written without --allow-far.
     let task = short_task("slow.toml", |t| {
-        t.replace("duration = 1.6", "duration = 0.32")
-            + "\n[limits]\nqd_max = [0.2, 0.2, 0.2, 0.2]\n"
+        t.replace("duration = 1.6", "duration = 0.32").replace(
+            "mode = \"paper\"",
+            "mode = \"paper\"\nqd_max = [0.2, 0.2, 0.2, 0.2]",
+        )
     });
     let policy = tmp("slow.json");
     let _ = std::fs::remove_file(&policy);

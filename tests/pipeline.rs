@@ -37,7 +37,7 @@ fn reduced_pipeline_writes_a_complete_sane_report() {
     let table3 = &md[md.find("## Table III").unwrap()..md.find("## Table IV").unwrap()];
     assert!(
         table3
-            .contains("Joint limits along the plans (soft barriers, eq. 14): t_center: `j4_elbow`"),
+            .contains("Joint limits along the plans (soft barriers, eq. 14, except the rows 'hard limits'): t_center: `j4_elbow`"),
         "{table3}"
     );
     for f in [
@@ -119,6 +119,31 @@ fn reduced_pipeline_writes_a_complete_sane_report() {
             < 0.5 * h("fig4", "wam4_center_no_friction.0.plan_violation")
     );
     assert_eq!(h("fig4", "wam4_center_no_friction.2.plan_violation"), 0.0);
+    // Every plan with hard limits stays inside them: angles to 1e-4 rad,
+    // velocities to 1e-3 rad/s (issue #13).
+    let mut hard = 0;
+    for s in &sections {
+        for (k, v) in &s.headline {
+            let is_hard = k.contains("hard limits") || (s.name == "fig4" && k.contains(".3."));
+            if !is_hard {
+                continue;
+            }
+            if k.ends_with("plan_position_violation_rad") || k.ends_with(".plan_violation") {
+                assert!(*v <= 1e-4, "{}.{k} = {v} rad", s.name);
+                hard += 1;
+            }
+            if k.ends_with("plan_velocity_violation_rad_s")
+                || k.ends_with(".plan_velocity_violation")
+            {
+                assert!(*v <= 1e-3, "{}.{k} = {v} rad/s", s.name);
+                hard += 1;
+            }
+        }
+    }
+    assert!(
+        hard >= 2 * (3 + 2 + 3),
+        "hard-limit rows of Tables III, IV and Fig. 4: {hard}"
+    );
     // A written policy reads back and validates.
     let p = experiments::PolicyFile::read(&out.join("policies/table2-t_center.json")).unwrap();
     assert_eq!(p.format, "ofc-policy/2");

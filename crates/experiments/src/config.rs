@@ -52,6 +52,10 @@ pub struct TaskRef {
     /// gives a `[solver.settings]` table.
     #[serde(default)]
     pub integrator: Option<ofc_costs::Integrator>,
+    /// Overrides the task's `[limits] mode` for this row (`"hard"` beside the
+    /// paper's barriers).
+    #[serde(default)]
+    pub limits: Option<ofc_costs::LimitsMode>,
 }
 
 /// `[min_jerk]`.
@@ -251,6 +255,9 @@ impl Experiment {
             }
             if let Some(i) = t.integrator {
                 task = task.variant(|c| c.solver.integrator = i)?;
+            }
+            if let Some(m) = t.limits {
+                task = task.variant(|c| c.limits.mode = m)?;
             }
             tasks.push((t.clone(), task));
         }

@@ -21,6 +21,7 @@ pub mod output;
 mod policy_file;
 mod report;
 mod runners;
+pub mod suite;
 
 pub use bench::{
     bench_table, crocoddyl_costs, dense_library, library_table, reference_table, run_bench,
@@ -75,6 +76,14 @@ pub fn check_model(
         model.base_link,
         model.tip_link
     );
+    if !model.frozen_joints.is_empty() {
+        let _ = writeln!(
+            w,
+            "note: {} moving joint(s) off the chain from base to tip, frozen at 0 (their links are fixed mass, as in a reduced model): {}",
+            model.frozen_joints.len(),
+            model.frozen_joints.join(", ")
+        );
+    }
     let _ = writeln!(
         w,
         "{:<22} {:>9} {:>9} {:>9} {:>9} {:>7} {:>7}",

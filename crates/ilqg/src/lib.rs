@@ -164,6 +164,8 @@
 //! | α | `step` | line-search step length |
 
 mod boxqp;
+mod constrained;
+mod constraints;
 mod finite_diff;
 mod integrators;
 mod linalg;
@@ -176,6 +178,8 @@ mod solver;
 mod substeps;
 mod traits;
 
+pub use constrained::{AlSettings, ConstrainedProblem, ConstrainedSolver, PenaltyUpdate};
+pub use constraints::{AugmentedCost, AugmentedWorkspace, ConstraintError, Constraints, StateBox};
 pub use faer;
 pub use finite_diff::{ContinuousFiniteDiff, FiniteDiff, FiniteDiffWorkspace};
 pub use integrators::{

@@ -179,6 +179,17 @@ impl<D: Dynamics, C: Cost> Problem<D, C> {
         self.x0.copy_from_slice(x0);
         Ok(())
     }
+    /// This problem with its cost replaced by `f(cost)`.
+    pub(crate) fn map_cost<C2>(self, f: impl FnOnce(C) -> C2) -> Problem<D, C2> {
+        Problem {
+            dynamics: self.dynamics,
+            cost: f(self.cost),
+            x0: self.x0,
+            horizon: self.horizon,
+            bounds: self.bounds,
+        }
+    }
+
     /// Control bounds, if any.
     pub fn bounds(&self) -> Option<&ControlBounds> {
         self.bounds.as_ref()

@@ -29,6 +29,12 @@ pub enum Status {
     StoppedByObserver,
     /// `time_limit_s` reached.
     TimeLimit,
+    /// A constrained solve ([`crate::ConstrainedSolver`]) ended with a
+    /// constraint still violated beyond its tolerance (by
+    /// [`Solution::constraint_violation`]): the penalties reached their
+    /// maximum or the outer iterations were spent. The constraints may be
+    /// infeasible (x₀ outside them, a target no allowed state reaches).
+    ConstraintViolation,
 }
 
 impl Status {
@@ -81,6 +87,11 @@ pub struct Solution {
     /// schedule's last update): pass it as `Settings::mu_init` to warm-start a
     /// re-plan with the trust region this solve ended with.
     pub mu: f64,
+    /// The largest constraint violation max(0, c) of the trajectory (0 for an
+    /// unconstrained solve).
+    pub constraint_violation: f64,
+    /// Outer (augmented-Lagrangian) iterations (0 for an unconstrained solve).
+    pub outer_iterations: usize,
 }
 
 impl Solution {
@@ -101,10 +112,12 @@ impl Solution {
             iterations: 0,
             timings: Timings::default(),
             mu: 0.0,
+            constraint_violation: 0.0,
+            outer_iterations: 0,
         }
     }
     /// Copies everything into `dst` (same sizes) without allocating.
-    fn copy_into(&self, dst: &mut Solution) {
+    pub(crate) fn copy_into(&self, dst: &mut Solution) {
         dst.x.copy_from_slice(&self.x);
         dst.u.copy_from_slice(&self.u);
         dst.k_ff.copy_from_slice(&self.k_ff);
@@ -118,6 +131,8 @@ impl Solution {
         dst.iterations = self.iterations;
         dst.timings = self.timings;
         dst.mu = self.mu;
+        dst.constraint_violation = self.constraint_violation;
+        dst.outer_iterations = self.outer_iterations;
     }
     /// State dimension.
     pub fn nx(&self) -> usize {

@@ -38,7 +38,7 @@ pub use cost::{CostBreakdown, ReachingCost, ReachingCostWorkspace};
 pub use library::{InitLibrary, LibraryEntry};
 pub use task::{
     parse_toml, reach_of, read_toml, task_settings, HorizonConfig, InitialGuess, LimitKind,
-    LimitViolation, Limits, LimitsConfig, PlanIssue, ReachResult, RobotConfig, SolverConfig,
-    StartConfig, TargetConfig, Task, TaskConfig, TaskError, Weights, DEFAULT_VELOCITY_CAP,
-    DT_RANGE, MAX_CONFIG_BYTES, MAX_STEPS, MAX_SUBSTEPS, MAX_WEIGHT,
+    LimitViolation, Limits, LimitsConfig, LimitsMode, PlanIssue, ReachResult, RobotConfig,
+    SolverConfig, StartConfig, TargetConfig, Task, TaskConfig, TaskError, Weights,
+    DEFAULT_VELOCITY_CAP, DT_RANGE, MAX_CONFIG_BYTES, MAX_STEPS, MAX_SUBSTEPS, MAX_WEIGHT,
 };

@@ -25,6 +25,8 @@ fn total_cost_equals_an_independent_evaluation_of_eq_15() {
         w_pb = 50.0
         w_vb = 100.0
         k_s = 10
+        [limits]
+        mode = "paper"
         "#,
         &configs(),
     )

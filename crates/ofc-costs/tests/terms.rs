@@ -31,6 +31,7 @@ fn full_task() -> Task {
         w_vb = 100.0
         k_s = 10
         [limits]
+        mode = "paper"
         position_margin = 0.05
         velocity_margin = 0.1
         "#,

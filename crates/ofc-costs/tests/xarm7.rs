@@ -29,6 +29,10 @@ fn task(target: [f64; 3]) -> Task {
             position = {target:?}
             [weights]
             w_p = 1e5
+            # The integrator is the subject here; hard limits are tested on
+            # the random-target suite.
+            [limits]
+            mode = "paper"
             "#
         ),
         dir,

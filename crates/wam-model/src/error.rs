@@ -51,16 +51,6 @@ pub enum ModelError {
         /// The other.
         second: String,
     },
-    /// A moving joint branches off the chain between base and tip.
-    #[error("joint {joint:?} ({kind}) branches off the chain at link {link:?}: only serial chains are supported (make it fixed or remove it)")]
-    Branching {
-        /// The branching joint.
-        joint: String,
-        /// Its parent link on the chain.
-        link: String,
-        /// Its type.
-        kind: String,
-    },
     /// A joint type other than revolute, continuous, prismatic or fixed.
     #[error("joint {joint:?} has unsupported type {kind}; supported: revolute, continuous, prismatic, fixed")]
     UnsupportedJoint {

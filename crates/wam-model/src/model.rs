@@ -127,6 +127,10 @@ pub struct Model {
     pub armature: Vec<f64>,
     /// Gravity in the base frame (m/s²); default (0, 0, −9.81).
     pub gravity: Vec3,
+    /// Moving joints of the URDF off the chain from base to tip (a gripper's
+    /// fingers…), frozen at their zero position: their links are fixed mass on
+    /// the chain body they hang from, as in a reduced model.
+    pub frozen_joints: Vec<String>,
 }
 
 impl Model {
@@ -448,14 +452,18 @@ fn build(robot: &urdf_rs::Robot, base: Option<&str>, tip: &str) -> Result<Model,
     }
     let on_path: std::collections::HashSet<&str> = path.iter().map(|j| j.name.as_str()).collect();
 
-    // Inertia of a link plus everything rigidly attached below it (off the chain),
-    // expressed in that link's frame. Moving joints off the chain are errors.
+    // Inertia of a link plus everything attached below it off the chain,
+    // expressed in that link's frame. A moving joint off the chain (a gripper's
+    // fingers, a second arm) is frozen at its zero position, as a reduced model
+    // would (Pinocchio's buildReducedModel): its subtree becomes fixed mass,
+    // and its name goes into `frozen`.
     fn rigid_subtree(
         link: &str,
         links: &HashMap<&str, &urdf_rs::Link>,
         children: &HashMap<&str, Vec<&urdf_rs::Joint>>,
         on_path: &std::collections::HashSet<&str>,
         depth: usize,
+        frozen: &mut Vec<String>,
     ) -> Result<SpatialInertia, ModelError> {
         let mut total = match links.get(link) {
             Some(l) => link_inertia(l)?,
@@ -468,14 +476,18 @@ fn build(robot: &urdf_rs::Robot, base: Option<&str>, tip: &str) -> Result<Model,
             if on_path.contains(j.name.as_str()) {
                 continue;
             }
-            if j.joint_type != urdf_rs::JointType::Fixed {
-                return Err(ModelError::Branching {
+            let o = &j.origin;
+            if o.xyz.0.iter().chain(o.rpy.0.iter()).any(|v| !v.is_finite()) {
+                return Err(ModelError::InvalidOrigin {
                     joint: j.name.clone(),
-                    link: link.to_string(),
-                    kind: kind_name(&j.joint_type),
+                    xyz: o.xyz.0,
+                    rpy: o.rpy.0,
                 });
             }
-            let sub = rigid_subtree(&j.child.link, links, children, on_path, depth + 1)?;
+            if j.joint_type != urdf_rs::JointType::Fixed {
+                frozen.push(j.name.clone());
+            }
+            let sub = rigid_subtree(&j.child.link, links, children, on_path, depth + 1, frozen)?;
             let pl = Placement::from_xyz_rpy(j.origin.xyz.0, j.origin.rpy.0);
             total.add_assign(&sub.transformed(&pl.rot, pl.pos));
         }
@@ -483,6 +495,7 @@ fn build(robot: &urdf_rs::Robot, base: Option<&str>, tip: &str) -> Result<Model,
     }
 
     let mut joints: Vec<Joint> = Vec::new();
+    let mut frozen: Vec<String> = Vec::new();
     let (mut q_min, mut q_max, mut qd_max, mut tau_max) = (vec![], vec![], vec![], vec![]);
     let (mut viscous, mut coulomb) = (vec![], vec![]);
     // Transform from the current body frame (or base) to the frame reached so far.
@@ -495,12 +508,13 @@ fn build(robot: &urdf_rs::Robot, base: Option<&str>, tip: &str) -> Result<Model,
         // Inertia of everything rigid at the parent link (off the chain): add it to
         // the current body, expressed through `pending`. The base's is irrelevant.
         if let Some(last) = joints.last_mut() {
-            let sub = rigid_subtree(parent_link, &links, &children, &on_path, 0)?;
+            let sub = rigid_subtree(parent_link, &links, &children, &on_path, 0, &mut frozen)?;
             last.inertia
                 .add_assign(&sub.transformed(&pending.rot, pending.pos));
         } else {
-            // Branches off the base are fine only if fixed; moving ones are errors.
-            rigid_subtree(parent_link, &links, &children, &on_path, 0)?;
+            // What hangs off the base does not move: its inertia is irrelevant
+            // (but its numbers are checked, and its moving joints noted).
+            rigid_subtree(parent_link, &links, &children, &on_path, 0, &mut frozen)?;
         }
         pending = pending.compose(&origin);
         use urdf_rs::JointType as T;
@@ -608,7 +622,7 @@ fn build(robot: &urdf_rs::Robot, base: Option<&str>, tip: &str) -> Result<Model,
         });
     }
     // The tip link and its rigid subtree belong to the last body too.
-    let sub = rigid_subtree(tip, &links, &children, &on_path, 0)?;
+    let sub = rigid_subtree(tip, &links, &children, &on_path, 0, &mut frozen)?;
     joints
         .last_mut()
         .expect("non-empty")
@@ -634,6 +648,7 @@ fn build(robot: &urdf_rs::Robot, base: Option<&str>, tip: &str) -> Result<Model,
         },
         armature: vec![0.0; n],
         gravity: [0.0, 0.0, -STANDARD_GRAVITY],
+        frozen_joints: frozen,
     };
     // A singular mass matrix means some joint moves nothing.
     let mut data = crate::Data::new(&model);

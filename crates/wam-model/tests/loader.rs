@@ -92,9 +92,18 @@ fn errors_name_what_is_wrong() {
         <joint name="finger_joint" type="prismatic"><parent link="l2"/><child link="finger"/>
         <axis xyz="1 0 0"/><limit lower="0" upper="0.04" velocity="1" effort="5"/></joint>"#
     );
-    let e = err(&two_link(J2, &branch), None, "tip");
+    // A moving joint off the chain is frozen: its link is fixed mass.
+    let with_finger = Model::from_urdf_str(&two_link(J2, &branch), None, "tip").unwrap();
+    let without = Model::from_urdf_str(&two_link(J2, ""), None, "tip").unwrap();
+    assert_eq!(with_finger.frozen_joints, vec!["finger_joint".to_string()]);
+    assert_eq!(with_finger.nq(), without.nq());
+    assert!(with_finger.total_mass() > without.total_mass());
+
+    let two_parents =
+        r#"<joint name="again" type="fixed"><parent link="l1"/><child link="l2"/></joint>"#;
+    let e = err(&two_link(J2, two_parents), None, "tip");
     assert!(
-        matches!(&e, ModelError::Branching { joint, link, .. } if joint == "finger_joint" && link == "l2"),
+        matches!(&e, ModelError::TwoParents { link, .. } if link == "l2"),
         "{e}"
     );
 

@@ -1,6 +1,7 @@
 //! wam-model against Pinocchio 4.0 (an independent implementation): fixtures made
 //! by `tests/fixtures/make_dynamics_fixtures.py` for 50 seeded states of the WAM
-//! 4-DoF, the WAM 7-DoF and a non-WAM arm (UR5-like on a prismatic rail).
+//! 4-DoF, the WAM 7-DoF, a non-WAM arm (UR5-like on a prismatic rail) and the
+//! Franka Panda (its fingers frozen, against Pinocchio's reduced model).
 
 use serde::Deserialize;
 use wam_model::{Data, ForwardDynamicsDerivatives, Model};
@@ -12,6 +13,9 @@ struct Fixture {
     nq: usize,
     joint_names: Vec<String>,
     gravity: Vec<f64>,
+    /// Joints Pinocchio's reduced model locked at 0 (our loader freezes them).
+    #[serde(default)]
+    locked_joints: Vec<String>,
     samples: Vec<Sample>,
 }
 
@@ -49,6 +53,7 @@ fn load(name: &str) -> (Fixture, Model) {
         .with_friction_enabled(false); // Pinocchio's ABA has no friction
     assert_eq!(model.nq(), fx.nq);
     assert_eq!(model.joint_names(), fx.joint_names);
+    assert_eq!(model.frozen_joints, fx.locked_joints);
     for k in 0..3 {
         assert!((model.gravity[k] - fx.gravity[k]).abs() < 1e-12);
     }
@@ -149,4 +154,11 @@ fn wam7_matches_pinocchio() {
 #[test]
 fn non_wam_arm_on_a_rail_matches_pinocchio() {
     check_robot("rail_ur5");
+}
+
+/// The Panda URDF, unchanged: its fingers branch off the chain; frozen, they
+/// are the fixed mass of Pinocchio's reduced model (buildReducedModel).
+#[test]
+fn panda_with_frozen_fingers_matches_pinocchio_reduced_model() {
+    check_robot("panda");
 }

@@ -2,8 +2,9 @@
 
 use super::*;
 
-/// The barrier settings each task is solved with (none, the paper's, stiff).
-pub(super) const VARIANTS: usize = 3;
+/// The limit settings each task is solved with (no barriers, the paper's,
+/// stiff, hard limits).
+pub(super) const VARIANTS: usize = 4;
 
 pub(super) fn barriers(exp: &Experiment, trials: usize) -> Section {
     let mut sec = Section::default();
@@ -33,6 +34,10 @@ pub(super) fn barriers(exp: &Experiment, trials: usize) -> Section {
                     c.solver.settings_mut().bounds_strategy = ilqg::BoundsStrategy::BoxQp;
                 }),
             ),
+            (
+                "hard limits (mode = \"hard\", no barriers)",
+                variant(task, |c| c.limits.mode = ofc_costs::LimitsMode::Hard),
+            ),
         ];
         let plant = check_rate(task, &exp.plant);
         for (vi, (label, t)) in variants.iter().enumerate() {
@@ -55,6 +60,10 @@ pub(super) fn barriers(exp: &Experiment, trials: usize) -> Section {
             sec.headline.insert(
                 format!("{}.{vi}.plan_violation", tr.name),
                 r.max_position_violation,
+            );
+            sec.headline.insert(
+                format!("{}.{vi}.plan_velocity_violation", tr.name),
+                r.max_velocity_violation,
             );
             if vi < 2 {
                 // The joint that leaves its limits most, plan vs its limits.

@@ -9,7 +9,7 @@ pub(super) fn orientation(exp: &Experiment, trials: usize) -> Section {
     let mut csv =
         String::from("experiment,row,trial,seed,error_mm,energy_Nm,yaw_rad,pitch_rad,roll_rad\n");
     for (tr, task) in &exp.tasks {
-        let (r, _) = solve(task, &tr.name);
+        let (r, solve_s) = solve(task, &tr.name);
         let plant = check_rate(task, &exp.plant);
         let eps = run_trials(task, &plant, trials, exp.config.seed, || {
             Box::new(OfcController { policy: &r.policy })
@@ -55,13 +55,21 @@ pub(super) fn orientation(exp: &Experiment, trials: usize) -> Section {
         let joint = |j: usize| task.model.joints[j].name.as_str();
         let _ = writeln!(
             md,
-            "**{}** (ILQG: {} iterations; plan: position error {:.2} mm, yaw/pitch/roll error {:.4} / {:.4} / {:.4} rad, largest L_D(i,i) {gain:+.2} N m s/rad (`{}`); largest |q − q̄| on the plant {excursion:.3} rad (`{}`); joint limits: {})\n",
-            tr.name, r.solution.iterations, r.error_mm, plan_ypr[0].abs(), plan_ypr[1].abs(), plan_ypr[2].abs(),
+            "**{}** (ILQG: {} iterations in {:.0} ms, {:.2} ms each; plan: position error {:.2} mm, yaw/pitch/roll error {:.4} / {:.4} / {:.4} rad, largest L_D(i,i) {gain:+.2} N m s/rad (`{}`); largest |q − q̄| on the plant {excursion:.3} rad (`{}`); joint limits: {})\n",
+            tr.name, r.solution.iterations, 1e3 * solve_s, 1e3 * solve_s / r.solution.iterations.max(1) as f64, r.error_mm, plan_ypr[0].abs(), plan_ypr[1].abs(), plan_ypr[2].abs(),
             joint(gj), joint(ej),
             plan_limits(task, &r)
         );
         sec.headline
             .insert(format!("{}.largest_excursion_rad", tr.name), excursion);
+        sec.headline.insert(
+            format!("{}.plan_position_violation_rad", tr.name),
+            r.max_position_violation,
+        );
+        sec.headline.insert(
+            format!("{}.plan_velocity_violation_rad_s", tr.name),
+            r.max_velocity_violation,
+        );
         sec.headline
             .insert(format!("{}.largest_velocity_gain", tr.name), gain);
         sec.headline.insert(

@@ -6,8 +6,8 @@ pub(super) fn reaching(exp: &Experiment, trials: usize) -> Section {
     let mut sec = Section::default();
     let name = &exp.config.name;
     let mut md = String::new();
-    let _ = writeln!(md, "| target | error [mm] ours | error [mm] paper | energy [N·m] ours | energy [N·m] paper | ILQG iterations ours | paper | solve time [ms] | plan error [mm] | largest \\|q − q̄\\| on the plant [rad] | largest L_D(i,i) [N m s/rad] |");
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(md, "| target | error [mm] ours | error [mm] paper | energy [N·m] ours | energy [N·m] paper | ILQG iterations ours | paper | solve time [ms] | ms / iteration | plan: limit excursion [rad / rad/s] | plan error [mm] | largest \\|q − q̄\\| on the plant [rad] | largest L_D(i,i) [N m s/rad] |");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     let mut csv = CSV_HEADER.to_string();
     let mut limits = vec![];
     for (tr, task) in &exp.tasks {
@@ -27,7 +27,7 @@ pub(super) fn reaching(exp: &Experiment, trials: usize) -> Section {
         let joint = |j: usize| task.model.joints[j].name.as_str();
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {} | {} | {:.0} | {:.2} | {excursion:.3} (`{}`) | {gain:+.2} (`{}`) |",
+            "| {} | {} | {} | {} | {} | {} | {} | {:.0} | {:.2} | {} / {} | {:.2} | {excursion:.3} (`{}`) | {gain:+.2} (`{}`) |",
             tr.name,
             pm(&err, 3),
             paper_pm(&tr.paper, "error_mm", 3),
@@ -38,12 +38,23 @@ pub(super) fn reaching(exp: &Experiment, trials: usize) -> Section {
                 .get("iterations")
                 .map_or("–".into(), |v| format!("{v:.0}")),
             1e3 * solve_s,
+            1e3 * solve_s / r.solution.iterations.max(1) as f64,
+            crate::console::num(r.max_position_violation, 3),
+            crate::console::num(r.max_velocity_violation, 3),
             r.error_mm,
             joint(ej),
             joint(gj)
         );
         sec.headline
             .insert(format!("{}.largest_excursion_rad", tr.name), excursion);
+        sec.headline.insert(
+            format!("{}.plan_position_violation_rad", tr.name),
+            r.max_position_violation,
+        );
+        sec.headline.insert(
+            format!("{}.plan_velocity_violation_rad_s", tr.name),
+            r.max_velocity_violation,
+        );
         sec.headline
             .insert(format!("{}.largest_velocity_gain", tr.name), gain);
         csv.push_str(&csv_trials(name, &tr.name, &eps, task, exp.config.seed));
@@ -77,7 +88,7 @@ pub(super) fn reaching(exp: &Experiment, trials: usize) -> Section {
     }
     let _ = writeln!(
         md,
-        "\nJoint limits along the plans (soft barriers, eq. 14): {}.",
+        "\nJoint limits along the plans (soft barriers, eq. 14, except the rows 'hard limits'): {}.",
         limits.join("; ")
     );
     let _ = writeln!(md, "\nRaw trials: [`{name}.csv`]({name}.csv).");

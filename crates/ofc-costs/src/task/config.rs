@@ -171,9 +171,33 @@ pub struct LimitsConfig {
     /// the real limits. Default 0 (the paper's formulation).
     #[serde(default)]
     pub position_margin: f64,
-    /// Same for the joint-velocity barrier (rad/s). Default 0.
+    /// Same for the joint-velocity barrier (rad/s), and in `mode = "hard"`
+    /// the distance the plan keeps inside the velocity limits. Default 0.
     #[serde(default)]
     pub velocity_margin: f64,
+    /// How the angle and velocity limits are imposed (docs/ofc-costs.md,
+    /// "Hard limits"). Default `hard`; the tasks that reproduce the paper say
+    /// `paper`.
+    #[serde(default)]
+    pub mode: LimitsMode,
+    /// With `mode = "hard"`: the distance the plan keeps inside the angle
+    /// limits (rad). Default 0.
+    #[serde(default)]
+    pub margin: f64,
+}
+
+/// How a task imposes its joint-angle and joint-velocity limits.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LimitsMode {
+    /// The paper's soft barriers (eq. 13–14, weights `w_pb`, `w_vb`): cheap,
+    /// but a plan may leave a limit (the solve warns by how much).
+    Paper,
+    /// Constraints q_min + margin ≤ q_k ≤ q_max − margin and
+    /// |q̇_k| ≤ q̇_max − velocity_margin at every knot k ≥ 1, imposed by ilqg's
+    /// augmented-Lagrangian solver; the barrier terms are off.
+    #[default]
+    Hard,
 }
 
 /// The initial control sequence.
@@ -206,6 +230,9 @@ pub struct SolverConfig {
     pub initial_guess: InitialGuess,
     /// Add the k = K state terms of the running sum to the terminal cost. Default false.
     pub final_knot_in_running_sum: bool,
+    /// The augmented-Lagrangian outer loop of `[limits] mode = "hard"`
+    /// (`[solver.constraints]`; ilqg's defaults: violations to 1e-5).
+    pub constraints: ilqg::AlSettings,
     /// ilqg's settings (`[solver.settings]`). Without the table:
     /// [`task_settings`] for the integrator. A table starts from ilqg's own
     /// defaults (`ilqg::Settings::default()`), with the keys it gives.
@@ -269,6 +296,7 @@ impl Default for SolverConfig {
             derivatives: Derivatives::Analytic,
             initial_guess: InitialGuess::Gravity,
             final_knot_in_running_sum: false,
+            constraints: ilqg::AlSettings::default(),
             settings: None,
         }
     }

@@ -7,7 +7,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use ilqg::{Observer, Problem, Settings, Solver};
+use ilqg::{ConstrainedProblem, ConstrainedSolver, Observer, Problem, Settings, Solver, StateBox};
 use serde::{Deserialize, Serialize};
 use wam_model::{Data, Model, ModelError};
 
@@ -21,8 +21,8 @@ mod stability;
 mod validate;
 
 pub use config::{
-    task_settings, HorizonConfig, InitialGuess, LimitsConfig, RobotConfig, SolverConfig,
-    StartConfig, TargetConfig, TaskConfig, Weights,
+    task_settings, HorizonConfig, InitialGuess, LimitsConfig, LimitsMode, RobotConfig,
+    SolverConfig, StartConfig, TargetConfig, TaskConfig, Weights,
 };
 pub use report::{LimitKind, LimitViolation, PlanIssue, ReachResult};
 pub use validate::reach_of;
@@ -265,13 +265,15 @@ impl Task {
             self.config.limits.position_margin,
             self.config.limits.velocity_margin,
         );
+        // Hard limits are constraints (`Task::hard_limits`), not barriers.
+        let barriers = self.config.limits.mode == LimitsMode::Paper;
         c.position_barrier = LimitBarrier {
-            weight: w.w_pb,
+            weight: if barriers { w.w_pb } else { 0.0 },
             lower: l.q_min.iter().map(|v| v + pm).collect(),
             upper: l.q_max.iter().map(|v| v - pm).collect(),
         };
         c.velocity_barrier = LimitBarrier {
-            weight: w.w_vb,
+            weight: if barriers { w.w_vb } else { 0.0 },
             lower: l.qd_max.iter().map(|v| -(v - vm)).collect(),
             upper: l.qd_max.iter().map(|v| v - vm).collect(),
         };
@@ -313,28 +315,65 @@ impl Task {
             .collect()
     }
 
+    /// With `[limits] mode = "hard"`: the box q_min + margin ≤ q ≤ q_max −
+    /// margin, |q̇| ≤ q̇_max − velocity_margin on the state, from knot 1.
+    pub fn hard_limits(&self) -> Option<StateBox> {
+        let lc = &self.config.limits;
+        if lc.mode != LimitsMode::Hard {
+            return None;
+        }
+        let (n, l) = (self.nq(), &self.limits);
+        let indices: Vec<usize> = (0..2 * n).collect();
+        let lower: Vec<f64> = (0..n)
+            .map(|i| l.q_min[i] + lc.margin)
+            .chain((0..n).map(|i| -(l.qd_max[i] - lc.velocity_margin)))
+            .collect();
+        let upper: Vec<f64> = (0..n)
+            .map(|i| l.q_max[i] - lc.margin)
+            .chain((0..n).map(|i| l.qd_max[i] - lc.velocity_margin))
+            .collect();
+        Some(StateBox::new(2 * n, &indices, &lower, &upper).expect("validated limits"))
+    }
+
+    /// The constrained problem of `[limits] mode = "hard"` ([`Self::problem`]
+    /// subject to [`Self::hard_limits`]).
+    pub fn constrained_problem(
+        &self,
+    ) -> Option<ConstrainedProblem<ArmDynamics, ReachingCost, StateBox>> {
+        self.hard_limits()
+            .map(|b| ConstrainedProblem::new(self.problem(), b))
+    }
+
     /// Solves the task from its initial guess and reports the result.
     pub fn solve(&self, observer: &mut dyn Observer) -> ReachResult {
-        let problem = self.problem();
-        let mut solver = Solver::new(&problem, self.settings.clone()).expect("validated settings");
-        let guess = self.initial_guess();
-        let sol = solver
-            .solve(&problem, &guess, observer)
+        self.solve_from(&self.initial_guess(), observer)
             .expect("validated inputs")
-            .clone();
-        self.report(&problem, sol)
     }
 
     /// Solves the task from the given initial control sequence (K·n), e.g. from an
-    /// [`crate::InitLibrary`] or a coarse solution.
+    /// [`crate::InitLibrary`] or a coarse solution: with iLQG, or with
+    /// `[limits] mode = "hard"` with ilqg's augmented-Lagrangian solver (the
+    /// gains are those of its final inner problem).
     pub fn solve_from(
         &self,
         guess: &[f64],
         observer: &mut dyn Observer,
     ) -> Result<ReachResult, ilqg::ProblemError> {
         let problem = self.problem();
-        let mut solver = Solver::new(&problem, self.settings.clone())?;
-        let sol = solver.solve(&problem, guess, observer)?.clone();
+        let sol = match self.constrained_problem() {
+            None => {
+                let mut solver = Solver::new(&problem, self.settings.clone())?;
+                solver.solve(&problem, guess, observer)?.clone()
+            }
+            Some(mut cp) => {
+                let mut solver = ConstrainedSolver::new(
+                    &cp,
+                    self.settings.clone(),
+                    self.config.solver.constraints.clone(),
+                )?;
+                solver.solve(&mut cp, guess, observer)?.clone()
+            }
+        };
         Ok(self.report(&problem, sol))
     }
 }

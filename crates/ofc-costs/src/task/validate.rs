@@ -7,8 +7,8 @@ use std::sync::Arc;
 use wam_model::{Data, Model};
 
 use super::{
-    invalid, Limits, Task, TaskConfig, TaskError, DEFAULT_VELOCITY_CAP, DT_RANGE, MAX_STEPS,
-    MAX_SUBSTEPS, MAX_WEIGHT,
+    invalid, Limits, LimitsMode, Task, TaskConfig, TaskError, DEFAULT_VELOCITY_CAP, DT_RANGE,
+    MAX_STEPS, MAX_SUBSTEPS, MAX_WEIGHT,
 };
 
 impl Task {
@@ -142,19 +142,40 @@ impl Task {
                 "velocity limits are symmetric: must be > 0",
             ));
         }
+        let hard = lc.mode == LimitsMode::Hard;
+        if hard && lc.position_margin != 0.0 {
+            return Err(invalid(
+                "limits.position_margin",
+                lc.position_margin,
+                "is the paper barrier's margin; with mode = \"hard\" the angle margin is limits.margin",
+            ));
+        }
+        if !hard && lc.margin != 0.0 {
+            return Err(invalid(
+                "limits.margin",
+                lc.margin,
+                "applies to mode = \"hard\"; the paper barrier's margin is limits.position_margin",
+            ));
+        }
         for (key, m) in [
             ("limits.position_margin", lc.position_margin),
             ("limits.velocity_margin", lc.velocity_margin),
+            ("limits.margin", lc.margin),
         ] {
             if !(m.is_finite() && m >= 0.0) {
                 return Err(invalid(key, m, "must be finite and >= 0"));
             }
         }
         for i in 0..n {
-            if q_max[i] - q_min[i] <= 2.0 * lc.position_margin {
+            let (key, margin) = if hard {
+                ("limits.margin", lc.margin)
+            } else {
+                ("limits.position_margin", lc.position_margin)
+            };
+            if q_max[i] - q_min[i] <= 2.0 * margin {
                 return Err(invalid(
-                    "limits.position_margin",
-                    lc.position_margin,
+                    key,
+                    margin,
                     format!("leaves no range for joint {i}"),
                 ));
             }
@@ -190,6 +211,21 @@ impl Task {
                     format!(
                         "outside the joint limits [{}, {}] of {}",
                         q_min[i], q_max[i], model.joints[i].name
+                    ),
+                ));
+            }
+            // Hard limits hold from knot 1: a start outside them is infeasible.
+            let m = lc.margin;
+            if hard && (q0[i] < q_min[i] + m || q0[i] > q_max[i] - m) {
+                return Err(invalid(
+                    &format!("start.q0[{i}]"),
+                    q0[i],
+                    format!(
+                        "outside {}'s hard limits [{}, {}] (the joint limits less limits.margin = {m}): \
+                         no plan can start there and keep them",
+                        model.joints[i].name,
+                        q_min[i] + m,
+                        q_max[i] - m
                     ),
                 ));
             }

@@ -6,6 +6,7 @@
 //! ofc run EXPERIMENT.toml [--out DIR] [--trials N] [--force]
 //! ofc run-all DIR [--out DIR] [--trials N] [--force]
 //! ofc bench [--json FILE] [--crocoddyl SUMMARY.json] [--force]
+//! ofc suite [--robots wam7,panda,ur5] [--targets 0,1] [--steps K] [--crocoddyl FILE] [--json FILE] [--force]
 //! ofc check-model ROBOT.urdf [--tip LINK] [--q0 ...] [--target name=x,y,z]
 //! ```
 //!
@@ -24,6 +25,7 @@ use experiments::ExperimentError;
 mod other;
 mod simulate;
 mod solve;
+mod suite;
 
 /// `say!(...)`: one line to standard output; a closed pipe ends the command.
 macro_rules! say {
@@ -93,6 +95,9 @@ enum Command {
         #[arg(long)]
         crocoddyl: Option<PathBuf>,
     },
+    /// Solve the random-target suite (WAM7, Panda, UR5) with hard limits and
+    /// print how each plan compares with the best inside the limits.
+    Suite(suite::Args),
     /// Load a URDF arm and print joints, limits, mass, tool position, g(q0) and diag M(q0).
     CheckModel {
         /// The robot's URDF file.
@@ -124,6 +129,7 @@ fn run(cli: Cli) -> Result<(), ExperimentError> {
     match cli.command {
         Command::Solve(args) => solve::solve(args),
         Command::Simulate(args) => simulate::simulate(args),
+        Command::Suite(args) => suite::run(args),
         Command::Run {
             experiment,
             out,

@@ -179,7 +179,8 @@ pub fn simulate(a: Args) -> Result<(), ExperimentError> {
         let m = &model;
         warn(format_args!(
             "on the plant, {} leaves its position limit [{}, {}] rad by {} rad (trial {trial}, t = {} s into the reach): \
-             the plan's soft barriers (eq. 14) do not hold it; see `ofc solve`'s warnings",
+             the feedback law tracks the plan, not the limits; a plan that touches a limit needs room for the \
+             plant's deviations ([limits] margin with mode = \"hard\", or stiffer barriers with mode = \"paper\")",
             m.joints[j].name,
             num(m.q_min[j], 3),
             num(m.q_max[j], 3),

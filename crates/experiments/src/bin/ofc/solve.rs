@@ -49,6 +49,14 @@ pub fn solve(a: Args) -> Result<(), ExperimentError> {
     }
     outputs.check(a.force)?;
     let t = Task::from_toml_file(&a.task)?;
+    if !t.model.frozen_joints.is_empty() {
+        experiments::console::note(format_args!(
+            "note: {} frozen at 0: moving joints off the chain from {} to {}, planned as fixed mass",
+            t.model.frozen_joints.join(", "),
+            t.model.base_link,
+            t.model.tip_link
+        ));
+    }
     warn_unstable_integration(&t);
     if t.target_rotation.is_some() && t.nq() < 6 {
         warn(format_args!(
@@ -181,6 +189,10 @@ fn advice(issue: &PlanIssue) -> &'static str {
                 "; Q_uu stayed indefinite up to [solver.settings] mu_max: check the cost's weights"
             }
             Status::LineSearchFailed => "; no step length decreased the cost any more",
+            Status::ConstraintViolation => {
+                "; a hard limit is still violated: the target may need a posture outside the limits \
+                 (check [limits] margin and the target), or raise [solver.constraints] max_outer_iterations"
+            }
             _ => "",
         },
         PlanIssue::FarFromTarget { .. } => {
@@ -232,11 +244,15 @@ fn warn_unstable_integration(t: &Task) {
     ));
 }
 
-/// The limits are soft barriers (eq. 14): a converged plan may still leave
-/// them, and the user should hear which joint, by how much and when.
+/// With the paper's soft barriers (eq. 14) a converged plan may still leave
+/// the limits, and the user should hear which joint, by how much and when.
+/// Hard limits hold to `[solver.constraints] constraint_tolerance`; beyond it
+/// (a solve that did not meet them) the same warning names the joint.
 fn warn_limit_violations(t: &Task, violations: &[ofc_costs::LimitViolation]) {
     let l = &t.limits;
-    for v in violations {
+    let hard = t.config.limits.mode == ofc_costs::LimitsMode::Hard;
+    let tolerance = t.config.solver.constraints.constraint_tolerance;
+    for v in violations.iter().filter(|v| !hard || v.excess > tolerance) {
         let j = &t.model.joints[v.joint];
         let unit = if j.kind == wam_model::JointKind::Prismatic {
             "m"
@@ -257,9 +273,13 @@ fn warn_limit_violations(t: &Task, violations: &[ofc_costs::LimitViolation]) {
                 "[weights] w_vb or [limits] velocity_margin",
             ),
         };
+        let why = if hard {
+            "a hard limit the solve did not meet: see its status".to_string()
+        } else {
+            format!("the limits are soft barriers, eq. 14; raise {key}, or set [limits] mode = \"hard\"")
+        };
         warn(format_args!(
-            "the plan leaves {}'s {what} limit {range} by {} {unit} at t = {:.3} s \
-             (the limits are soft barriers, eq. 14; raise {key})",
+            "the plan leaves {}'s {what} limit {range} by {} {unit} at t = {:.3} s ({why})",
             j.name,
             num(v.excess, 4),
             v.knot as f64 * t.dt,
