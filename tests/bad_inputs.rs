@@ -723,6 +723,35 @@ fn cases() -> Vec<Case> {
             code: 1,
             says: &["substeps", "0"],
         },
+        // Re-planning.
+        Case {
+            name: "MPC knots that do not divide the horizon",
+            setup: |d| write_task(d, |t| t + "\n[mpc]\nknot_spacing = 7\n"),
+            args: &["mpc", "task.toml", "--trials", "1"],
+            code: 1,
+            says: &["mpc.knot_spacing", "7", "160"],
+        },
+        Case {
+            name: "an MPC with zero iterations",
+            setup: |d| write_task(d, |t| t),
+            args: &["mpc", "task.toml", "--iterations", "0"],
+            code: 1,
+            says: &["mpc.iterations", "0"],
+        },
+        Case {
+            name: "a push on too few joints",
+            setup: |d| {
+                write_task(d, |t| t);
+                write(
+                    d,
+                    "plant.toml",
+                    "dt = 0.01\n[push]\nat_s = 0.5\njoint_torque = [1.0, 2.0]\n",
+                );
+            },
+            args: &["mpc", "task.toml", "--plant", "plant.toml"],
+            code: 1,
+            says: &["push.joint_torque", "4 joints"],
+        },
         // Reports: ofc run / run-all (and so cargo xtask reproduce-tables).
         Case {
             name: "an experiment name that leaves --out",

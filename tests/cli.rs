@@ -312,3 +312,43 @@ fn a_report_folder_belongs_to_the_report() {
     let _ = std::fs::remove_dir_all(&dir);
     let _ = std::fs::remove_file(&task);
 }
+
+/// `ofc mpc`: the task re-planned on the plant, beside its fixed policy, with
+/// the re-plan times.
+#[test]
+fn mpc_runs_a_task_and_reports_its_compute() {
+    let task = short_task("mpc.toml", |t| t + "\n[mpc]\nknot_spacing = 2\n");
+    let json = tmp("mpc.json");
+    let _ = std::fs::remove_file(&json);
+    let out = ofc()
+        .args([
+            "mpc",
+            task.to_str().unwrap(),
+            "--trials",
+            "2",
+            "--json",
+            json.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let (so, se) = (
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr),
+    );
+    assert!(out.status.success(), "{se}");
+    assert!(
+        so.contains("2 trials: error") && so.contains("the fixed policy on the same plants"),
+        "{so}"
+    );
+    assert!(
+        so.contains("re-plan p50") && so.contains("re-plans longer than the control period"),
+        "{so}"
+    );
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(doc["trials"].as_array().unwrap().len(), 2);
+    // 160 knots / 2 ticks per re-plan knot = 80 re-plans per trial.
+    assert_eq!(doc["timing"]["solve_s"].as_array().unwrap().len(), 160);
+    let _ = std::fs::remove_file(&json);
+    let _ = std::fs::remove_file(&task);
+}

@@ -11,7 +11,11 @@ fn root() -> &'static Path {
 fn reduced_pipeline_writes_a_complete_sane_report() {
     let out = std::env::temp_dir().join(format!("ofc-pipeline-{}", std::process::id()));
     let files = experiments::experiment_files(&root().join("configs/experiments")).unwrap();
-    assert_eq!(files.len(), 10, "one experiment file per table/figure");
+    assert_eq!(
+        files.len(),
+        11,
+        "one experiment file per table/figure, and robustness"
+    );
     let sections = experiments::run_all(&files, &out, Some(2), true).unwrap();
     let md = std::fs::read_to_string(out.join("results.md")).unwrap();
     for title in [
@@ -25,6 +29,7 @@ fn reduced_pipeline_writes_a_complete_sane_report() {
         "Sec. IV-C",
         "Minimum intervention",
         "Fig. 3",
+        "Robustness beyond the paper",
     ] {
         assert!(
             md.contains(&format!("## {title}")),
@@ -72,7 +77,10 @@ fn reduced_pipeline_writes_a_complete_sane_report() {
         }
     }
     let h = |sec: &str, key: &str| -> f64 {
-        sections.iter().find(|s| s.name == sec).unwrap().headline[key]
+        let s = sections.iter().find(|s| s.name == sec).unwrap();
+        *s.headline
+            .get(key)
+            .unwrap_or_else(|| panic!("{sec}.{key} missing; has {:?}", s.headline.keys()))
     };
     // Sane bounds.
     for t in ["t_center", "t_left", "t_right"] {
@@ -144,6 +152,11 @@ fn reduced_pipeline_writes_a_complete_sane_report() {
         hard >= 2 * (3 + 2 + 3),
         "hard-limit rows of Tables III, IV and Fig. 4: {hard}"
     );
+    // Re-planning holds the 7-DoF reach on the heavier robot where the fixed
+    // policy drifts (issue #14; 10-trial figures in docs/results).
+    let mpc = h("robustness", "wam7 t_right.mpc.heavy.error_mm");
+    let fixed = h("robustness", "wam7 t_right.ofc-fixed-policy.heavy.error_mm");
+    assert!(mpc < 4.0 && mpc < fixed, "MPC {mpc} mm, fixed {fixed} mm");
     // A written policy reads back and validates.
     let p = experiments::PolicyFile::read(&out.join("policies/table2-t_center.json")).unwrap();
     assert_eq!(p.format, "ofc-policy/2");

@@ -196,6 +196,12 @@ pub fn run_bench(
             }
         }
     }
+    // One MPC tick: `ReachMpc::replan` at the start of the reach (160 knots of
+    // 10 ms, one iteration, warm from the offline plan, the state perturbed),
+    // as `ofc mpc` and the robustness experiment run it.
+    for robot in ["wam4", "wam7"] {
+        rows.push(mpc_tick(root, robot)?);
+    }
     // Initialisation library (Sec. IV-C): the paper's three targets stored, new
     // targets solved cold and from their nearest stored solution.
     for robot in ["wam4", "wam7"] {
@@ -532,6 +538,54 @@ pub fn bench_table(rows: &[BenchRow]) -> String {
         );
     }
     s
+}
+
+/// One re-plan of model-predictive OFC (`ofc_costs::ReachMpc::replan`) at the
+/// first tick of the paper's centre reach, from a perturbed state: the
+/// compute of an MPC tick that re-plans (best and median of 20).
+pub fn mpc_tick(root: &Path, robot: &str) -> Result<BenchRow, ExperimentError> {
+    let task =
+        ofc_costs::Task::from_toml_file(root.join(format!("configs/tasks/{robot}_center.toml")))?;
+    let r = task.solve(&mut ());
+    let settings = ofc_costs::MpcSettings::default();
+    let mut mpc = ofc_costs::ReachMpc::new(&task, &r.policy, settings.clone())?;
+    let n = task.nq();
+    let mut x = r.policy.x_nominal[0].clone();
+    for (i, v) in x.iter_mut().enumerate() {
+        *v += if i < n { 0.001 } else { 0.01 };
+    }
+    let mut plan = r.policy.clone();
+    let mut times = vec![];
+    for _ in 0..20 {
+        mpc.reset();
+        let t0 = std::time::Instant::now();
+        let done = mpc.replan(0, &x, &mut plan);
+        times.push(t0.elapsed().as_secs_f64());
+        if !done {
+            return Err(ExperimentError::Invalid {
+                what: "MPC tick".into(),
+                message: "the re-plan did not run".into(),
+            });
+        }
+    }
+    times.sort_by(f64::total_cmp);
+    let what = format!(
+        "paper, MPC re-plan at the reach's start: {} knots of {} ms, {} iteration (best of 20; median {:.2} ms)",
+        task.steps / settings.knot_spacing,
+        1e3 * task.dt * settings.knot_spacing as f64,
+        settings.iterations,
+        1e3 * times[10]
+    );
+    let mut b = row(robot, "center", &what, &r);
+    b.solve_ms = 1e3 * times[0];
+    b.ms_per_iter = 1e3 * times[0];
+    b.iterations = settings.iterations;
+    crate::console::note(format_args!(
+        "  {robot} MPC re-plan: best {:.2} ms, median {:.2} ms",
+        1e3 * times[0],
+        1e3 * times[10]
+    ));
+    Ok(b)
 }
 
 #[cfg(test)]

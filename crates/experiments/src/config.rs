@@ -29,6 +29,9 @@ pub enum Kind {
     Intervention,
     /// Fig. 3: the friction steepness s under the explicit and the implicit step.
     Steepness,
+    /// Robustness beyond the paper: the fixed policy, the stochastic terms,
+    /// MPC and FF+PD on plants further from the model.
+    Robustness,
 }
 
 /// One task of an experiment, with the paper's figures for it.
@@ -183,6 +186,42 @@ pub struct ExperimentConfig {
     /// Fig. 3 settings.
     #[serde(default)]
     pub steepness: SteepnessConfig,
+    /// Robustness settings.
+    #[serde(default)]
+    pub robustness: RobustnessConfig,
+}
+
+/// `[robustness]`: the plants and the two levers beyond the paper.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RobustnessConfig {
+    /// The plants (columns), by label and file relative to the experiment.
+    pub plants: Vec<PlantRef>,
+    /// σ of the control-dependent noise of the stochastic-terms row, the same
+    /// for every joint (relative torque error). Default 0.1.
+    pub control_noise: f64,
+    /// The re-planning of the MPC row.
+    pub mpc: ofc_costs::MpcSettings,
+}
+
+impl Default for RobustnessConfig {
+    fn default() -> Self {
+        Self {
+            plants: vec![],
+            control_noise: 0.1,
+            mpc: ofc_costs::MpcSettings::default(),
+        }
+    }
+}
+
+/// A plant of the robustness table.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlantRef {
+    /// Column label.
+    pub name: String,
+    /// The plant file, relative to the experiment file.
+    pub file: PathBuf,
 }
 
 fn default_trials() -> usize {
@@ -203,6 +242,8 @@ pub struct Experiment {
     pub tasks: Vec<(TaskRef, ofc_costs::Task)>,
     /// The plant.
     pub plant: plant_sim::PlantConfig,
+    /// The robustness experiment's plants, loaded.
+    pub plants: Vec<(String, plant_sim::PlantConfig)>,
 }
 
 /// The most trials a row (an experiment, `ofc simulate`) may ask for.
@@ -278,11 +319,34 @@ impl Experiment {
                 )
             })?;
         }
+        let mut plants = vec![];
+        for p in &config.robustness.plants {
+            let c: plant_sim::PlantConfig = ofc_costs::read_toml(&dir.join(&p.file))?;
+            c.validate()?;
+            for (t, task) in &tasks {
+                c.at_period(task.dt)
+                    .and_then(|c| c.validate_for(task.nq()))
+                    .map_err(|e| {
+                        bad(
+                            "robustness.plants",
+                            format!("{}: {e} (task {:?})", p.file.display(), t.name),
+                        )
+                    })?;
+            }
+            plants.push((p.name.clone(), c));
+        }
+        if config.kind == Kind::Robustness && plants.is_empty() {
+            return Err(bad(
+                "robustness.plants",
+                "at least one plant is needed".into(),
+            ));
+        }
         Ok(Self {
             config,
             path: path.to_path_buf(),
             tasks,
             plant,
+            plants,
         })
     }
 }

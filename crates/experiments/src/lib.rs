@@ -17,6 +17,7 @@ mod config;
 pub mod console;
 mod error;
 pub mod figures;
+pub mod mpc;
 pub mod output;
 mod policy_file;
 mod report;
@@ -24,13 +25,13 @@ mod runners;
 pub mod suite;
 
 pub use bench::{
-    bench_table, crocoddyl_costs, dense_library, library_table, reference_table, run_bench,
-    warm_iteration, BenchRow, DENSE_LIBRARY_SPACING, LIBRARY_BUDGET_S, LIBRARY_CANDIDATES,
-    REFERENCE_TOLERANCE,
+    bench_table, crocoddyl_costs, dense_library, library_table, mpc_tick, reference_table,
+    run_bench, warm_iteration, BenchRow, DENSE_LIBRARY_SPACING, LIBRARY_BUDGET_S,
+    LIBRARY_CANDIDATES, REFERENCE_TOLERANCE,
 };
 pub use config::{
     ComplianceConfig, ComputationConfig, Experiment, ExperimentConfig, Kind, MinJerkConfig,
-    SteepnessConfig, TaskRef, MAX_TRIALS,
+    PlantRef, RobustnessConfig, SteepnessConfig, TaskRef, MAX_TRIALS,
 };
 pub use error::{ExperimentError, EXIT_BROKEN_PIPE, EXIT_ERROR, EXIT_UNFIT};
 pub use ofc_policy::{PolicyFile, FORMAT as POLICY_FORMAT};

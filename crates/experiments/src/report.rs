@@ -10,14 +10,23 @@ use crate::error::ExperimentError;
 use crate::output::{manifest_text, read_manifest, write_new, Outputs};
 use crate::runners::{output_files, run, Section};
 
-/// The experiment files of a directory, sorted by name.
+/// The experiment files of a directory, sorted by their leading number, then name.
 pub fn experiment_files(dir: &Path) -> Result<Vec<PathBuf>, ExperimentError> {
     let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
         .map_err(|e| ExperimentError::io(dir, e))?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.extension().is_some_and(|x| x == "toml"))
         .collect();
-    v.sort();
+    // By the number the name starts with ("10_x" after "9_y"), then by name.
+    let key = |p: &PathBuf| {
+        let stem = p
+            .file_name()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let digits: String = stem.chars().take_while(|c| c.is_ascii_digit()).collect();
+        (digits.parse::<u64>().unwrap_or(u64::MAX), stem)
+    };
+    v.sort_by_key(key);
     if v.is_empty() {
         return Err(ExperimentError::Invalid {
             what: dir.display().to_string(),

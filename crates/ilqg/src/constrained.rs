@@ -155,6 +155,35 @@ impl<D: Dynamics, C: Cost, G: Constraints> ConstrainedProblem<D, C, G> {
         self.inner.set_x0(x0)
     }
 
+    /// The objective, to change between solves (e.g. its own time offset).
+    pub fn cost_mut(&mut self) -> &mut C {
+        &mut self.inner.cost.cost
+    }
+
+    /// A shrinking-horizon re-plan: the problem's knot 0 becomes stored knot
+    /// `offset` (whose multipliers and penalties it uses) and the horizon
+    /// `horizon`; `offset + horizon` may not pass the original horizon.
+    pub fn set_window(&mut self, offset: usize, horizon: usize) -> Result<(), ProblemError> {
+        let m = self.inner.cost.constraints.max_len().max(1);
+        let stored = self.inner.cost.multipliers.len() / m;
+        let original = if self.inner.cost.constraints.max_len() == 0 {
+            usize::MAX
+        } else {
+            stored - 1
+        };
+        if offset + horizon > original {
+            return Err(ProblemError::Dimension {
+                what: "re-plan window end (offset + horizon)",
+                expected: original,
+                got: offset + horizon,
+            });
+        }
+        self.inner.set_horizon(horizon)?;
+        self.inner.cost.horizon = horizon;
+        self.inner.cost.knot_offset = offset;
+        Ok(())
+    }
+
     /// The multipliers λ ≥ 0 at knot k, as the last solve left them.
     pub fn multipliers(&self, k: usize) -> &[f64] {
         self.inner.cost.multipliers(k)
@@ -256,6 +285,11 @@ impl<D: Dynamics, C: Cost, G: Constraints> ConstrainedSolver<D, C, G> {
             problem.inner.cost.penalties.fill(self.al.penalty_initial);
             problem.cold = false;
         }
+        // A shorter horizon (a re-plan window) fits in the buffers.
+        let len = problem.inner.horizon() * problem.inner.nu();
+        if len <= self.u.capacity() {
+            self.u.resize(len, 0.0);
+        }
         if u_init.len() != self.u.len() {
             return Err(ProblemError::Dimension {
                 what: "u_init (K·nu)",
@@ -333,7 +367,6 @@ impl<D: Dynamics, C: Cost, G: Constraints> ConstrainedSolver<D, C, G> {
         let (nx, nu, kk) = (p.nx(), p.nu(), p.horizon());
         let x = self.inner.solution().x_nominal();
         let cost = &mut p.cost;
-        let mm = cost.constraints.max_len();
         let mut saturated = true;
         for k in 0..=kk {
             let m = cost.constraints.len(k);
@@ -352,8 +385,9 @@ impl<D: Dynamics, C: Cost, G: Constraints> ConstrainedSolver<D, C, G> {
                 uk,
                 &mut self.c[..m],
             );
+            let slot = cost.slot(k);
             for i in 0..m {
-                let j = k * mm + i;
+                let j = slot + i;
                 let (ci, mu) = (self.c[i], cost.penalties[j]);
                 cost.multipliers[j] = (cost.multipliers[j] + mu * ci).max(0.0);
                 let grows = match self.al.penalty_update {

@@ -228,6 +228,8 @@ pub struct AugmentedCost<C, G> {
     pub(crate) nu: usize,
     pub(crate) multipliers: Vec<f64>,
     pub(crate) penalties: Vec<f64>,
+    /// The stored knot of the problem's knot 0 (a shrinking-horizon re-plan).
+    pub(crate) knot_offset: usize,
 }
 
 /// Scratch space of an [`AugmentedCost`].
@@ -250,25 +252,31 @@ impl<C, G: Constraints> AugmentedCost<C, G> {
             nu,
             multipliers: vec![0.0; (horizon + 1) * m],
             penalties: vec![1.0; (horizon + 1) * m],
+            knot_offset: 0,
         }
+    }
+
+    /// Where knot k's multipliers and penalties start.
+    pub(crate) fn slot(&self, k: usize) -> usize {
+        (k + self.knot_offset) * self.constraints.max_len()
     }
 
     /// λ at knot k (`len(k)` values).
     pub fn multipliers(&self, k: usize) -> &[f64] {
-        let m = self.constraints.max_len();
-        &self.multipliers[k * m..k * m + self.constraints.len(k)]
+        let j = self.slot(k);
+        &self.multipliers[j..j + self.constraints.len(k)]
     }
 
     /// μ at knot k (`len(k)` values).
     pub fn penalties(&self, k: usize) -> &[f64] {
-        let m = self.constraints.max_len();
-        &self.penalties[k * m..k * m + self.constraints.len(k)]
+        let j = self.slot(k);
+        &self.penalties[j..j + self.constraints.len(k)]
     }
 
     /// Σ_i ψ(c_i, λ_i, μ_i) at knot k.
     fn penalty_value(&self, k: usize, c: &[f64]) -> f64 {
-        let m = self.constraints.max_len();
-        let (lam, mu) = (&self.multipliers[k * m..], &self.penalties[k * m..]);
+        let j = self.slot(k);
+        let (lam, mu) = (&self.multipliers[j..], &self.penalties[j..]);
         c.iter()
             .enumerate()
             .map(|(i, &ci)| {
@@ -293,9 +301,9 @@ impl<C, G: Constraints> AugmentedCost<C, G> {
         mut luu: MatMut<'_, f64>,
         mut lux: MatMut<'_, f64>,
     ) -> f64 {
-        let (nx, nu, mm) = (self.nx, self.nu, self.constraints.max_len());
+        let (nx, nu, j) = (self.nx, self.nu, self.slot(k));
         let m = c.len();
-        let (lam, mu) = (&self.multipliers[k * mm..], &self.penalties[k * mm..]);
+        let (lam, mu) = (&self.multipliers[j..], &self.penalties[j..]);
         let nu_k = lu.len().min(nu);
         let mut value = 0.0;
         for i in 0..m {

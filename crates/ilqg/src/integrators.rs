@@ -138,7 +138,7 @@ fn workspace<C: VectorField>(c: &C) -> IntegratorWorkspace<C::Workspace> {
 
 fn second_order_workspace<C: VectorField>(c: &C, name: &str) -> IntegratorWorkspace<C::Workspace> {
     assert!(
-        c.nx() % 2 == 0,
+        c.nx().is_multiple_of(2),
         "{name} needs x = (q, v) with nx even, got nx = {}",
         c.nx()
     );
@@ -194,7 +194,7 @@ fn euler_linearize<C: ContinuousDynamics>(
 }
 
 fn euler_structure<C: VectorField>(c: &C, dt: f64) -> Option<SecondOrderStructure> {
-    (c.is_second_order() && c.nx() % 2 == 0).then_some(SecondOrderStructure {
+    (c.is_second_order() && c.nx().is_multiple_of(2)).then_some(SecondOrderStructure {
         h: dt,
         c_q: 0.0,
         c_v: dt,

@@ -187,7 +187,7 @@ pub use integrators::{
 };
 pub use observer::{Control, IterStats, Observer, Recorder, TablePrinter};
 pub use policy::{AffinePolicy, PolicyError};
-pub use problem::{ControlBounds, Problem, ProblemError};
+pub use problem::{ControlBounds, ControlNoise, Problem, ProblemError};
 pub use resample::{resample_controls, Interpolation};
 pub use settings::{BoundsStrategy, Regularization, Settings, SettingsError, MAX_ITERATIONS};
 pub use solver::{Solution, Solver, Status, Timings};

@@ -43,7 +43,7 @@ impl AffinePolicy {
         fn shift<T: Clone>(v: &[T], n: usize) -> Vec<T> {
             let n = n.min(v.len() - 1);
             let mut out = v[n..].to_vec();
-            out.extend(std::iter::repeat(v[v.len() - 1].clone()).take(n));
+            out.extend(std::iter::repeat_n(v[v.len() - 1].clone(), n));
             out
         }
         AffinePolicy {

@@ -57,6 +57,16 @@ pub enum ProblemError {
     /// A horizon of zero steps.
     #[error("the horizon must have at least one step")]
     ZeroHorizon,
+    /// A noise level that is negative or not finite.
+    #[error("{what}[{index}] = {value}: a noise level must be finite and >= 0")]
+    Noise {
+        /// Which noise.
+        what: &'static str,
+        /// The control.
+        index: usize,
+        /// The value.
+        value: f64,
+    },
     /// An initial policy that does not fit together.
     #[error("initial policy: {0}")]
     Policy(String),
@@ -85,6 +95,25 @@ pub struct Problem<D, C> {
     x0: Vec<f64>,
     horizon: usize,
     bounds: Option<ControlBounds>,
+    noise: Option<ControlNoise>,
+}
+
+/// Noise on the controls, the stochastic part of iLQG (Todorov & Li 2005):
+/// the control applied is `u_j (1 + σ_j ξ_j) + a_j η_j` with independent
+/// standard normal ξ, η at every knot. The control-dependent part enters the
+/// backward pass: with `d_j = (f_uᵀ V'_xx f_u)_jj` (clamped at 0), the
+/// expected cost-to-go gains `½ σ_j² d_j (ū_j + δu_j)²`, so Q_uu gains
+/// `σ_j² d_j` on its diagonal and Q_u gains `σ_j² d_j ū_j`: controls that the
+/// value function is sensitive to are made smaller, and so are their gains.
+/// The additive part adds a constant to the expected cost (it changes neither
+/// the plan nor the gains: certainty equivalence). The same for every knot.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControlNoise {
+    /// σ_j: the standard deviation of control j's relative error (0.05: 5 %).
+    pub control_dependent: Vec<f64>,
+    /// a_j: the standard deviation of control j's additive error (control units).
+    pub additive: Vec<f64>,
 }
 
 pub(crate) fn check_finite(what: &'static str, v: &[f64]) -> Result<(), ProblemError> {
@@ -118,6 +147,7 @@ impl<D: Dynamics, C: Cost> Problem<D, C> {
             x0,
             horizon,
             bounds: None,
+            noise: None,
         })
     }
 
@@ -187,7 +217,51 @@ impl<D: Dynamics, C: Cost> Problem<D, C> {
             x0: self.x0,
             horizon: self.horizon,
             bounds: self.bounds,
+            noise: self.noise,
         }
+    }
+
+    /// Changes the horizon K (≥ 1): a shrinking-horizon re-plan solves the
+    /// remaining knots. The cost and dynamics must make sense for it (e.g. a
+    /// cost that knows the time of its knot 0).
+    pub fn set_horizon(&mut self, horizon: usize) -> Result<(), ProblemError> {
+        if horizon == 0 {
+            return Err(ProblemError::ZeroHorizon);
+        }
+        self.horizon = horizon;
+        Ok(())
+    }
+
+    /// The problem with control noise (the stochastic terms of iLQG);
+    /// `ControlNoise` with zeros solves exactly as without.
+    pub fn with_noise(mut self, noise: ControlNoise) -> Result<Self, ProblemError> {
+        let nu = self.dynamics.nu();
+        for (what, v) in [
+            ("noise.control_dependent", &noise.control_dependent),
+            ("noise.additive", &noise.additive),
+        ] {
+            if v.len() != nu {
+                return Err(ProblemError::Dimension {
+                    what,
+                    expected: nu,
+                    got: v.len(),
+                });
+            }
+            if let Some(index) = v.iter().position(|x| !(x.is_finite() && *x >= 0.0)) {
+                return Err(ProblemError::Noise {
+                    what,
+                    index,
+                    value: v[index],
+                });
+            }
+        }
+        self.noise = Some(noise);
+        Ok(self)
+    }
+
+    /// The control noise, if any.
+    pub fn noise(&self) -> Option<&ControlNoise> {
+        self.noise.as_ref()
     }
 
     /// Control bounds, if any.

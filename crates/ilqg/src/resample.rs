@@ -23,7 +23,7 @@ pub fn resample_controls(
     out: &mut [f64],
 ) {
     assert!(
-        nu > 0 && u.len() % nu == 0 && !u.is_empty(),
+        nu > 0 && u.len().is_multiple_of(nu) && !u.is_empty(),
         "u must hold K·nu values, K ≥ 1"
     );
     assert!(dt_from > 0.0 && dt_to > 0.0, "time steps must be positive");

@@ -116,8 +116,24 @@ impl Solution {
             outer_iterations: 0,
         }
     }
+    /// Resizes every per-knot buffer to `horizon` knots (no allocation up to
+    /// the horizon it was made for).
+    fn resize(&mut self, horizon: usize) {
+        let (nx, nu) = (self.nx, self.nu);
+        self.horizon = horizon;
+        self.x.resize((horizon + 1) * nx, 0.0);
+        self.u.resize(horizon * nu, 0.0);
+        self.k_ff.resize(horizon * nu, 0.0);
+        self.gains.resize(horizon * nu * nx, 0.0);
+        self.vx.resize((horizon + 1) * nx, 0.0);
+        self.vxx.resize((horizon + 1) * nx * nx, 0.0);
+    }
+
     /// Copies everything into `dst` (same sizes) without allocating.
     pub(crate) fn copy_into(&self, dst: &mut Solution) {
+        if dst.horizon != self.horizon {
+            dst.resize(self.horizon);
+        }
         dst.x.copy_from_slice(&self.x);
         dst.u.copy_from_slice(&self.u);
         dst.k_ff.copy_from_slice(&self.k_ff);
@@ -189,6 +205,8 @@ pub struct Solver<D: Dynamics, C: Cost> {
     nx: usize,
     nu: usize,
     horizon: usize,
+    /// The longest horizon the buffers hold (the problem it was made for).
+    capacity: usize,
     dyn_ws: D::Workspace,
     cost_ws: C::Workspace,
     sol: Solution,
@@ -239,6 +257,10 @@ pub struct Solver<D: Dynamics, C: Cost> {
     x_start: Vec<f64>,
     /// Per extra thread: workspaces and scratch (x_next, then nx × nz).
     pool: Vec<(D::Workspace, C::Workspace, Vec<f64>)>,
+    /// With control noise: its weights ½ σ_j² d_kj from the last backward
+    /// pass (K·nu), and the deterministic part of the current cost.
+    noise_w: Vec<f64>,
+    cost_det: f64,
 }
 
 enum Initial<'a> {
@@ -265,6 +287,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             nx,
             nu,
             horizon: kk,
+            capacity: kk,
             dyn_ws: problem.dynamics.workspace(),
             cost_ws: problem.cost.workspace(),
             sol: Solution::new(nx, nu, kk, settings.max_iterations),
@@ -310,7 +333,54 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             u_start: vec![0.0; kk * nu],
             x_start: vec![0.0; (kk + 1) * nx],
             pool: Vec::new(),
+            noise_w: if problem.noise().is_some() {
+                vec![0.0; kk * nu]
+            } else {
+                Vec::new()
+            },
+            cost_det: f64::NAN,
         })
+    }
+
+    /// Sizes the solver for problems of `horizon` knots, at most the horizon
+    /// of the problem it was made for: the per-knot buffers shrink (or grow
+    /// back) within the memory they have, without allocating (a
+    /// shrinking-horizon re-plan). [`Self::solve`] calls it for a problem of
+    /// another horizon.
+    pub fn set_horizon(&mut self, horizon: usize) -> Result<(), ProblemError> {
+        if horizon == 0 {
+            return Err(ProblemError::ZeroHorizon);
+        }
+        if horizon > self.capacity {
+            return Err(ProblemError::Dimension {
+                what: "horizon (at most the solver's original)",
+                expected: self.capacity,
+                got: horizon,
+            });
+        }
+        if horizon == self.horizon {
+            return Ok(());
+        }
+        let (nx, nu, h) = (self.nx, self.nu, horizon);
+        let nz = nx + nu;
+        self.horizon = h;
+        self.x_trial.resize((h + 1) * nx, 0.0);
+        self.u_trial.resize(h * nu, 0.0);
+        self.u_guess.resize(h * nu, 0.0);
+        self.fz.resize(h * nx * nz, 0.0);
+        self.lx.resize((h + 1) * nx, 0.0);
+        self.lu.resize(h * nu, 0.0);
+        self.lxx.resize((h + 1) * nx * nx, 0.0);
+        self.luu.resize(h * nu * nu, 0.0);
+        self.lux.resize(h * nu * nx, 0.0);
+        self.u_start.resize(h * nu, 0.0);
+        self.x_start.resize((h + 1) * nx, 0.0);
+        self.sol.resize(h);
+        self.best.resize(h);
+        if !self.noise_w.is_empty() || self.noise_w.capacity() > 0 {
+            self.noise_w.resize(h * nu, 0.0);
+        }
+        Ok(())
     }
 
     /// The settings in use.
@@ -360,6 +430,9 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
         observer: &mut dyn Observer,
     ) -> Result<&Solution, ProblemError> {
         policy.validate().map_err(|e| ProblemError::Policy(e.0))?;
+        if problem.horizon() != self.horizon {
+            self.set_horizon(problem.horizon())?;
+        }
         if policy.horizon() != self.horizon || policy.nx() != self.nx || policy.nu() != self.nu {
             return Err(ProblemError::Dimension {
                 what: "policy horizon",
@@ -411,6 +484,9 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
                 return Ok(&self.sol);
             }
         };
+        if problem.horizon() != self.horizon {
+            self.set_horizon(problem.horizon())?;
+        }
         let (nx, nu, kk) = (self.nx, self.nu, self.horizon);
         if problem.nx() != nx || problem.nu() != nu || problem.horizon() != kk {
             return Err(ProblemError::Dimension {
@@ -427,6 +503,9 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             });
         }
         check_finite("u_init", u_init)?;
+        if problem.noise().is_some() && self.noise_w.len() != kk * nu {
+            self.noise_w.resize(kk * nu, 0.0);
+        }
         let start = Instant::now();
         let s = self.settings.clone();
         self.sol.cost_history.clear();
@@ -463,6 +542,8 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
                 self.sol.u.copy_from_slice(&self.u_start);
                 self.sol.x.copy_from_slice(&self.x_start);
                 self.sol.cost = j0;
+                self.cost_det = j0;
+                self.noise_w.fill(0.0);
                 self.sol.k_ff.fill(0.0);
                 self.sol.gains.fill(0.0);
                 let second = self.run_strategy(problem, observer, start, BoundsStrategy::BoxQp);
@@ -541,8 +622,16 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
         );
         self.sol.timings.forward_s += t0.elapsed().as_secs_f64();
         self.sol.cost = j;
+        self.cost_det = j;
+        self.noise_w.fill(0.0);
         self.sol.cost_history.push(j);
         j
+    }
+
+    /// Σ_k Σ_j ½ σ_j² d_kj u_kj²: the control noise's part of the expected
+    /// cost of controls `u` under the last backward pass (0 without noise).
+    fn noise_cost(&self, u: &[f64]) -> f64 {
+        self.noise_w.iter().zip(u).map(|(w, v)| w * v * v).sum()
     }
 
     /// The iteration loop from the current nominal trajectory, until a stopping
@@ -620,6 +709,12 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             }
             stats.backward_s = t.elapsed().as_secs_f64();
             self.sol.timings.backward_s += stats.backward_s;
+            if problem.noise().is_some() {
+                // The expected cost of the current plan under this pass's noise
+                // weights: what the trials below compare with.
+                self.sol.cost = self.cost_det + self.noise_cost(&self.sol.u);
+                stats.cost = self.sol.cost;
+            }
             stats.mu = *mu;
             stats.feedforward_norm = self.feedforward_norm();
             stats.expected_reduction = -(self.dv[0] + self.dv[1]);
@@ -660,13 +755,19 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
                 } else {
                     f64::INFINITY
                 };
-                let jn = self.forward(problem, alpha, abandon_above);
+                let jn_det = self.forward(problem, alpha, abandon_above);
+                let jn = if problem.noise().is_some() {
+                    jn_det + self.noise_cost(&self.u_trial)
+                } else {
+                    jn_det
+                };
                 let actual = j - jn;
                 if jn.is_finite()
                     && actual > 0.0
                     && (expected <= 0.0 || actual >= s.armijo * expected)
                 {
                     accepted = Some((alpha, jn, expected, actual));
+                    self.cost_det = jn_det;
                     break;
                 }
                 alpha = next_step(alpha, j, jn, self.dv[0], &s);
@@ -978,6 +1079,15 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
                     },
                 ),
             }
+            // The control noise (Todorov & Li 2005): d_j = (f_uᵀ V'_xx f_u)_jj,
+            // the uu diagonal of Q before the cost terms, weighs σ_j² u_j².
+            if let Some(noise) = problem.noise() {
+                for j in 0..nu {
+                    let d = self.q[(nx + j) * nz + nx + j].max(0.0);
+                    let sigma = noise.control_dependent[j];
+                    self.noise_w[k * nu + j] = 0.5 * sigma * sigma * d;
+                }
+            }
             if full_ddp {
                 for (a, b) in self.q.iter_mut().zip(&self.h_q) {
                     *a += b;
@@ -1005,6 +1115,13 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             }
             add_to(&mut self.qz[..nx], &self.lx[k * nx..(k + 1) * nx]);
             add_to(&mut self.qz[nx..], &self.lu[k * nu..(k + 1) * nu]);
+            if problem.noise().is_some() {
+                for j in 0..nu {
+                    let w2 = 2.0 * self.noise_w[k * nu + j];
+                    q[(nx + j) * nz + nx + j] += w2;
+                    self.qz[nx + j] += w2 * self.sol.u[k * nu + j];
+                }
+            }
             // Q̃_uu = Q_uu + μ I, or Q_uu + μ f_uᵀ f_u with Q̃_ux = Q_ux + μ f_uᵀ f_x.
             for j in 0..nz {
                 let qj = &q[j * nz + nx..(j + 1) * nz];
@@ -1260,7 +1377,7 @@ fn usable_structure<D: Dynamics, C: Cost>(problem: &Problem<D, C>) -> Option<Sec
     problem
         .dynamics
         .second_order_structure()
-        .filter(|s| nx % 2 == 0 && nx > 0 && s.c_v != 0.0 && s.c_v.is_finite())
+        .filter(|s| nx.is_multiple_of(2) && nx > 0 && s.c_v != 0.0 && s.c_v.is_finite())
 }
 
 /// Full DDP is computed from the second-order structure: without it the setting

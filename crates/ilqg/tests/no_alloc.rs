@@ -87,3 +87,52 @@ fn second_solve_on_a_warm_workspace_does_not_allocate() {
         );
     }
 }
+
+/// A shrinking-horizon re-plan: the same solver, told a shorter horizon,
+/// allocates nothing and solves exactly as a solver made for that horizon.
+#[test]
+fn a_shorter_horizon_reuses_the_buffers() {
+    let dynamics = Affine {
+        nx: 2,
+        nu: 1,
+        a: vec![1.0, 0.0, 0.1, 1.0],
+        b: vec![0.005, 0.1],
+        c: vec![0.0, 0.0],
+    };
+    let cost = Quadratic {
+        nx: 2,
+        nu: 1,
+        q: vec![1e-3, 0.0, 0.0, 1e-3],
+        r: vec![0.01],
+        n: vec![0.0, 0.0],
+        qv: vec![0.0, 0.0],
+        rv: vec![0.0],
+        qf: vec![100.0, 0.0, 0.0, 100.0],
+        qfv: vec![-100.0, 0.0],
+    };
+    let mut problem = Problem::new(dynamics, cost, vec![0.0, 0.0], 40)
+        .unwrap()
+        .with_control_bounds(vec![-0.5], vec![0.5])
+        .unwrap();
+    let mut solver = Solver::new(&problem, Settings::default()).unwrap();
+    solver.solve(&problem, &[0.0; 40], &mut ()).unwrap();
+    for horizon in [25, 10, 40] {
+        problem.set_horizon(horizon).unwrap();
+        let guess = vec![0.1; horizon];
+        let mut fresh = Solver::new(&problem, Settings::default()).unwrap();
+        let expected = fresh.solve(&problem, &guess, &mut ()).unwrap().clone();
+        let before = ALLOCS.load(Ordering::SeqCst);
+        let sol = solver.solve(&problem, &guess, &mut ()).unwrap();
+        let after = ALLOCS.load(Ordering::SeqCst);
+        assert_eq!(after - before, 0, "horizon {horizon}");
+        assert_eq!(sol.horizon(), horizon);
+        assert_eq!(sol.u_nominal(), expected.u_nominal());
+        assert_eq!(sol.x_nominal(), expected.x_nominal());
+        for k in 0..horizon {
+            assert_eq!(sol.feedback_gain(k), expected.feedback_gain(k));
+        }
+    }
+    // Beyond the original horizon: an error, not a reallocation.
+    problem.set_horizon(41).unwrap();
+    assert!(solver.solve(&problem, &[0.0; 41], &mut ()).is_err());
+}

@@ -40,6 +40,10 @@ pub struct ReachingCost {
     pub soft_start_stop: SoftStartStop,
     /// Add dt·(P + V + w*_v(K)|q̇|²) at k = K to the terminal cost.
     pub final_knot_in_running_sum: bool,
+    /// The absolute knot of the problem's knot 0 (0; a shrinking-horizon
+    /// re-plan from knot j sets j, so that the soft start/stop of eq. 15
+    /// stays where it is in time).
+    pub knot_offset: usize,
 }
 
 /// The cost of a trajectory split by term (the same numbers the solver sees).
@@ -95,6 +99,7 @@ impl ReachingCost {
                 scale: 1.0,
             },
             final_knot_in_running_sum: false,
+            knot_offset: 0,
             model,
         }
     }
@@ -110,7 +115,8 @@ impl ReachingCost {
             self.energy.value(u),
             self.position_barrier.value(q),
             self.velocity_barrier.value(qd),
-            self.soft_start_stop.weight(k) * qd.iter().map(|v| v * v).sum::<f64>(),
+            self.soft_start_stop.weight(k + self.knot_offset)
+                * qd.iter().map(|v| v * v).sum::<f64>(),
         ]
     }
 
@@ -217,7 +223,7 @@ impl Cost for ReachingCost {
         v += self
             .velocity_barrier
             .add_derivatives(qd, lqd, lxx.rb_mut().submatrix_mut(n, n, n, n));
-        let ws = self.soft_start_stop.weight(k);
+        let ws = self.soft_start_stop.weight(k + self.knot_offset);
         if ws != 0.0 {
             v += SquaredNorm { weight: ws }.add_derivatives(
                 qd,

@@ -29,6 +29,7 @@
 mod arm;
 mod cost;
 mod library;
+mod mpc;
 pub mod orientation;
 mod task;
 pub mod terms;
@@ -36,9 +37,10 @@ pub mod terms;
 pub use arm::{Arm, ArmDynamics, ArmDynamicsWorkspace, ArmWorkspace, Derivatives, Integrator};
 pub use cost::{CostBreakdown, ReachingCost, ReachingCostWorkspace};
 pub use library::{InitLibrary, LibraryEntry};
+pub use mpc::{MpcSettings, ReachMpc};
 pub use task::{
     parse_toml, reach_of, read_toml, task_settings, HorizonConfig, InitialGuess, LimitKind,
-    LimitViolation, Limits, LimitsConfig, LimitsMode, PlanIssue, ReachResult, RobotConfig,
-    SolverConfig, StartConfig, TargetConfig, Task, TaskConfig, TaskError, Weights,
+    LimitViolation, Limits, LimitsConfig, LimitsMode, NoiseConfig, PlanIssue, ReachResult,
+    RobotConfig, SolverConfig, StartConfig, TargetConfig, Task, TaskConfig, TaskError, Weights,
     DEFAULT_VELOCITY_CAP, DT_RANGE, MAX_CONFIG_BYTES, MAX_STEPS, MAX_SUBSTEPS, MAX_WEIGHT,
 };

@@ -113,7 +113,7 @@ impl InitLibrary {
                 u.chunks_mut(problem.nu()).for_each(|uk| b.clamp(uk));
             }
             let j = problem.rollout(&u, &mut x);
-            if j.is_finite() && best.as_ref().map_or(true, |(jb, _)| j < *jb) {
+            if j.is_finite() && best.as_ref().is_none_or(|(jb, _)| j < *jb) {
                 best = Some((j, u));
             }
         }

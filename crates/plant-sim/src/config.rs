@@ -86,6 +86,32 @@ pub struct PlantConfig {
     pub hold_after: f64,
     /// An obstacle on the path (compliance test), if any.
     pub obstacle: Option<Obstacle>,
+    /// A push on the arm during the episode (robustness tests), if any.
+    pub push: Option<Push>,
+}
+
+/// `[push]`: a disturbance held for `duration_s` from `at_s` seconds after the
+/// episode starts (the hold before the reach included: with the default 0.2 s
+/// hold, `at_s = 1.0` pushes at mid-reach of a 1.6 s reach). Joint torques
+/// and a force on the tool point (base frame, applied through Jₚᵀ) add up.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Push {
+    /// When it starts (s after the episode's start).
+    pub at_s: f64,
+    /// How long it lasts (s). Default 0.05.
+    #[serde(default = "default_push_duration")]
+    pub duration_s: f64,
+    /// Torque on each joint (N m); default none.
+    #[serde(default)]
+    pub joint_torque: Option<Vec<f64>>,
+    /// Force on the tool point (N, base frame); default none.
+    #[serde(default)]
+    pub tool_force: Option<[f64; 3]>,
+}
+
+fn default_push_duration() -> f64 {
+    0.05
 }
 
 impl Default for PlantConfig {
@@ -114,6 +140,7 @@ impl Default for PlantConfig {
             hold_before: 0.2,
             hold_after: 0.4,
             obstacle: None,
+            push: None,
         }
     }
 }
@@ -272,6 +299,42 @@ impl PlantConfig {
                     o.radius,
                     "radius must be > 0, stiffness and damping >= 0",
                 );
+            }
+        }
+        if let Some(p) = &self.push {
+            if !(p.at_s.is_finite() && (0.0..=MAX_HOLD_S * 3.0).contains(&p.at_s)) {
+                return bad("push.at_s", p.at_s, "must be between 0 and 180 s");
+            }
+            if !(p.duration_s.is_finite() && p.duration_s > 0.0 && p.duration_s <= MAX_HOLD_S) {
+                return bad(
+                    "push.duration_s",
+                    p.duration_s,
+                    "must be > 0 and at most 60 s",
+                );
+            }
+            let values = p
+                .joint_torque
+                .iter()
+                .flatten()
+                .chain(p.tool_force.iter().flatten());
+            for v in values {
+                if !v.is_finite() {
+                    return bad("push", *v, "torques and forces must be finite");
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Checks what depends on the arm: a push's joint torques, one per joint.
+    pub fn validate_for(&self, joints: usize) -> Result<(), PlantError> {
+        if let Some(t) = self.push.as_ref().and_then(|p| p.joint_torque.as_ref()) {
+            if t.len() != joints {
+                return Err(PlantError::Invalid {
+                    key: "push.joint_torque",
+                    value: format!("{t:?}"),
+                    reason: format!("has {} values for an arm of {joints} joints", t.len()),
+                });
             }
         }
         Ok(())

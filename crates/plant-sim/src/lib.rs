@@ -9,7 +9,9 @@
 //!
 //! Controllers: the OFC law of the paper's eq. 7–8 ([`OfcController`]), its open
 //! loop ([`OpenLoopController`]), and minimum-jerk tracking by PD (eq. 16) or
-//! inverse-dynamics feedforward + PD (eq. 17) ([`MinJerkPd`]). An episode is
+//! inverse-dynamics feedforward + PD (eq. 17) ([`MinJerkPd`]), and a
+//! receding-horizon controller that re-plans while the arm moves, with an honest
+//! clock ([`MpcController`]). An episode is
 //! hold (gravity compensation at q0) – reach – hold (gravity compensation at the
 //! final posture) ([`run_episode`]); [`Episode`] measures what the paper reports.
 //!
@@ -33,6 +35,7 @@ mod controllers;
 mod episode;
 mod intervention;
 mod minjerk;
+mod mpc;
 mod plant;
 mod rng;
 
@@ -46,5 +49,6 @@ pub use controllers::{
 pub use episode::{run_episode, Episode};
 pub use intervention::{intervention_split, InterventionSplit};
 pub use minjerk::MinJerk;
+pub use mpc::{MpcController, MpcStats};
 pub use plant::Plant;
 pub use rng::Rng;

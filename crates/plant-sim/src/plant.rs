@@ -151,6 +151,10 @@ pub struct Plant {
     x: Vec<f64>,
     x_next: Vec<f64>,
     pending: Vec<f64>,
+    /// Time since [`Self::reset`] (s), for the push.
+    t: f64,
+    /// The applied torques plus the push (scratch).
+    total: Vec<f64>,
     /// Contact force magnitude at the end of the last period (N).
     pub contact_force: f64,
     /// Penetration into the obstacle at the end of the last period (m).
@@ -216,8 +220,38 @@ impl Plant {
             x: vec![0.0; 2 * n],
             x_next: vec![0.0; 2 * n],
             pending: vec![0.0; n],
+            t: 0.0,
+            total: vec![0.0; n],
             contact_force: 0.0,
             penetration: 0.0,
+        }
+    }
+
+    /// Adds the configured push, if it acts during this period, to
+    /// `self.total` (held over the period; a tool force through Jₚᵀ at the
+    /// period's start).
+    fn add_push(&mut self) {
+        let Some(p) = &self.cfg.push else {
+            return;
+        };
+        // The period [t, t + dt) overlaps the push [at, at + duration).
+        let dt = self.cfg.period();
+        if self.t + dt <= p.at_s || self.t >= p.at_s + p.duration_s {
+            return;
+        }
+        if let Some(tau) = &p.joint_torque {
+            for (a, b) in self.total.iter_mut().zip(tau) {
+                *a += b;
+            }
+        }
+        if let Some(f) = p.tool_force {
+            let n = self.nq();
+            let arm = &self.dynamics.inner.system;
+            let ws = self.ws.inner().inner();
+            wam_model::tool_jacobian(&arm.model, &mut ws.data, &self.x[..n], &mut ws.jac);
+            for j in 0..n {
+                self.total[j] += (0..3).map(|a| ws.jac[6 * j + a] * f[a]).sum::<f64>();
+            }
         }
     }
 
@@ -242,6 +276,7 @@ impl Plant {
         self.x[..n].copy_from_slice(q);
         self.x[n..].fill(0.0);
         self.pending.copy_from_slice(u_hold);
+        self.t = 0.0;
         self.contact_force = 0.0;
         self.penetration = 0.0;
     }
@@ -284,8 +319,11 @@ impl Plant {
             applied[i] = a;
         }
         self.pending.copy_from_slice(u);
+        self.total.copy_from_slice(applied);
+        self.add_push();
         self.dynamics
-            .step(&mut self.ws, 0, &self.x, applied, &mut self.x_next);
+            .step(&mut self.ws, 0, &self.x, &self.total, &mut self.x_next);
+        self.t += self.cfg.period();
         std::mem::swap(&mut self.x, &mut self.x_next);
         // Contact state at the end of the period, for the logs.
         let arm = &self.dynamics.inner.system;

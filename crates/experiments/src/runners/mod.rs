@@ -24,6 +24,7 @@ mod intervention;
 mod min_jerk;
 mod orientation;
 mod reaching;
+mod robustness;
 mod steepness;
 
 /// One experiment's part of the report.
@@ -257,6 +258,13 @@ pub fn output_files(exp: &Experiment) -> Vec<String> {
         Kind::Compliance => figures(&["contact"]).into_iter().chain(first()).collect(),
         Kind::Computation | Kind::Intervention => vec![],
         Kind::Steepness => figures(&["steepness"]),
+        Kind::Robustness => exp
+            .tasks
+            .iter()
+            .flat_map(|(tr, _)| {
+                ["fixed", "stochastic"].map(|v| policy_name(name, &format!("{}-{v}", tr.name)))
+            })
+            .collect(),
     }
 }
 
@@ -275,6 +283,7 @@ pub fn run(exp: &Experiment, trials: Option<usize>) -> Section {
         Kind::Computation => computation::computation(exp),
         Kind::Intervention => intervention::intervention(exp, trials),
         Kind::Steepness => steepness::steepness(exp, trials),
+        Kind::Robustness => robustness::robustness(exp, trials),
     };
     sec.name = exp.config.name.clone();
     sec.title = exp.config.title.clone();

@@ -324,4 +324,22 @@ pub struct TaskConfig {
     /// `[solver]`.
     #[serde(default)]
     pub solver: SolverConfig,
+    /// `[noise]`: control noise for the stochastic terms of iLQG (Todorov &
+    /// Li 2005); absent: the paper's deterministic ILQG.
+    #[serde(default)]
+    pub noise: Option<NoiseConfig>,
+    /// `[mpc]`: re-planning while the arm moves (`ofc mpc`).
+    #[serde(default)]
+    pub mpc: crate::MpcSettings,
+}
+
+/// `[noise]`: `u_j (1 + σ_j ξ_j) + a_j η_j` on every control (ilqg::ControlNoise).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NoiseConfig {
+    /// σ_j per joint: the relative torque error (0.1: 10 %).
+    pub control_dependent: Vec<f64>,
+    /// a_j per joint (N m); default none.
+    #[serde(default)]
+    pub additive: Option<Vec<f64>>,
 }

@@ -21,7 +21,7 @@ mod stability;
 mod validate;
 
 pub use config::{
-    task_settings, HorizonConfig, InitialGuess, LimitsConfig, LimitsMode, RobotConfig,
+    task_settings, HorizonConfig, InitialGuess, LimitsConfig, LimitsMode, NoiseConfig, RobotConfig,
     SolverConfig, StartConfig, TargetConfig, TaskConfig, Weights,
 };
 pub use report::{LimitKind, LimitViolation, PlanIssue, ReachResult};
@@ -289,9 +289,21 @@ impl Task {
     /// The `ilqg` problem: dynamics, cost, x0, K and the torque bounds ±u_max.
     pub fn problem(&self) -> Problem<ArmDynamics, ReachingCost> {
         let u_max = self.limits.u_max.clone();
-        Problem::new(self.dynamics(), self.cost(), self.x0(), self.steps)
+        let p = Problem::new(self.dynamics(), self.cost(), self.x0(), self.steps)
             .and_then(|p| p.with_control_bounds(u_max.iter().map(|v| -v).collect(), u_max))
-            .expect("validated task")
+            .expect("validated task");
+        match self.control_noise() {
+            Some(noise) => p.with_noise(noise).expect("validated noise"),
+            None => p,
+        }
+    }
+
+    /// The `[noise]` of the task as ilqg's noise model.
+    pub fn control_noise(&self) -> Option<ilqg::ControlNoise> {
+        self.config.noise.as_ref().map(|n| ilqg::ControlNoise {
+            control_dependent: n.control_dependent.clone(),
+            additive: n.additive.clone().unwrap_or_else(|| vec![0.0; self.nq()]),
+        })
     }
 
     /// Gravity compensation u_k = g(q0) (the paper's initial guess and u_init).

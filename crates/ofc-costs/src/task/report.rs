@@ -195,7 +195,7 @@ impl Task {
                 let mut worst: Option<(f64, usize)> = None;
                 for k in 0..=kk {
                     let excess = barrier.excess(joint, solution.x(k)[offset + joint]);
-                    if excess > 0.0 && worst.map_or(true, |(e, _)| excess > e) {
+                    if excess > 0.0 && worst.is_none_or(|(e, _)| excess > e) {
                         worst = Some((excess, k));
                     }
                 }

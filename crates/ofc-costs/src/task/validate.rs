@@ -200,6 +200,47 @@ impl Task {
         // Start.
         let q0 = config.start.q0.clone();
         check_len("start.q0", &q0)?;
+        if let Some(noise) = &config.noise {
+            check_len("noise.control_dependent", &noise.control_dependent)?;
+            let zeros = vec![0.0; n];
+            let additive = noise.additive.as_ref().unwrap_or(&zeros);
+            check_len("noise.additive", additive)?;
+            for (key, v) in [
+                ("noise.control_dependent", &noise.control_dependent),
+                ("noise.additive", additive),
+            ] {
+                if let Some(x) = v.iter().find(|x| !(x.is_finite() && **x >= 0.0)) {
+                    return Err(invalid(
+                        key,
+                        v,
+                        format!("contains {x}: noise levels are finite and >= 0"),
+                    ));
+                }
+            }
+        }
+        {
+            let m = &config.mpc;
+            // Dividing K is checked when re-planning starts (`ReachMpc::new`).
+            if m.knot_spacing == 0 || m.knot_spacing > MAX_STEPS {
+                return Err(invalid(
+                    "mpc.knot_spacing",
+                    m.knot_spacing,
+                    format!("must be between 1 and {MAX_STEPS}"),
+                ));
+            }
+            if !(1..=ilqg::MAX_ITERATIONS).contains(&m.iterations) {
+                return Err(invalid(
+                    "mpc.iterations",
+                    m.iterations,
+                    "must be between 1 and 1000000",
+                ));
+            }
+            if let Some(b) = m.time_budget_s {
+                if !(b.is_finite() && b > 0.0) {
+                    return Err(invalid("mpc.time_budget_s", b, "must be > 0"));
+                }
+            }
+        }
         if let Some(x) = q0.iter().find(|x| !x.is_finite()) {
             return Err(invalid("start.q0", &q0, format!("contains {x}")));
         }

@@ -3,6 +3,7 @@
 //! ```text
 //! ofc solve TASK.toml -o policy.json [--plot plan.svg] [--force] [--allow-far] [--force-partial]
 //! ofc simulate policy.json [--task TASK.toml] [--plant PLANT.toml] [--trials N] [--plot trials.svg] [--json trials.json] [--force]
+//! ofc mpc TASK.toml [--plant PLANT.toml] [--trials N] [--knot-spacing M] [--iterations I] [--json FILE] [--force]
 //! ofc run EXPERIMENT.toml [--out DIR] [--trials N] [--force]
 //! ofc run-all DIR [--out DIR] [--trials N] [--force]
 //! ofc bench [--json FILE] [--crocoddyl SUMMARY.json] [--force]
@@ -22,6 +23,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 use experiments::ExperimentError;
 
+mod mpc;
 mod other;
 mod simulate;
 mod solve;
@@ -53,6 +55,9 @@ enum Command {
     /// Run a saved policy on the simulated plant and print error and energy
     /// statistics.
     Simulate(simulate::Args),
+    /// Re-plan a task while the arm moves (model-predictive OFC) on the
+    /// simulated plant; prints errors, energy and the re-plan times.
+    Mpc(mpc::Args),
     /// Run one experiment and write its report into a folder.
     Run {
         /// The experiment file.
@@ -130,6 +135,7 @@ fn run(cli: Cli) -> Result<(), ExperimentError> {
         Command::Solve(args) => solve::solve(args),
         Command::Simulate(args) => simulate::simulate(args),
         Command::Suite(args) => suite::run(args),
+        Command::Mpc(args) => mpc::run(args),
         Command::Run {
             experiment,
             out,

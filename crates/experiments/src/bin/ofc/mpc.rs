@@ -1,0 +1,161 @@
+//! `ofc mpc`: a task re-planned while the arm moves, on the simulated plant,
+//! beside its fixed policy on the same plants.
+
+use std::path::PathBuf;
+
+use experiments::console::{note, num};
+use experiments::{ExperimentError, Outputs, MAX_TRIALS};
+use ofc_costs::Task;
+use plant_sim::{OfcController, PlantConfig};
+
+use crate::say;
+
+/// `ofc mpc`.
+#[derive(clap::Args)]
+pub struct Args {
+    /// The task file (TOML); its `[mpc]` table sets the re-planning.
+    task: PathBuf,
+    /// Plant file (TOML); default: the default plant.
+    #[arg(long)]
+    plant: Option<PathBuf>,
+    /// Number of seeded trials (1 to 100 000).
+    #[arg(long, default_value_t = 10)]
+    trials: usize,
+    /// Seed of the first trial.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Overrides `[mpc] knot_spacing` (control ticks between re-plan knots).
+    #[arg(long)]
+    knot_spacing: Option<usize>,
+    /// Overrides `[mpc] iterations` (iLQG iterations per re-plan).
+    #[arg(long)]
+    iterations: Option<usize>,
+    /// Also write every trial's figures and the re-plan times as JSON.
+    #[arg(long)]
+    json: Option<PathBuf>,
+    /// Overwrite an existing JSON file (a regular file only).
+    #[arg(long)]
+    force: bool,
+}
+
+#[derive(serde::Serialize)]
+struct Trial {
+    trial: usize,
+    seed: u64,
+    error_mm: f64,
+    energy: f64,
+    fixed_policy_error_mm: f64,
+}
+
+pub fn run(a: Args) -> Result<(), ExperimentError> {
+    let mut outputs = Outputs::new();
+    if let Some(j) = &a.json {
+        outputs.add(j, "MPC JSON")?;
+    }
+    outputs.check(a.force)?;
+    if !(1..=MAX_TRIALS).contains(&a.trials) {
+        return Err(ExperimentError::Invalid {
+            what: "--trials".into(),
+            message: format!("{} must be between 1 and {MAX_TRIALS}", a.trials),
+        });
+    }
+    let t = Task::from_toml_file(&a.task)?;
+    let mut settings = t.config.mpc.clone();
+    if let Some(m) = a.knot_spacing {
+        settings.knot_spacing = m;
+    }
+    if let Some(i) = a.iterations {
+        settings.iterations = i;
+    }
+    let plant = match &a.plant {
+        None => PlantConfig::default(),
+        Some(f) => {
+            let c: PlantConfig = ofc_costs::read_toml(f)?;
+            c.validate()?;
+            c
+        }
+    }
+    .at_period(t.dt)?;
+    plant.validate_for(t.nq())?;
+    let r = t.solve(&mut ());
+    if !r.issues.is_empty() {
+        return Err(ExperimentError::Unfit {
+            message: format!(
+                "the offline plan is unfit to run ({}): `ofc solve` says more",
+                r.issues[0]
+            ),
+        });
+    }
+    say!(
+        "{}: offline plan {:?} after {} iterations, {} mm from the target; re-planning every {} ms on {}-tick knots, {} iteration(s) each",
+        a.task.display(),
+        r.solution.status,
+        r.solution.iterations,
+        num(r.error_mm, 3),
+        num(1e3 * t.dt * settings.knot_spacing as f64, 0),
+        settings.knot_spacing,
+        settings.iterations
+    );
+    let mut trials: Vec<Trial> = Vec::with_capacity(a.trials.min(1 << 16));
+    let started = std::time::Instant::now();
+    let mut last = std::time::Instant::now();
+    let timing = experiments::mpc::mpc_trials(
+        &t,
+        &r.policy,
+        &plant,
+        a.trials,
+        a.seed,
+        &settings,
+        &mut |i, ep| {
+            trials.push(Trial {
+                trial: i + 1,
+                seed: a.seed.wrapping_add(i as u64),
+                error_mm: ep.final_error_mm(t.target_position),
+                energy: ep.energy(),
+                fixed_policy_error_mm: f64::NAN,
+            });
+            if last.elapsed().as_secs_f64() > 2.0 {
+                note(format_args!(
+                    "  trial {}/{} ({:.0} s)",
+                    i + 1,
+                    a.trials,
+                    started.elapsed().as_secs_f64()
+                ));
+                last = std::time::Instant::now();
+            }
+        },
+    )?;
+    let fixed = experiments::run_trials(&t, &plant, a.trials, a.seed, || {
+        Box::new(OfcController { policy: &r.policy })
+    });
+    for (tr, ep) in trials.iter_mut().zip(&fixed) {
+        tr.fixed_policy_error_mm = ep.final_error_mm(t.target_position);
+    }
+    let stat = |f: &dyn Fn(&Trial) -> f64| {
+        experiments::mean_std(&trials.iter().map(f).collect::<Vec<_>>())
+    };
+    let (me, se) = stat(&|t| t.error_mm);
+    let (mn, sn) = stat(&|t| t.energy);
+    let (fe, fs) = stat(&|t| t.fixed_policy_error_mm);
+    say!(
+        "{} trials: error {} ± {} mm, energy {} ± {} N m (the fixed policy on the same plants: {} ± {} mm)",
+        a.trials,
+        num(me, 3),
+        num(se, 3),
+        num(mn, 0),
+        num(sn, 0),
+        num(fe, 3),
+        num(fs, 3)
+    );
+    say!("{}", timing.summary());
+    if let Some(j) = &a.json {
+        let doc = serde_json::json!({ "trials": trials, "timing": timing });
+        experiments::write_new(
+            j,
+            &serde_json::to_string_pretty(&doc).unwrap_or_default(),
+            a.force,
+        )?;
+        say!("wrote {}", j.display());
+    }
+    Ok(())
+}

@@ -1,0 +1,229 @@
+//! Beyond the paper (issue #14): how each controller holds up on plants
+//! further from the model — the fixed OFC policy, the policy of iLQG with its
+//! stochastic terms (control-dependent noise), the task re-planned while the
+//! arm moves (MPC, with an honest clock), and minimum jerk with
+//! inverse-dynamics feedforward + PD (Fig. 6's c*).
+
+use super::*;
+
+/// One controller's trials on one plant: errors, energies, and (MPC) timing.
+struct Cell {
+    err: Vec<f64>,
+    energy: Vec<f64>,
+}
+
+impl Cell {
+    fn of(task: &Task, eps: &[Episode]) -> Self {
+        Self {
+            err: eps
+                .iter()
+                .map(|e| e.final_error_mm(task.target_position))
+                .collect(),
+            energy: eps.iter().map(Episode::energy).collect(),
+        }
+    }
+}
+
+pub(super) fn robustness(exp: &Experiment, trials: usize) -> Section {
+    let mut sec = Section::default();
+    let rc = &exp.config.robustness;
+    let seed = exp.config.seed;
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
+        "Error [mm] and energy [N·m] over {trials} trials per cell. Stochastic terms: σ = {} on every joint's torque \
+         (the plant's mass and friction errors as a relative torque error). MPC: re-planned every {} ms on {}-tick knots, \
+         {} iLQG iteration(s) per re-plan, each plan applied from the tick after its measured compute time.\n",
+        rc.control_noise,
+        1e3 * exp.tasks[0].1.dt * rc.mpc.knot_spacing as f64,
+        rc.mpc.knot_spacing,
+        rc.mpc.iterations
+    );
+    let _ = write!(md, "| target | controller |");
+    for (label, _) in &exp.plants {
+        let _ = write!(md, " {label}: error | energy |");
+    }
+    let _ = writeln!(md);
+    let _ = writeln!(md, "|---|---|{}", "---|---|".repeat(exp.plants.len()));
+    let mut timing_lines = vec![];
+    let mut rounding = vec![];
+    for (tr, task) in &exp.tasks {
+        let n = task.nq();
+        let (r, _) = solve(task, &tr.name);
+        let noisy = variant(task, |c| {
+            c.noise = Some(ofc_costs::NoiseConfig {
+                control_dependent: vec![rc.control_noise; n],
+                additive: None,
+            });
+        });
+        let (rs, _) = solve(&noisy, &format!("{} (stochastic terms)", tr.name));
+        let exp_name = &exp.config.name;
+        sec.files.push(policy_file(
+            exp_name,
+            &format!("{}-fixed", tr.name),
+            task,
+            &r,
+        ));
+        sec.files.push(policy_file(
+            exp_name,
+            &format!("{}-stochastic", tr.name),
+            &noisy,
+            &rs,
+        ));
+        let mj = MinJerk {
+            q0: task.q0.clone(),
+            qf: r.policy.x_nominal[task.steps][..n].to_vec(),
+            duration: task.dt * task.steps as f64,
+            dt: task.dt,
+        };
+        let mjc = &exp.config.min_jerk;
+        let mut rows: Vec<(&str, Vec<Cell>)> = vec![
+            ("OFC, fixed policy", vec![]),
+            ("OFC, stochastic terms", vec![]),
+            ("MPC", vec![]),
+            ("(c*) FF+PD", vec![]),
+        ];
+        let mut mpc_timing = crate::mpc::MpcTiming::default();
+        for (label, cfg) in &exp.plants {
+            let plant = cfg.at_period(task.dt).expect("checked when loaded");
+            let fixed = run_trials(task, &plant, trials, seed, || {
+                Box::new(OfcController { policy: &r.policy })
+            });
+            let stoch = run_trials(task, &plant, trials, seed, || {
+                Box::new(OfcController { policy: &rs.policy })
+            });
+            let mut mpc_eps = vec![];
+            let timing = crate::mpc::mpc_trials(
+                task,
+                &r.policy,
+                &plant,
+                trials,
+                seed,
+                &rc.mpc,
+                &mut |_, ep| {
+                    mpc_eps.push(Cell::of(task, std::slice::from_ref(ep)));
+                },
+            );
+            let mpc_cell = match timing {
+                Ok(t) => {
+                    mpc_timing.solve_s.extend(t.solve_s);
+                    mpc_timing.missed_deadlines += t.missed_deadlines;
+                    Cell {
+                        err: mpc_eps.iter().flat_map(|c| c.err.clone()).collect(),
+                        energy: mpc_eps.iter().flat_map(|c| c.energy.clone()).collect(),
+                    }
+                }
+                Err(e) => {
+                    crate::console::warn(format_args!("{}: MPC on {label}: {e}", tr.name));
+                    Cell {
+                        err: vec![f64::NAN],
+                        energy: vec![f64::NAN],
+                    }
+                }
+            };
+            let umax = task.limits.u_max.clone();
+            let model = task.model.clone();
+            let ffpd = run_trials(task, &plant, trials, seed, || {
+                Box::new(MinJerkPd::feedforward_pd(
+                    mj.clone(),
+                    vec![mjc.factory_p; n],
+                    vec![mjc.stable_d; n],
+                    umax.clone(),
+                    model.clone(),
+                ))
+            });
+            for (row, cell) in rows.iter_mut().zip([
+                Cell::of(task, &fixed),
+                Cell::of(task, &stoch),
+                mpc_cell,
+                Cell::of(task, &ffpd),
+            ]) {
+                sec.headline.insert(
+                    format!("{}.{}.{}.error_mm", tr.name, slug(row.0), slug(label)),
+                    mean_std(&cell.err).0,
+                );
+                row.1.push(cell);
+            }
+        }
+        for (label, cells) in &rows {
+            let _ = write!(md, "| {} | {label} |", tr.name);
+            for c in cells {
+                let _ = write!(md, " {} | {} |", pm(&c.err, 2), pm(&c.energy, 0));
+            }
+            let _ = writeln!(md);
+        }
+        sec.headline.insert(
+            format!("{}.mpc_p99_ms", tr.name),
+            1e3 * mpc_timing.quantile(0.99),
+        );
+        timing_lines.push(format!("{}: {}", tr.name, mpc_timing.summary()));
+        // Rounding sensitivity (issue #14): the same solve with the backward
+        // pass's other product order, on the second plant (the heavier one).
+        if n >= 7 && exp.plants.len() >= 2 {
+            let (label, cfg) = &exp.plants[1];
+            let plant = cfg.at_period(task.dt).expect("checked when loaded");
+            let other =
+                |t: &Task| variant(t, |c| c.solver.settings_mut().structured_products = true);
+            let (r2, _) = solve(&other(task), &format!("{} (other rounding)", tr.name));
+            let (rs2, _) = solve(
+                &other(&noisy),
+                &format!("{} (stochastic, other rounding)", tr.name),
+            );
+            let mean_err = |p: &ilqg::AffinePolicy| {
+                mean_std(
+                    &Cell::of(
+                        task,
+                        &run_trials(task, &plant, trials, seed, || {
+                            Box::new(OfcController { policy: p })
+                        }),
+                    )
+                    .err,
+                )
+                .0
+            };
+            let mpc_err = |p: &ilqg::AffinePolicy| {
+                let mut e = vec![];
+                let _ =
+                    crate::mpc::mpc_trials(task, p, &plant, trials, seed, &rc.mpc, &mut |_, ep| {
+                        e.push(ep.final_error_mm(task.target_position));
+                    });
+                mean_std(&e).0
+            };
+            let rows = [
+                ("fixed policy", mean_err(&r.policy), mean_err(&r2.policy)),
+                (
+                    "stochastic terms",
+                    mean_err(&rs.policy),
+                    mean_err(&rs2.policy),
+                ),
+                ("MPC", mpc_err(&r.policy), mpc_err(&r2.policy)),
+            ];
+            let cells: Vec<String> = rows
+                .iter()
+                .map(|(what, a, b)| format!("{what} {a:.2} → {b:.2} mm (Δ {:.2})", (a - b).abs()))
+                .collect();
+            for (what, a, b) in rows {
+                sec.headline.insert(
+                    format!("{}.rounding_delta_mm.{}", tr.name, slug(what)),
+                    (a - b).abs(),
+                );
+            }
+            rounding.push(format!("{} on {label}: {}", tr.name, cells.join("; ")));
+        }
+    }
+    let _ = writeln!(
+        md,
+        "\nMPC compute, single thread, measured on this run: {}.",
+        timing_lines.join("; ")
+    );
+    if !rounding.is_empty() {
+        let _ = writeln!(
+            md,
+            "\nRounding sensitivity: the same task solved with the backward pass's other product order \
+             (`structured_products`), error on the plant before → after: {}.",
+            rounding.join("; ")
+        );
+    }
+    sec.markdown = md;
+    sec
+}

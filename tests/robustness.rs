@@ -1,0 +1,104 @@
+//! The 7-DoF plan on a robot that is not the model (issue #14): a heavier,
+//! more frictional WAM, integrated accurately (RK4, 8 sub-steps per 2 ms,
+//! rotor inertia included, no sensor or torque noise). Re-planned while the
+//! arm moves (MPC), the reach ends within 3 mm of the target and closer than
+//! the fixed policy does; the push of `configs/plants/push.toml` moves the arm.
+
+use std::path::Path;
+
+use ofc_costs::{MpcSettings, Task};
+use plant_sim::{run_episode, OfcController, Plant, PlantConfig};
+
+const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+
+/// An accurate model of a heavier WAM: +10 % mass and inertia, friction ×1.2.
+fn heavy_accurate() -> PlantConfig {
+    PlantConfig {
+        substeps: 8,
+        mass_bias: 1.1,
+        mass_spread: 0.0,
+        friction_spread: 0.0,
+        armature_spread: 0.0,
+        stiction_factor: 0.0,
+        encoder_resolution: 0.0,
+        velocity_noise: 0.0,
+        torque_noise: 0.0,
+        ..PlantConfig::default()
+    }
+}
+
+#[test]
+fn mpc_reaches_within_3_mm_on_a_heavier_wam7() {
+    let task = Task::from_toml_file(Path::new(ROOT).join("configs/tasks/wam7_right.toml")).unwrap();
+    let r = task.solve(&mut ());
+    let plant = heavy_accurate().at_period(task.dt).unwrap();
+    let mut fixed = Plant::sample(&task.model, &plant, 1);
+    let ep = run_episode(
+        &task.model,
+        &mut fixed,
+        &mut OfcController { policy: &r.policy },
+        &task.q0,
+        task.steps,
+        plant.period(),
+        plant.hold_before,
+        plant.hold_after,
+    );
+    let fixed_mm = ep.final_error_mm(task.target_position);
+    let mut mpc_mm = vec![];
+    let timing = experiments::mpc::mpc_trials(
+        &task,
+        &r.policy,
+        &plant,
+        2,
+        1,
+        &MpcSettings::default(),
+        &mut |_, ep| mpc_mm.push(ep.final_error_mm(task.target_position)),
+    )
+    .unwrap();
+    for e in &mpc_mm {
+        assert!(*e <= 3.0, "MPC {e:.2} mm (fixed policy {fixed_mm:.2} mm)");
+        assert!(
+            *e < fixed_mm,
+            "MPC {e:.2} mm, fixed policy {fixed_mm:.2} mm"
+        );
+    }
+    // Every knot of the 1.6 s reach was re-planned once per trial.
+    assert_eq!(timing.solve_s.len(), 2 * task.steps / 5);
+    assert!(timing.applied > 0);
+}
+
+#[test]
+fn the_push_moves_the_arm() {
+    let task =
+        Task::from_toml_file(Path::new(ROOT).join("configs/tasks/wam4_center.toml")).unwrap();
+    let r = task.solve(&mut ());
+    let pushed: PlantConfig =
+        ofc_costs::read_toml(&Path::new(ROOT).join("configs/plants/push.toml")).unwrap();
+    let run = |cfg: &PlantConfig| {
+        let cfg = cfg.at_period(task.dt).unwrap();
+        let mut p = Plant::sample(&task.model, &cfg, 3);
+        run_episode(
+            &task.model,
+            &mut p,
+            &mut OfcController { policy: &r.policy },
+            &task.q0,
+            task.steps,
+            cfg.period(),
+            cfg.hold_before,
+            cfg.hold_after,
+        )
+    };
+    let (a, b) = (run(&PlantConfig::default()), run(&pushed));
+    let at = |ep: &plant_sim::Episode| ep.tool[ep.reach_start + 450];
+    let dy = (at(&b)[1] - at(&a)[1]).abs();
+    assert!(
+        dy > 1e-3,
+        "the tool 50 ms after the push moved {dy} m sideways"
+    );
+    // Before the push, identical.
+    assert_eq!(a.tool[ep_before(&a)], b.tool[ep_before(&b)]);
+}
+
+fn ep_before(ep: &plant_sim::Episode) -> usize {
+    ep.reach_start + 300
+}
