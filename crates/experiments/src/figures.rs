@@ -3,6 +3,7 @@
 use plotters::prelude::*;
 
 /// One line of a chart.
+#[derive(Debug)]
 pub struct Series {
     /// Legend label ("" = no legend entry).
     pub label: String,

@@ -74,9 +74,9 @@ fn bench(c: &mut Criterion) {
         solver
             .solve(&problem, &vec![0.0; horizon * nu], &mut ())
             .unwrap();
-        assert!(solver.bench_linearize(&problem));
+        assert!(solver.linearize_nominal(&problem));
         g.bench_function(BenchmarkId::from_parameter(format!("{nx}x{nu}")), |b| {
-            b.iter(|| assert!(solver.bench_backward(&problem, 0.0)))
+            b.iter(|| assert!(solver.backward_pass(&problem, 0.0)))
         });
     }
     g.finish();

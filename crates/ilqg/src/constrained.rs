@@ -117,6 +117,7 @@ impl AlSettings {
 /// A problem with inequality constraints: the objective's [`Problem`] with
 /// its cost wrapped in the [`AugmentedCost`] that carries the multipliers and
 /// penalties between solves (so a re-plan warm-starts them too).
+#[derive(Debug)]
 pub struct ConstrainedProblem<D, C, G> {
     inner: Problem<D, AugmentedCost<C, G>>,
     /// Multipliers and penalties not set by a solve yet: the next solve
@@ -234,6 +235,15 @@ pub struct ConstrainedSolver<D: Dynamics, C: Cost, G: Constraints> {
     c: Vec<f64>,
     cost_ws: C::Workspace,
     constraint_ws: G::Workspace,
+}
+
+impl<D: Dynamics, C: Cost, G: Constraints> std::fmt::Debug for ConstrainedSolver<D, C, G> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ConstrainedSolver")
+            .field("inner", &self.inner)
+            .field("al", &self.al)
+            .finish_non_exhaustive()
+    }
 }
 
 impl<D: Dynamics, C: Cost, G: Constraints> ConstrainedSolver<D, C, G> {

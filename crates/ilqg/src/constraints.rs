@@ -233,6 +233,7 @@ pub struct AugmentedCost<C, G> {
 }
 
 /// Scratch space of an [`AugmentedCost`].
+#[derive(Debug)]
 pub struct AugmentedWorkspace<CW, GW> {
     pub(crate) cost: CW,
     pub(crate) constraints: GW,

@@ -43,6 +43,7 @@ impl<C> ContinuousFiniteDiff<C> {
 }
 
 /// Workspace of the finite-difference adapters.
+#[derive(Debug)]
 pub struct FiniteDiffWorkspace<W> {
     inner: W,
     x: Vec<f64>,

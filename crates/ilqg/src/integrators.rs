@@ -104,6 +104,7 @@ pub struct Discretized<C> {
 }
 
 /// Workspace of the integrator adapters.
+#[derive(Debug)]
 pub struct IntegratorWorkspace<W> {
     inner: W,
     xdot: Vec<f64>,

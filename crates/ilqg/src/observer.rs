@@ -63,6 +63,7 @@ impl<F: FnMut(&IterStats) -> Control> Observer for F {
 }
 
 /// Prints one table row per iteration (to stderr by default).
+#[derive(Debug)]
 pub struct TablePrinter<W: Write> {
     out: W,
     header_done: bool,

@@ -32,6 +32,7 @@ pub struct Substeps<D> {
 }
 
 /// Workspace of [`Substeps`].
+#[derive(Debug)]
 pub struct SubstepsWorkspace<W> {
     inner: W,
     /// Intermediate states.

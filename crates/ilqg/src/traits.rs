@@ -185,6 +185,7 @@ pub trait ContinuousDynamics: VectorField {
 /// Output views of a running cost's derivatives at knot k (true first and second
 /// derivatives, no ½ factors): `lx` (nx), `lu` (nu), `lxx` (nx × nx), `luu`
 /// (nu × nu), `lux = ∂²ℓ/∂u∂x` (nu × nx).
+#[derive(Debug)]
 pub struct StageDerivatives<'a> {
     /// ∂ℓ/∂x.
     pub lx: &'a mut [f64],

@@ -57,6 +57,7 @@ impl Arm {
 }
 
 /// Workspace of [`Arm`].
+#[derive(Debug)]
 pub struct ArmWorkspace {
     data: Data,
     d: ForwardDynamicsDerivatives,
@@ -68,6 +69,7 @@ pub struct ArmWorkspace {
 /// the rollout's solves here and skips its own Newton solve (the derivatives
 /// are the same to the bit, `wam_model::implicit_derivatives_at_solution`).
 /// Direct-mapped, a fixed number of slots, allocated once.
+#[derive(Debug)]
 struct SolveMemo {
     n: usize,
     /// Per slot: the key (x: 2n, u: n, h: 1) then ā (n).
@@ -239,6 +241,7 @@ pub enum ArmDynamics {
 }
 
 /// Workspace of [`ArmDynamics`].
+#[derive(Debug)]
 pub enum ArmDynamicsWorkspace {
     /// For [`ArmDynamics::Analytic`].
     Analytic(SubstepsWorkspace<IntegratorWorkspace<ArmWorkspace>>),

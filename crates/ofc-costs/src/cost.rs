@@ -68,6 +68,7 @@ pub struct CostBreakdown {
 }
 
 /// Workspace of [`ReachingCost`].
+#[derive(Debug)]
 pub struct ReachingCostWorkspace {
     data: Data,
     jac: Vec<f64>,

@@ -46,6 +46,19 @@ impl Default for MpcSettings {
     }
 }
 
+impl std::fmt::Debug for ReachMpc {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ReachMpc")
+            .field("settings", &self.settings)
+            .field("hard_limits", &matches!(self.planner, Planner::Hard { .. }))
+            .field("start", &self.start)
+            .field("knots", &self.knots)
+            .field("dt", &self.dt)
+            .field("mu", &self.mu)
+            .finish_non_exhaustive()
+    }
+}
+
 enum Planner {
     Soft {
         problem: Problem<ArmDynamics, ReachingCost>,

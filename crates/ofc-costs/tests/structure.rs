@@ -172,7 +172,7 @@ fn full_ddp_curvature_is_the_hessian_of_the_costate_weighted_dynamics() {
         let lambda: Vec<f64> = (0..nx).map(|i| ((i * 7 + 3) % 11) as f64 - 5.0).collect();
         for k in [311, 640] {
             let h_solver = solver
-                .bench_dynamics_curvature(&problem, k, &lambda)
+                .dynamics_curvature_at(&problem, k, &lambda)
                 .unwrap()
                 .to_vec();
             let z0: Vec<f64> = sol.x(k).iter().chain(sol.u(k)).copied().collect();

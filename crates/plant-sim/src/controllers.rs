@@ -14,6 +14,7 @@ pub trait Controller {
 }
 
 /// The OFC law of eq. 7–8: `u_k = clamp(ū_k + L_k (x_k − x̄_k))`.
+#[derive(Debug)]
 pub struct OfcController<'a> {
     /// The ILQG policy.
     pub policy: &'a AffinePolicy,
@@ -26,6 +27,7 @@ impl Controller for OfcController<'_> {
 }
 
 /// The nominal torques alone (no feedback): the open-loop optimal controller.
+#[derive(Debug)]
 pub struct OpenLoopController<'a> {
     /// The ILQG policy whose ū is replayed.
     pub policy: &'a AffinePolicy,
@@ -40,6 +42,7 @@ impl Controller for OpenLoopController<'_> {
 /// Minimum-jerk tracking: eq. 16 `u = P (q* − q) + D (q̇* − q̇)`, or with the
 /// inverse-dynamics feedforward of eq. 17 `u = τ(q*, q̇*, q̈*) + P (q* − q) + D (q̇* − q̇)`
 /// (τ from the planning model, friction included as in eq. 9).
+#[derive(Debug)]
 pub struct MinJerkPd {
     /// The reference trajectory.
     pub trajectory: MinJerk,

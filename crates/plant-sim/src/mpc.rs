@@ -46,6 +46,7 @@ impl MpcStats {
 /// The receding-horizon controller (module docs). `replan(k, x, plan)`
 /// re-plans from the state measured at tick k, writes the new plan into
 /// `plan` from tick k on and says whether it did.
+#[derive(Debug)]
 pub struct MpcController<F: FnMut(usize, &[f64], &mut AffinePolicy) -> bool> {
     replan: F,
     active: AffinePolicy,

@@ -26,6 +26,7 @@ pub struct TrueArm {
 }
 
 /// Workspace of [`TrueArm`].
+#[derive(Debug)]
 pub struct TrueArmWorkspace {
     data: Data,
     tau: Vec<f64>,
@@ -140,6 +141,7 @@ fn contact_at(arm: &TrueArm, ws: &mut TrueArmWorkspace, x: &[f64], store: bool) 
 }
 
 /// One sampled "real" robot and its state.
+#[derive(Debug)]
 pub struct Plant {
     /// The true dynamics, integrated in `substeps` steps of the configured
     /// scheme per control period.

@@ -232,7 +232,7 @@ pub(super) fn best_linearisation(task: &Task, u: &[f64]) -> f64 {
     (0..LINEARISE_REPEATS)
         .map(|_| {
             let t = Instant::now();
-            let finite = solver.bench_linearize(&problem);
+            let finite = solver.linearize_nominal(&problem);
             assert!(finite, "the plan linearises to finite values");
             t.elapsed().as_secs_f64()
         })
