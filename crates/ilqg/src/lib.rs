@@ -62,7 +62,36 @@
 //! DDP, the dynamics' curvature in Q). Both are off by default; when they pay is
 //! measured in the project's docs/performance.md.
 //!
-//! ## Example: pendulum swing-up with a torque limit
+//! ## Quick start: a step function and a cost, nothing else
+//! Derivatives by central differences ([`FiniteDiff`], [`FiniteDiffCost`]): a
+//! cart pushed to x = 1 and stopped there.
+//! ```
+//! use ilqg::{CostValue, FiniteDiff, FiniteDiffCost, Problem, Settings, Solver, Step};
+//! struct Cart; // x = (position, velocity), u = force, dt = 0.1
+//! impl Step for Cart {
+//!     type Workspace = ();
+//!     fn nx(&self) -> usize { 2 }
+//!     fn nu(&self) -> usize { 1 }
+//!     fn workspace(&self) {}
+//!     fn step(&self, _: &mut (), _k: usize, x: &[f64], u: &[f64], next: &mut [f64]) {
+//!         next[0] = x[0] + 0.1 * x[1];
+//!         next[1] = x[1] + 0.1 * u[0];
+//!     }
+//! }
+//! struct Reach;
+//! impl CostValue for Reach {
+//!     type Workspace = ();
+//!     fn workspace(&self) {}
+//!     fn running(&self, _: &mut (), _k: usize, _x: &[f64], u: &[f64]) -> f64 { 0.01 * u[0] * u[0] }
+//!     fn terminal(&self, _: &mut (), x: &[f64]) -> f64 { 100.0 * ((x[0] - 1.0).powi(2) + x[1] * x[1]) }
+//! }
+//! let problem = Problem::new(FiniteDiff::new(Cart), FiniteDiffCost::new(Reach, 2, 1), vec![0.0, 0.0], 30)?;
+//! let solution = Solver::new(&problem, Settings::default())?.solve(&problem, &[0.0; 30], &mut ())?.clone();
+//! assert!((solution.x(30)[0] - 1.0).abs() < 0.01 && solution.x(30)[1].abs() < 0.05);
+//! # Ok::<(), ilqg::ProblemError>(())
+//! ```
+//!
+//! ## Example: pendulum swing-up with a torque limit, analytic derivatives
 //! ```
 //! use ilqg::faer::MatMut;
 //! use ilqg::{
@@ -167,6 +196,7 @@ mod boxqp;
 mod constrained;
 mod constraints;
 mod finite_diff;
+mod finite_diff_cost;
 mod integrators;
 mod linalg;
 mod observer;
@@ -182,6 +212,7 @@ pub use constrained::{AlSettings, ConstrainedProblem, ConstrainedSolver, Penalty
 pub use constraints::{AugmentedCost, AugmentedWorkspace, ConstraintError, Constraints, StateBox};
 pub use faer;
 pub use finite_diff::{ContinuousFiniteDiff, FiniteDiff, FiniteDiffWorkspace};
+pub use finite_diff_cost::{CostValue, FiniteDiffCost, FiniteDiffCostWorkspace};
 pub use integrators::{
     Discretized, Euler, ImplicitEuler, IntegratorWorkspace, Rk4, Scheme, SemiImplicitEuler,
 };
