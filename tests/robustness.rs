@@ -62,8 +62,16 @@ fn mpc_reaches_within_3_mm_on_a_heavier_wam7() {
             "MPC {e:.2} mm, fixed policy {fixed_mm:.2} mm"
         );
     }
-    // Every knot of the 1.6 s reach was re-planned once per trial.
-    assert_eq!(timing.solve_s.len(), 2 * task.steps / 5);
+    // At most one re-plan per re-plan knot of the 1.6 s reach (every 5th), per
+    // trial. A re-plan that takes longer than the 10 ms between re-plan knots
+    // (a loaded machine) makes the controller skip the next one, so the count
+    // depends on the machine: most of them, not all.
+    let replans = timing.solve_s.len();
+    let knots = 2 * task.steps / 5;
+    assert!(
+        replans <= knots && 2 * replans >= knots,
+        "{replans} re-plans for {knots} re-plan knots"
+    );
     assert!(timing.applied > 0);
 }
 

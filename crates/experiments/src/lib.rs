@@ -2,8 +2,8 @@
 //!
 //! TOML-configured experiments that regenerate the paper's Tables II–IV and its
 //! figure-level claims ([`Experiment`], [`run`], [`run_all`]), the policy file
-//! format ([`PolicyFile`], `ofc-policy/1`), and the `ofc` command-line tool
-//! (`src/bin/ofc.rs`). Also the model check of a URDF arm ([`check_model`]):
+//! format ([`PolicyFile`], `ofc-policy/2`), and the `ofc` command-line tool
+//! (`src/bin/ofc/`). Also the model check of a URDF arm ([`check_model`]):
 //!
 //! ```
 //! let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs/wam4.urdf");
