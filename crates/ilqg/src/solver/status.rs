@@ -20,7 +20,7 @@ pub enum Status {
     TimeLimit,
     /// A constrained solve ([`crate::ConstrainedSolver`]) ended with a
     /// constraint still violated beyond its tolerance (by
-    /// [`Solution::constraint_violation`]): the penalties reached their
+    /// [`Solution::constraint_violation`](crate::Solution::constraint_violation)): the penalties reached their
     /// maximum or the outer iterations were spent. The constraints may be
     /// infeasible (x₀ outside them, a target no allowed state reaches).
     ConstraintViolation,
