@@ -1,0 +1,122 @@
+"""Type stubs of `ofc`, the Python package of ofc-rs (optimal feedback control,
+iLQG, for robot arms). Arrays are float64 NumPy arrays; n joints, K steps."""
+from os import PathLike
+from typing import Any, Optional, Union
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+
+Array = npt.NDArray[np.float64]
+StrPath = Union[str, PathLike[str]]
+
+class Error(ValueError):
+    """A bad task, model, policy or plant; the message is the `ofc` command's."""
+
+class Task:
+    """A reaching task, validated as `ofc solve` validates a task file."""
+    def __init__(self, config: dict[str, Any], base_dir: Optional[StrPath] = None) -> None:
+        """The task file's contents as a dict; relative paths resolve against
+        `base_dir` (default: the current directory)."""
+    @staticmethod
+    def from_toml(path: StrPath) -> "Task":
+        """Reads and validates a task file (paths inside relative to it)."""
+    @property
+    def dof(self) -> int: ...
+    @property
+    def steps(self) -> int: ...
+    @property
+    def dt(self) -> float: ...
+    @property
+    def q0(self) -> Array: ...
+    @property
+    def x0(self) -> Array: ...
+    @property
+    def target(self) -> Array: ...
+    @property
+    def joint_names(self) -> list[str]: ...
+    def solve(self, verbose: bool = False) -> "Result":
+        """Solves the task with the GIL released; `verbose` prints the
+        iteration table to standard error."""
+
+class Result:
+    """The plan: x̄ (K+1 × 2n), ū (K × n), gains L (K × n × 2n) of
+    u = ū + L (x − x̄), and how the solve ended."""
+    @property
+    def x(self) -> Array: ...
+    @property
+    def u(self) -> Array: ...
+    @property
+    def gains(self) -> Array: ...
+    @property
+    def cost(self) -> float: ...
+    @property
+    def status(self) -> str: ...
+    @property
+    def converged(self) -> bool: ...
+    @property
+    def iterations(self) -> int: ...
+    @property
+    def error_mm(self) -> float: ...
+    @property
+    def limit_violation(self) -> tuple[float, float]: ...
+    @property
+    def issues(self) -> list[str]: ...
+    @property
+    def stats(self) -> list[dict[str, Any]]:
+        """Per iteration: iteration, cost, expected_reduction, actual_reduction,
+        step, line_search_trials, mu, feedforward_norm, accepted, linearize_s,
+        backward_s, forward_s."""
+    @property
+    def policy(self) -> "Policy": ...
+
+class Policy:
+    """A feedback policy in the `ofc-policy/2` format (self-contained)."""
+    @staticmethod
+    def read(path: StrPath) -> "Policy": ...
+    @staticmethod
+    def from_json(text: str) -> "Policy": ...
+    def write(self, path: StrPath, force: bool = False) -> None:
+        """Writes the JSON; an existing file is kept unless `force`."""
+    def to_json(self) -> str: ...
+    @property
+    def dt(self) -> float: ...
+    @property
+    def steps(self) -> int: ...
+    @property
+    def joint_names(self) -> list[str]: ...
+    @property
+    def target(self) -> Array: ...
+    @property
+    def x(self) -> Array: ...
+    @property
+    def u(self) -> Array: ...
+    @property
+    def gains(self) -> Array: ...
+    def control(self, k: int, x: Array) -> Array:
+        """u = clamp(ū_k + L_k (x − x̄_k))."""
+
+class Mpc:
+    """Model-predictive OFC for a control loop of your own: `step(t, x)`
+    re-plans on every `knot_spacing`-th tick (inside the call, GIL released)
+    and returns the newest plan's torques."""
+    def __init__(self, task: Task, plan: Policy, knot_spacing: int = 5, iterations: int = 1) -> None: ...
+    def step(self, t: float, x: Array) -> Array: ...
+    def reset(self) -> None: ...
+    @property
+    def last_solve_s(self) -> float: ...
+    @property
+    def replans(self) -> int: ...
+
+def simulate(
+    policy: Policy,
+    plant: Union[None, StrPath, dict[str, Any]] = None,
+    trials: int = 1,
+    seed: int = 1,
+) -> list[dict[str, Any]]:
+    """Runs the policy on the simulated plant, one dict per trial: seed,
+    error_mm, energy, reach_start, reach_end, t (S), x (S × 2n), u (S × n)."""
+
+def check_model(urdf: StrPath, tip: str = "tool", q0: Optional[list[float]] = None) -> str:
+    """The model check of `ofc check-model`, as text."""

@@ -1,0 +1,683 @@
+//! `import ofc`: the Python package of ofc-rs (PyO3), NumPy arrays in and out.
+//!
+//! The Rust crates do the work; this file only converts at the boundary (one
+//! copy into a NumPy array per result field) and releases the GIL around
+//! solves, simulations and re-plans. Every error of ours becomes `ofc.Error`,
+//! a subclass of `ValueError`, with the same message as the `ofc` command.
+
+use std::path::{Path, PathBuf};
+
+use numpy::ndarray::{Array1, Array2, Array3};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray1};
+use pyo3::create_exception;
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
+
+create_exception!(
+    ofc,
+    Error,
+    PyValueError,
+    "An error of ofc: a bad task, model, policy or plant, with the message of the `ofc` command."
+);
+
+fn err(e: impl std::fmt::Display) -> PyErr {
+    Error::new_err(e.to_string())
+}
+
+/// A Python value (dict, list, str, int, float, bool) as a TOML value.
+fn to_toml(v: &Bound<'_, PyAny>, key: &str) -> PyResult<toml::Value> {
+    if v.is_instance_of::<PyBool>() {
+        return Ok(toml::Value::Boolean(v.extract()?));
+    }
+    if v.is_instance_of::<PyInt>() {
+        return Ok(toml::Value::Integer(v.extract()?));
+    }
+    if v.is_instance_of::<PyFloat>() {
+        return Ok(toml::Value::Float(v.extract()?));
+    }
+    if v.is_instance_of::<PyString>() {
+        return Ok(toml::Value::String(v.extract()?));
+    }
+    if let Ok(d) = v.cast::<PyDict>() {
+        let mut t = toml::map::Map::new();
+        for (k, item) in d.iter() {
+            let k: String = k
+                .extract()
+                .map_err(|_| err(format!("{key}: keys must be strings")))?;
+            let path = if key.is_empty() {
+                k.clone()
+            } else {
+                format!("{key}.{k}")
+            };
+            t.insert(k, to_toml(&item, &path)?);
+        }
+        return Ok(toml::Value::Table(t));
+    }
+    if v.is_instance_of::<PyList>() || v.is_instance_of::<PyTuple>() {
+        let mut a = vec![];
+        for (i, item) in v.try_iter()?.enumerate() {
+            a.push(to_toml(&item?, &format!("{key}[{i}]"))?);
+        }
+        return Ok(toml::Value::Array(a));
+    }
+    // NumPy arrays and scalars: through their list / float form.
+    if v.hasattr("tolist")? {
+        return to_toml(&v.call_method0("tolist")?, key);
+    }
+    Err(err(format!(
+        "{key}: {} is not a TOML value (dict, list, str, int, float or bool)",
+        v.get_type().name()?
+    )))
+}
+
+fn rows_to_array2<'py>(
+    py: Python<'py>,
+    rows: &[Vec<f64>],
+    cols: usize,
+) -> Bound<'py, PyArray2<f64>> {
+    let flat: Vec<f64> = rows.iter().flatten().copied().collect();
+    Array2::from_shape_vec((rows.len(), cols), flat)
+        .expect("rows of equal length")
+        .into_pyarray(py)
+}
+
+fn gains_to_array3<'py>(py: Python<'py>, gains: &[Vec<Vec<f64>>]) -> Bound<'py, PyArray3<f64>> {
+    let (n, nx) = gains
+        .first()
+        .map(|g| (g.len(), g.first().map_or(0, Vec::len)))
+        .unwrap_or((0, 0));
+    let flat: Vec<f64> = gains.iter().flatten().flatten().copied().collect();
+    Array3::from_shape_vec((gains.len(), n, nx), flat)
+        .expect("gains of equal shape")
+        .into_pyarray(py)
+}
+
+/// A reaching task: robot, start, target, horizon, weights, limits and solver
+/// choices, validated exactly as `ofc solve` validates a task file.
+///
+/// `Task(config, base_dir=None)` takes the task file's contents as a dict
+/// (relative paths, e.g. the URDF, resolve against `base_dir`, default the
+/// current directory); `Task.from_toml(path)` reads a task file.
+#[pyclass(name = "Task", module = "ofc", frozen)]
+struct PyTask {
+    task: ofc_costs::Task,
+}
+
+#[pymethods]
+impl PyTask {
+    #[new]
+    #[pyo3(signature = (config, base_dir = None))]
+    fn new(config: &Bound<'_, PyDict>, base_dir: Option<PathBuf>) -> PyResult<Self> {
+        let value = to_toml(config.as_any(), "")?;
+        let text = toml::to_string(&value).map_err(err)?;
+        let dir = base_dir.unwrap_or_else(|| PathBuf::from("."));
+        let task = ofc_costs::Task::from_toml_str(&text, &dir).map_err(err)?;
+        Ok(Self { task })
+    }
+
+    /// Reads and validates a task file (paths inside are relative to it).
+    #[staticmethod]
+    fn from_toml(path: PathBuf) -> PyResult<Self> {
+        let task = ofc_costs::Task::from_toml_file(&path).map_err(err)?;
+        Ok(Self { task })
+    }
+
+    /// Joints n (the state has 2n entries: q, then q̇).
+    #[getter]
+    fn dof(&self) -> usize {
+        self.task.nq()
+    }
+
+    /// Control steps K.
+    #[getter]
+    fn steps(&self) -> usize {
+        self.task.steps
+    }
+
+    /// The control period dt = T/K (s).
+    #[getter]
+    fn dt(&self) -> f64 {
+        self.task.dt
+    }
+
+    /// The start posture q0 (rad).
+    #[getter]
+    fn q0<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        Array1::from(self.task.q0.clone()).into_pyarray(py)
+    }
+
+    /// The initial state x0 = (q0, 0).
+    #[getter]
+    fn x0<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        Array1::from(self.task.x0()).into_pyarray(py)
+    }
+
+    /// The target position of the tool (m, base frame).
+    #[getter]
+    fn target<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        Array1::from(self.task.target_position.to_vec()).into_pyarray(py)
+    }
+
+    /// The joint names, in state order.
+    #[getter]
+    fn joint_names(&self) -> Vec<String> {
+        self.task.model.joint_names()
+    }
+
+    /// Solves the task (iLQG; with `[limits] mode = "hard"` the
+    /// augmented-Lagrangian solver) from its configured initial guess, with
+    /// the GIL released. `verbose=True` prints the iteration table to
+    /// standard error, as `ofc solve` does. Returns a `Result`.
+    #[pyo3(signature = (verbose = false))]
+    fn solve(&self, py: Python<'_>, verbose: bool) -> PyResult<PyResult_> {
+        let task = &self.task;
+        let (r, stats) = py.detach(|| {
+            let mut rec = ilqg::Recorder::default();
+            let r = if verbose {
+                let mut printer = ilqg::TablePrinter::stderr();
+                let mut both = Both(&mut rec, &mut printer);
+                task.solve(&mut both)
+            } else {
+                task.solve(&mut rec)
+            };
+            (r, rec.iterations)
+        });
+        let policy = experiments::policy_file(task, &r.policy);
+        Ok(PyResult_ { r, stats, policy })
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Task(dof={}, steps={}, dt={}, target={:?})",
+            self.task.nq(),
+            self.task.steps,
+            self.task.dt,
+            self.task.target_position
+        )
+    }
+}
+
+/// Two observers in turn (a recorder and the printer).
+struct Both<'a>(&'a mut ilqg::Recorder, &'a mut dyn ilqg::Observer);
+
+impl ilqg::Observer for Both<'_> {
+    fn observe(&mut self, s: &ilqg::IterStats) -> ilqg::Control {
+        let _ = self.0.observe(s);
+        self.1.observe(s)
+    }
+}
+
+/// The result of `Task.solve()`: the nominal trajectory, the time-varying
+/// feedback gains of u = ū + L (x − x̄) (paper eq. 7-8), how the solve ended,
+/// and the policy to run.
+#[pyclass(name = "Result", module = "ofc", frozen)]
+struct PyResult_ {
+    r: ofc_costs::ReachResult,
+    stats: Vec<ilqg::IterStats>,
+    policy: ofc_policy::PolicyFile,
+}
+
+#[pymethods]
+impl PyResult_ {
+    /// x̄: (K+1) × 2n, rows (q, q̇).
+    #[getter]
+    fn x<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let p = &self.r.policy;
+        rows_to_array2(py, &p.x_nominal, p.x_nominal[0].len())
+    }
+
+    /// ū: K × n (N m).
+    #[getter]
+    fn u<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let p = &self.r.policy;
+        rows_to_array2(py, &p.u_nominal, p.u_min.len())
+    }
+
+    /// L: K × n × 2n.
+    #[getter]
+    fn gains<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray3<f64>> {
+        gains_to_array3(py, &self.r.policy.feedback_gains)
+    }
+
+    /// The final cost J.
+    #[getter]
+    fn cost(&self) -> f64 {
+        self.r.solution.cost
+    }
+
+    /// How the solve ended: "Converged", "IterationLimit", "TimeLimit",
+    /// "LineSearchFailed", "Diverged", "ConstraintViolation"…
+    #[getter]
+    fn status(&self) -> String {
+        format!("{:?}", self.r.solution.status)
+    }
+
+    /// Whether the solve converged.
+    #[getter]
+    fn converged(&self) -> bool {
+        self.r.solution.status.is_converged()
+    }
+
+    /// Iterations (backward passes) performed.
+    #[getter]
+    fn iterations(&self) -> usize {
+        self.r.solution.iterations
+    }
+
+    /// |r(q̄_K) − r_target| of the plan (mm).
+    #[getter]
+    fn error_mm(&self) -> f64 {
+        self.r.error_mm
+    }
+
+    /// The largest joint-angle (rad) and velocity (rad/s) limit violation along x̄.
+    #[getter]
+    fn limit_violation(&self) -> (f64, f64) {
+        (self.r.max_position_violation, self.r.max_velocity_violation)
+    }
+
+    /// What makes this plan unfit to run (empty when nothing does).
+    #[getter]
+    fn issues(&self) -> Vec<String> {
+        self.r.issues.iter().map(|i| i.to_string()).collect()
+    }
+
+    /// Per iteration: a dict with iteration, cost, expected_reduction,
+    /// actual_reduction, step, line_search_trials, mu, feedforward_norm,
+    /// accepted and the seconds of linearize, backward and forward.
+    #[getter]
+    fn stats<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
+        self.stats
+            .iter()
+            .map(|s| {
+                let d = PyDict::new(py);
+                d.set_item("iteration", s.iteration)?;
+                d.set_item("cost", s.cost)?;
+                d.set_item("expected_reduction", s.expected_reduction)?;
+                d.set_item("actual_reduction", s.actual_reduction)?;
+                d.set_item("step", s.step)?;
+                d.set_item("line_search_trials", s.line_search_trials)?;
+                d.set_item("mu", s.mu)?;
+                d.set_item("feedforward_norm", s.feedforward_norm)?;
+                d.set_item("accepted", s.accepted)?;
+                d.set_item("linearize_s", s.linearize_s)?;
+                d.set_item("backward_s", s.backward_s)?;
+                d.set_item("forward_s", s.forward_s)?;
+                Ok(d)
+            })
+            .collect()
+    }
+
+    /// The policy file of this plan (`ofc-policy/2`), as `ofc solve -o` writes it.
+    #[getter]
+    fn policy(&self) -> PyPolicy {
+        PyPolicy {
+            pf: self.policy.clone(),
+        }
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Result(status={:?}, iterations={}, cost={}, error_mm={:.3})",
+            self.r.solution.status,
+            self.r.solution.iterations,
+            self.r.solution.cost,
+            self.r.error_mm
+        )
+    }
+}
+
+/// A feedback policy in the `ofc-policy/2` format: x̄, ū, L, the torque
+/// limits, and the planning model (self-contained).
+#[pyclass(name = "Policy", module = "ofc", frozen)]
+struct PyPolicy {
+    pf: ofc_policy::PolicyFile,
+}
+
+#[pymethods]
+impl PyPolicy {
+    /// Reads and validates a policy file (`ofc-policy/2`, or `/1`).
+    #[staticmethod]
+    fn read(path: PathBuf) -> PyResult<Self> {
+        let pf = ofc_policy::PolicyFile::read(&path).map_err(err)?;
+        Ok(Self { pf })
+    }
+
+    /// Parses a policy from JSON text.
+    #[staticmethod]
+    fn from_json(text: &str) -> PyResult<Self> {
+        let pf = ofc_policy::PolicyFile::from_json_str(text, "<string>").map_err(err)?;
+        Ok(Self { pf })
+    }
+
+    /// Writes the policy as JSON. An existing file is kept (an `ofc.Error`)
+    /// unless `force=True`, as `ofc solve -o` does.
+    #[pyo3(signature = (path, force = false))]
+    fn write(&self, path: PathBuf, force: bool) -> PyResult<()> {
+        experiments::write_new(&path, &self.pf.to_json(), force).map_err(err)
+    }
+
+    /// The policy as JSON text, byte for byte what `write` writes.
+    fn to_json(&self) -> String {
+        self.pf.to_json()
+    }
+
+    /// Control period (s).
+    #[getter]
+    fn dt(&self) -> f64 {
+        self.pf.dt
+    }
+
+    /// Control steps K.
+    #[getter]
+    fn steps(&self) -> usize {
+        self.pf.horizon()
+    }
+
+    /// Joint names, in state order.
+    #[getter]
+    fn joint_names(&self) -> Vec<String> {
+        self.pf.joint_names.clone()
+    }
+
+    /// The target position (m).
+    #[getter]
+    fn target<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        Array1::from(self.pf.target_position.to_vec()).into_pyarray(py)
+    }
+
+    /// x̄: (K+1) × 2n.
+    #[getter]
+    fn x<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        rows_to_array2(py, &self.pf.x_nominal, self.pf.x_nominal[0].len())
+    }
+
+    /// ū: K × n.
+    #[getter]
+    fn u<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        rows_to_array2(py, &self.pf.u_nominal, self.pf.joint_names.len())
+    }
+
+    /// L: K × n × 2n.
+    #[getter]
+    fn gains<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray3<f64>> {
+        gains_to_array3(py, &self.pf.feedback_gains)
+    }
+
+    /// u = clamp(ū_k + L_k (x − x̄_k)) at control step k (0 ≤ k < K).
+    fn control<'py>(
+        &self,
+        py: Python<'py>,
+        k: usize,
+        x: PyReadonlyArray1<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let x = x.as_slice().map_err(err)?;
+        let n = self.pf.joint_names.len();
+        if k >= self.pf.horizon() || x.len() != 2 * n {
+            return Err(err(format!(
+                "control: k = {k} must be below K = {} and x must have 2n = {} entries (got {})",
+                self.pf.horizon(),
+                2 * n,
+                x.len()
+            )));
+        }
+        let mut u = vec![0.0; n];
+        self.pf.to_affine().control(k, x, &mut u);
+        Ok(Array1::from(u).into_pyarray(py))
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Policy(format={:?}, joints={}, steps={}, dt={})",
+            self.pf.format,
+            self.pf.joint_names.len(),
+            self.pf.horizon(),
+            self.pf.dt
+        )
+    }
+}
+
+/// A plant configuration: None (the default plant), a path to a plant TOML
+/// file, or a dict of its keys.
+fn plant_config(plant: Option<&Bound<'_, PyAny>>) -> PyResult<plant_sim::PlantConfig> {
+    let Some(p) = plant else {
+        return Ok(plant_sim::PlantConfig::default());
+    };
+    let c: plant_sim::PlantConfig = if let Ok(d) = p.cast::<PyDict>() {
+        let text = toml::to_string(&to_toml(d.as_any(), "plant")?).map_err(err)?;
+        ofc_costs::parse_toml(&text, "<plant dict>").map_err(err)?
+    } else {
+        let path: PathBuf = p
+            .extract()
+            .map_err(|_| err("plant: a path to a plant TOML file, a dict, or None"))?;
+        ofc_costs::read_toml(&path).map_err(err)?
+    };
+    c.validate().map_err(err)?;
+    Ok(c)
+}
+
+/// The most trials `simulate` runs in one call (as `ofc simulate --trials`).
+const MAX_TRIALS: usize = experiments::MAX_TRIALS;
+
+/// Runs `policy` on the simulated plant (hold, reach, hold; 500 Hz by
+/// default) for `trials` seeded trials, with the GIL released, as
+/// `ofc simulate` does. `plant` is None (the default plant), a path to a plant
+/// TOML file or a dict of its keys. Returns one dict per trial: seed,
+/// error_mm, energy, and t (S), x (S × 2n), u (S × n) for the S samples of
+/// the episode, the reach from sample `reach_start` to `reach_end`.
+#[pyfunction]
+#[pyo3(signature = (policy, plant = None, trials = 1, seed = 1))]
+fn simulate<'py>(
+    py: Python<'py>,
+    policy: &PyPolicy,
+    plant: Option<&Bound<'py, PyAny>>,
+    trials: usize,
+    seed: u64,
+) -> PyResult<Vec<Bound<'py, PyDict>>> {
+    if !(1..=MAX_TRIALS).contains(&trials) {
+        return Err(err(format!(
+            "trials: {trials} must be between 1 and {MAX_TRIALS}"
+        )));
+    }
+    let pf = &policy.pf;
+    let model = experiments::planning_model(pf, "<policy>").map_err(err)?;
+    let plant = plant_config(plant)?.at_period(pf.dt).map_err(err)?;
+    let affine = pf.to_affine();
+    let q0 = pf.q0().to_vec();
+    let episodes = py.detach(|| {
+        (0..trials)
+            .map(|i| {
+                let s = seed.wrapping_add(i as u64);
+                let mut p = plant_sim::Plant::sample(&model, &plant, s);
+                let ep = plant_sim::run_episode(
+                    &model,
+                    &mut p,
+                    &mut plant_sim::OfcController { policy: &affine },
+                    &q0,
+                    pf.horizon(),
+                    plant.period(),
+                    plant.hold_before,
+                    plant.hold_after,
+                );
+                (s, ep)
+            })
+            .collect::<Vec<_>>()
+    });
+    episodes
+        .into_iter()
+        .map(|(s, ep)| episode_dict(py, s, &ep, pf.target_position))
+        .collect()
+}
+
+fn episode_dict<'py>(
+    py: Python<'py>,
+    seed: u64,
+    ep: &plant_sim::Episode,
+    target: [f64; 3],
+) -> PyResult<Bound<'py, PyDict>> {
+    let n = ep.n;
+    let samples = ep.x.len() / (2 * n);
+    let d = PyDict::new(py);
+    d.set_item("seed", seed)?;
+    d.set_item("error_mm", ep.final_error_mm(target))?;
+    d.set_item("energy", ep.energy())?;
+    d.set_item("reach_start", ep.reach_start)?;
+    d.set_item("reach_end", ep.reach_end)?;
+    let t: Vec<f64> = (0..samples).map(|s| s as f64 * ep.dt).collect();
+    d.set_item("t", Array1::from(t).into_pyarray(py))?;
+    d.set_item(
+        "x",
+        Array2::from_shape_vec((samples, 2 * n), ep.x.clone())
+            .map_err(err)?
+            .into_pyarray(py),
+    )?;
+    let su = ep.u_applied.len() / n;
+    d.set_item(
+        "u",
+        Array2::from_shape_vec((su, n), ep.u_applied.clone())
+            .map_err(err)?
+            .into_pyarray(py),
+    )?;
+    Ok(d)
+}
+
+/// Model-predictive OFC (issue #14): the reach re-planned from the measured
+/// state while the arm moves, warm-started from the previous plan, for a
+/// control loop of the user's own (MuJoCo, a real robot…).
+///
+/// `Mpc(task, plan, knot_spacing=5, iterations=1)`; each control tick call
+/// `step(t, x)` with the time since the reach started (s) and the measured
+/// state x = (q, q̇): on a re-plan tick (every `knot_spacing` control steps)
+/// it re-plans first, inside the call, with the GIL released, and then
+/// returns u = clamp(ū + L (x − x̄)) of the newest plan. Its compute time is
+/// the caller's: `last_solve_s` says how long the last re-plan took.
+#[pyclass(name = "Mpc", module = "ofc", unsendable)]
+struct PyMpc {
+    mpc: ofc_costs::ReachMpc,
+    plan: ilqg::AffinePolicy,
+    offline: ilqg::AffinePolicy,
+    dt: f64,
+    last_solve_s: f64,
+    replans: usize,
+}
+
+#[pymethods]
+impl PyMpc {
+    #[new]
+    #[pyo3(signature = (task, plan, knot_spacing = 5, iterations = 1))]
+    fn new(
+        py: Python<'_>,
+        task: &PyTask,
+        plan: &PyPolicy,
+        knot_spacing: usize,
+        iterations: usize,
+    ) -> PyResult<Self> {
+        let offline = plan.pf.to_affine();
+        if offline.horizon() != task.task.steps || plan.pf.dt != task.task.dt {
+            return Err(err(format!(
+                "Mpc: the plan has K = {} at dt = {} s, the task K = {} at dt = {} s",
+                offline.horizon(),
+                plan.pf.dt,
+                task.task.steps,
+                task.task.dt
+            )));
+        }
+        let settings = ofc_costs::MpcSettings {
+            knot_spacing,
+            iterations,
+            ..task.task.config.mpc.clone()
+        };
+        let t = &task.task;
+        let off = &offline;
+        let mpc = py
+            .detach(|| ofc_costs::ReachMpc::new(t, off, settings))
+            .map_err(err)?;
+        Ok(Self {
+            mpc,
+            plan: offline.clone(),
+            offline,
+            dt: task.task.dt,
+            last_solve_s: 0.0,
+            replans: 0,
+        })
+    }
+
+    /// The torques for the measured state `x` at time `t` (s) since the reach
+    /// started; re-plans first on a re-plan tick. Past the end of the reach
+    /// it holds the last knot's law.
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        t: f64,
+        x: PyReadonlyArray1<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let x = x.as_slice().map_err(err)?.to_vec();
+        let n = self.plan.u_min.len();
+        if x.len() != 2 * n || !x.iter().all(|v| v.is_finite()) || !t.is_finite() {
+            return Err(err(format!(
+                "Mpc.step: x must have 2n = {} finite entries (got {}), t finite (got {t})",
+                2 * n,
+                x.len()
+            )));
+        }
+        let kk = self.plan.horizon();
+        let k = ((t / self.dt).round().max(0.0) as usize).min(kk - 1);
+        let (mpc, plan) = (&mut self.mpc, &mut self.plan);
+        let (done, w) = py.detach(|| {
+            let start = std::time::Instant::now();
+            let done = mpc.replan(k, &x, plan);
+            (done, start.elapsed().as_secs_f64())
+        });
+        if done {
+            self.last_solve_s = w;
+            self.replans += 1;
+        }
+        let mut u = vec![0.0; n];
+        self.plan.control(k, &x, &mut u);
+        Ok(Array1::from(u).into_pyarray(py))
+    }
+
+    /// Back to the plan given at construction, for another reach.
+    fn reset(&mut self) {
+        self.mpc.reset();
+        self.plan = self.offline.clone();
+        self.last_solve_s = 0.0;
+        self.replans = 0;
+    }
+
+    /// Seconds of the last re-plan.
+    #[getter]
+    fn last_solve_s(&self) -> f64 {
+        self.last_solve_s
+    }
+
+    /// Re-plans since construction or `reset`.
+    #[getter]
+    fn replans(&self) -> usize {
+        self.replans
+    }
+}
+
+/// The model check of a URDF arm, as `ofc check-model` prints it: joints,
+/// limits, masses, the tool's reach, and whether the chain loads.
+#[pyfunction]
+#[pyo3(signature = (urdf, tip = "tool", q0 = None))]
+fn check_model(urdf: PathBuf, tip: &str, q0: Option<Vec<f64>>) -> PyResult<String> {
+    experiments::check_model(Path::new(&urdf), tip, &q0.unwrap_or_default(), &[]).map_err(err)
+}
+
+/// Optimal feedback control (iLQG) for robot arms, after Mitrovic et al.,
+/// ICRA 2010: `Task`, `Result`, `Policy`, `simulate`, `Mpc`, `check_model`.
+#[pymodule]
+fn ofc(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("Error", m.py().get_type::<Error>())?;
+    m.add_class::<PyTask>()?;
+    m.add_class::<PyResult_>()?;
+    m.add_class::<PyPolicy>()?;
+    m.add_class::<PyMpc>()?;
+    m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(check_model, m)?)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

@@ -1,0 +1,179 @@
+"""pytest tests of the Python package `ofc` (issue #16): shapes, the policy file
+round trip, errors for bad input, the GIL released during solves, and agreement
+with the `ofc` command (the policy from Python is byte-identical to
+`ofc solve`'s)."""
+import json
+import os
+import shutil
+import subprocess
+import sys
+import threading
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import ofc
+
+ROOT = Path(__file__).resolve().parents[3]
+WAM4 = ROOT / "configs/tasks/wam4_center.toml"
+WAM7 = ROOT / "configs/tasks/wam7_center.toml"
+
+
+@pytest.fixture(scope="module")
+def wam4():
+    task = ofc.Task.from_toml(WAM4)
+    return task, task.solve()
+
+
+def ofc_binary():
+    """The `ofc` command: $OFC_BIN, else the workspace's build."""
+    if os.environ.get("OFC_BIN"):
+        return os.environ["OFC_BIN"]
+    for p in ["target/debug/ofc", "target/release/ofc"]:
+        if (ROOT / p).exists():
+            return str(ROOT / p)
+    return shutil.which("ofc")
+
+
+def test_shapes_and_status(wam4):
+    task, r = wam4
+    n, k = task.dof, task.steps
+    assert (n, k) == (4, 800)
+    assert r.x.shape == (k + 1, 2 * n)
+    assert r.u.shape == (k, n)
+    assert r.gains.shape == (k, n, 2 * n)
+    assert r.status == "Converged" and r.converged
+    assert r.iterations == len(r.stats) > 0
+    assert r.stats[-1]["cost"] == pytest.approx(r.cost)
+    assert np.allclose(r.x[0], task.x0)
+    assert r.error_mm < 5.0
+    assert r.x.dtype == np.float64 and r.x.flags["C_CONTIGUOUS"]
+
+
+def test_policy_round_trip(wam4, tmp_path):
+    _, r = wam4
+    p = r.policy
+    path = tmp_path / "policy.json"
+    p.write(path)
+    q = ofc.Policy.read(path)
+    assert path.read_text() == p.to_json() == q.to_json()
+    for a in ["x", "u", "gains"]:
+        assert np.array_equal(getattr(p, a), getattr(q, a))
+    assert np.array_equal(q.x, r.x) and np.array_equal(q.gains, r.gains)
+    assert json.loads(path.read_text())["format"] == "ofc-policy/2"
+    # Nothing is overwritten without asking.
+    path.write_text("mine")
+    with pytest.raises(ofc.Error, match="exists"):
+        p.write(path)
+    assert path.read_text() == "mine"
+    p.write(path, force=True)
+    assert ofc.Policy.read(path).to_json() == p.to_json()
+    assert ofc.Policy.from_json(p.to_json()).steps == 800
+    # The feedback law at knot 0 from the nominal state is the nominal torque.
+    assert np.allclose(p.control(0, r.x[0]), r.u[0])
+
+
+def test_bad_input_is_an_ofc_error():
+    assert issubclass(ofc.Error, ValueError)
+    with pytest.raises(ofc.Error, match="no_such_task.toml"):
+        ofc.Task.from_toml("no_such_task.toml")
+    config = tomllib.loads(WAM4.read_text())
+    config["weights"]["w_typo"] = 1.0
+    with pytest.raises(ofc.Error, match="w_typo"):
+        ofc.Task(config, base_dir=WAM4.parent)
+    config = tomllib.loads(WAM4.read_text())
+    config["horizon"]["steps"] = 0
+    with pytest.raises(ofc.Error, match="steps"):
+        ofc.Task(config, base_dir=WAM4.parent)
+    with pytest.raises(ofc.Error, match="not a TOML value"):
+        ofc.Task({"robot": object()})
+    with pytest.raises(ofc.Error):
+        ofc.Policy.from_json('{"format": "ofc-policy/9"}')
+    with pytest.raises(ofc.Error, match="trials"):
+        ofc.simulate(ofc.Policy.from_json(ofc.Task.from_toml(WAM4).solve().policy.to_json()), trials=0)
+
+
+def test_a_dict_is_the_task_file(wam4):
+    task, r = wam4
+    config = tomllib.loads(WAM4.read_text())
+    again = ofc.Task(config, base_dir=WAM4.parent).solve()
+    assert again.policy.to_json() == r.policy.to_json()
+
+
+def test_simulate_is_seeded_and_reaches(wam4):
+    _, r = wam4
+    a = ofc.simulate(r.policy, trials=2, seed=5)
+    b = ofc.simulate(r.policy, trials=1, seed=5)
+    assert len(a) == 2 and a[0]["seed"] == 5 and a[1]["seed"] == 6
+    assert np.array_equal(a[0]["x"], b[0]["x"])
+    assert not np.array_equal(a[0]["x"], a[1]["x"])
+    ep = a[0]
+    s = ep["t"].shape[0]
+    assert ep["x"].shape == (s, 8) and ep["u"].shape[1] == 4
+    assert ep["reach_end"] - ep["reach_start"] == 800
+    assert 0 < ep["error_mm"] < 10.0
+    heavy = ofc.simulate(r.policy, plant=str(ROOT / "configs/plants/heavy.toml"))
+    assert heavy[0]["error_mm"] > 0
+    with pytest.raises(ofc.Error, match="typo"):
+        ofc.simulate(r.policy, plant={"typo": 1})
+
+
+def test_mpc_replans_on_its_grid(wam4):
+    task, r = wam4
+    mpc = ofc.Mpc(task, r.policy, knot_spacing=5, iterations=1)
+    x = task.x0
+    for k in range(11):
+        u = mpc.step(k * task.dt, x)
+        assert u.shape == (4,) and np.all(np.isfinite(u))
+    assert mpc.replans == 3  # ticks 0, 5, 10
+    assert mpc.last_solve_s > 0
+    with pytest.raises(ofc.Error, match="2n = 8"):
+        mpc.step(0.0, np.zeros(3))
+    mpc.reset()
+    assert mpc.replans == 0
+
+
+def test_the_gil_is_released_during_a_solve():
+    task = ofc.Task.from_toml(WAM7)
+    done = []
+    worker = threading.Thread(target=lambda: done.append(task.solve()))
+    worker.start()
+    ticks = 0
+    while worker.is_alive():
+        ticks += 1
+    worker.join()
+    assert done[0].converged
+    # Python ran alongside the ~1 s solve.
+    assert ticks > 10_000, ticks
+
+
+def test_the_same_policy_as_ofc_solve(tmp_path):
+    exe = ofc_binary()
+    if exe is None:
+        pytest.skip("no `ofc` binary: set OFC_BIN or build the workspace (CI sets it)")
+    out = tmp_path / "cli.json"
+    subprocess.run([exe, "solve", str(WAM7), "--quiet", "-o", str(out)], check=True, capture_output=True)
+    py = ofc.Task.from_toml(WAM7).solve().policy.to_json()
+    assert out.read_text() == py
+
+
+def test_check_model():
+    text = ofc.check_model(ROOT / "configs/wam7.urdf", "tool")
+    assert "7" in text
+    with pytest.raises(ofc.Error, match="no_link"):
+        ofc.check_model(ROOT / "configs/wam7.urdf", "no_link")
+
+
+def test_the_example_runs(tmp_path):
+    env = dict(os.environ, MPLBACKEND="Agg")
+    p = subprocess.run(
+        [sys.executable, str(ROOT / "crates/ofc-py/examples/wam7_center.py"), "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=600,
+    )
+    assert p.returncode == 0, p.stderr
+    assert "mm" in p.stdout
