@@ -88,6 +88,7 @@ pub struct StateBox {
 
 /// A box that cannot be: an index beyond the state, lower > upper or NaN.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum ConstraintError {
     /// A state index ≥ nx.
     #[error("state box: index {index} is not below the state dimension {nx}")]

@@ -30,8 +30,55 @@ pub struct AffinePolicy {
 
 /// A policy whose shapes do not fit together or that holds non-finite numbers.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("invalid policy: {0}")]
-pub struct PolicyError(pub String);
+#[non_exhaustive]
+pub enum PolicyError {
+    /// No knots, states or controls.
+    #[error("empty policy (K = {horizon}, nx = {nx}, nu = {nu})")]
+    Empty {
+        /// K.
+        horizon: usize,
+        /// State dimension.
+        nx: usize,
+        /// Control dimension.
+        nu: usize,
+    },
+    /// A field with the wrong number of knots.
+    #[error("{field} has {got} rows, expected {expected}")]
+    Knots {
+        /// `x_nominal` or `feedback_gains`.
+        field: &'static str,
+        /// Rows expected (K + 1 or K).
+        expected: usize,
+        /// Rows found.
+        got: usize,
+    },
+    /// A knot whose row has the wrong length or a non-finite value.
+    #[error("{field}[{knot}] must be {shape} finite values")]
+    Row {
+        /// `x_nominal`, `u_nominal` or `feedback_gains`.
+        field: &'static str,
+        /// The knot.
+        knot: usize,
+        /// The expected shape, in words ("14", "7 rows of 14").
+        shape: String,
+    },
+    /// Control limits of the wrong length.
+    #[error("u_min and u_max must have {nu} entries")]
+    BoundsLength {
+        /// nu.
+        nu: usize,
+    },
+    /// A lower control limit above its upper one, or NaN.
+    #[error("u_min[{index}] = {lower} > u_max[{index}] = {upper}")]
+    Bounds {
+        /// The control.
+        index: usize,
+        /// u_min.
+        lower: f64,
+        /// u_max.
+        upper: f64,
+    },
+}
 
 impl AffinePolicy {
     /// The receding-horizon warm start: the same horizon, `knots` knots later. The
@@ -95,52 +142,53 @@ impl AffinePolicy {
     /// Checks that every shape fits and every number is finite (limits may be ±∞).
     pub fn validate(&self) -> Result<(), PolicyError> {
         let (nx, nu, kk) = (self.nx(), self.nu(), self.horizon());
-        let bad = |m: String| Err(PolicyError(m));
         if kk == 0 || nx == 0 || nu == 0 {
-            return bad(format!("empty policy (K = {kk}, nx = {nx}, nu = {nu})"));
+            return Err(PolicyError::Empty {
+                horizon: kk,
+                nx,
+                nu,
+            });
         }
-        if self.x_nominal.len() != kk + 1 {
-            return bad(format!(
-                "x_nominal has {} rows, expected K + 1 = {}",
-                self.x_nominal.len(),
-                kk + 1
-            ));
+        let knots = |field, expected, got| {
+            (got != expected).then_some(PolicyError::Knots {
+                field,
+                expected,
+                got,
+            })
+        };
+        if let Some(e) = knots("x_nominal", kk + 1, self.x_nominal.len())
+            .or_else(|| knots("feedback_gains", kk, self.feedback_gains.len()))
+        {
+            return Err(e);
         }
-        if self.feedback_gains.len() != kk {
-            return bad(format!(
-                "feedback_gains has {} matrices, expected K = {kk}",
-                self.feedback_gains.len()
-            ));
-        }
+        let finite = |r: &[f64], n: usize| r.len() == n && r.iter().all(|v| v.is_finite());
+        let row = |field, knot, shape: String| PolicyError::Row { field, knot, shape };
         for (k, x) in self.x_nominal.iter().enumerate() {
-            if x.len() != nx || x.iter().any(|v| !v.is_finite()) {
-                return bad(format!("x_nominal[{k}] must have {nx} finite values"));
+            if !finite(x, nx) {
+                return Err(row("x_nominal", k, nx.to_string()));
             }
         }
         for (k, u) in self.u_nominal.iter().enumerate() {
-            if u.len() != nu || u.iter().any(|v| !v.is_finite()) {
-                return bad(format!("u_nominal[{k}] must have {nu} finite values"));
+            if !finite(u, nu) {
+                return Err(row("u_nominal", k, nu.to_string()));
             }
         }
         for (k, l) in self.feedback_gains.iter().enumerate() {
-            if l.len() != nu
-                || l.iter()
-                    .any(|r| r.len() != nx || r.iter().any(|v| !v.is_finite()))
-            {
-                return bad(format!(
-                    "feedback_gains[{k}] must be {nu} rows of {nx} finite values"
-                ));
+            if l.len() != nu || !l.iter().all(|r| finite(r, nx)) {
+                return Err(row("feedback_gains", k, format!("{nu} rows of {nx}")));
             }
         }
         if self.u_min.len() != nu || self.u_max.len() != nu {
-            return bad(format!("u_min and u_max must have {nu} entries"));
+            return Err(PolicyError::BoundsLength { nu });
         }
         for i in 0..nu {
-            if self.u_min[i].is_nan() || self.u_max[i].is_nan() || self.u_min[i] > self.u_max[i] {
-                return bad(format!(
-                    "u_min[{i}] = {} > u_max[{i}] = {}",
-                    self.u_min[i], self.u_max[i]
-                ));
+            let (lower, upper) = (self.u_min[i], self.u_max[i]);
+            if lower.is_nan() || upper.is_nan() || lower > upper {
+                return Err(PolicyError::Bounds {
+                    index: i,
+                    lower,
+                    upper,
+                });
             }
         }
         Ok(())

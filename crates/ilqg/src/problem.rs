@@ -23,6 +23,7 @@ impl ControlBounds {
 
 /// Bad problem data (an error at construction, never during a solve).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum ProblemError {
     /// A vector of the wrong length.
     #[error("{what}: expected length {expected}, got {got}")]
@@ -67,9 +68,12 @@ pub enum ProblemError {
         /// The value.
         value: f64,
     },
-    /// An initial policy that does not fit together.
+    /// An initial policy that does not fit the problem.
     #[error("initial policy: {0}")]
     Policy(String),
+    /// An initial policy whose own shapes do not fit together.
+    #[error("initial policy: {0}")]
+    InvalidPolicy(#[from] crate::PolicyError),
     /// Invalid solver settings.
     #[error(transparent)]
     Settings(#[from] crate::SettingsError),

@@ -275,7 +275,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
         policy: &AffinePolicy,
         observer: &mut dyn Observer,
     ) -> Result<&Solution, ProblemError> {
-        policy.validate().map_err(|e| ProblemError::Policy(e.0))?;
+        policy.validate()?;
         if problem.horizon() != self.horizon {
             self.set_horizon(problem.horizon())?;
         }

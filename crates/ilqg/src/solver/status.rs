@@ -2,6 +2,7 @@
 
 /// How a solve ended. Numerical trouble is a status, never a panic or an error.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[non_exhaustive]
 pub enum Status {
     /// A stopping criterion was met (relative cost change or feedforward step size).
     Converged,
