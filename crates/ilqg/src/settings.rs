@@ -166,6 +166,13 @@ impl Settings {
         if self.threads == 0 || self.threads > 64 {
             return err("threads", self.threads as f64, "must be between 1 and 64");
         }
+        if self.threads > 1 && !cfg!(feature = "parallel") {
+            return err(
+                "threads",
+                self.threads as f64,
+                "must be 1: ilqg was built without its `parallel` feature",
+            );
+        }
         if !fin_nonneg(self.tol_rel_cost) {
             return err("tol_rel_cost", self.tol_rel_cost, "must be finite and >= 0");
         }

@@ -22,10 +22,8 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
     /// contiguous blocks linearised in parallel (rayon), each with its own
     /// workspaces: the results are bit-identical to the sequential run.
     pub(super) fn linearize(&mut self, problem: &Problem<D, C>) -> bool {
-        let (nx, nu, kk) = (self.nx, self.nu, self.horizon);
-        let nz = nx + nu;
+        let (nx, kk) = (self.nx, self.horizon);
         let stored = self.stored_structure();
-        let stride = self.fz_stride();
         let threads = self.settings.threads.clamp(1, kk);
         let mut finite = true;
         if threads == 1 {
@@ -49,52 +47,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
                 stored.is_some(),
             );
         } else {
-            while self.pool.len() < threads {
-                self.pool.push((
-                    problem.dynamics.workspace(),
-                    problem.cost.workspace(),
-                    vec![0.0; nx + nx * nz],
-                ));
-            }
-            let per = kk.div_ceil(threads);
-            let mut results = [true; 64];
-            let results = &mut results[..threads.min(64)];
-            let chunks = self.sol.x[..kk * nx]
-                .chunks(per * nx)
-                .zip(self.sol.u.chunks(per * nu))
-                .zip(self.lin.fz.chunks_mut(per * stride))
-                .zip(self.lin.lx[..kk * nx].chunks_mut(per * nx))
-                .zip(self.lin.lu.chunks_mut(per * nu))
-                .zip(self.lin.lxx[..kk * nx * nx].chunks_mut(per * nx * nx))
-                .zip(self.lin.luu.chunks_mut(per * nu * nu))
-                .zip(self.lin.lux.chunks_mut(per * nu * nx));
-            let pool = &mut self.pool;
-            let structured = stored.is_some();
-            rayon::scope(|scope| {
-                for (c, (((((((((x, u), fz), lx), lu), lxx), luu), lux), res), ws)) in chunks
-                    .zip(results.iter_mut())
-                    .zip(pool.iter_mut())
-                    .enumerate()
-                {
-                    let knots = KnotsMut {
-                        x,
-                        u,
-                        fz,
-                        lx,
-                        lu,
-                        lxx,
-                        luu,
-                        lux,
-                    };
-                    let (d, cw, scratch) = ws;
-                    let (x_next, lin) = scratch.split_at_mut(nx);
-                    scope.spawn(move |_| {
-                        *res =
-                            linearize_knots(problem, c * per, knots, d, cw, x_next, lin, structured)
-                    });
-                }
-            });
-            finite &= results.iter().all(|r| *r);
+            finite &= self.linearize_parallel(problem, threads);
         }
         let xk = &self.sol.x[kk * nx..];
         let l = problem.cost.terminal_derivatives(
@@ -107,6 +60,67 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             && all_finite(&self.lin.lx[kk * nx..])
             && all_finite(&self.lin.lxx[kk * nx * nx..]);
         finite
+    }
+
+    /// The knots in `threads` contiguous blocks, linearised in parallel
+    /// (rayon), each with its own workspaces; false if a value is not finite.
+    #[cfg(feature = "parallel")]
+    fn linearize_parallel(&mut self, problem: &Problem<D, C>, threads: usize) -> bool {
+        let (nx, nu, kk) = (self.nx, self.nu, self.horizon);
+        let nz = nx + nu;
+        let stored = self.stored_structure();
+        let stride = self.fz_stride();
+        while self.pool.len() < threads {
+            self.pool.push((
+                problem.dynamics.workspace(),
+                problem.cost.workspace(),
+                vec![0.0; nx + nx * nz],
+            ));
+        }
+        let per = kk.div_ceil(threads);
+        let mut results = [true; 64];
+        let results = &mut results[..threads.min(64)];
+        let chunks = self.sol.x[..kk * nx]
+            .chunks(per * nx)
+            .zip(self.sol.u.chunks(per * nu))
+            .zip(self.lin.fz.chunks_mut(per * stride))
+            .zip(self.lin.lx[..kk * nx].chunks_mut(per * nx))
+            .zip(self.lin.lu.chunks_mut(per * nu))
+            .zip(self.lin.lxx[..kk * nx * nx].chunks_mut(per * nx * nx))
+            .zip(self.lin.luu.chunks_mut(per * nu * nu))
+            .zip(self.lin.lux.chunks_mut(per * nu * nx));
+        let pool = &mut self.pool;
+        let structured = stored.is_some();
+        rayon::scope(|scope| {
+            for (c, (((((((((x, u), fz), lx), lu), lxx), luu), lux), res), ws)) in chunks
+                .zip(results.iter_mut())
+                .zip(pool.iter_mut())
+                .enumerate()
+            {
+                let knots = KnotsMut {
+                    x,
+                    u,
+                    fz,
+                    lx,
+                    lu,
+                    lxx,
+                    luu,
+                    lux,
+                };
+                let (d, cw, scratch) = ws;
+                let (x_next, lin) = scratch.split_at_mut(nx);
+                scope.spawn(move |_| {
+                    *res = linearize_knots(problem, c * per, knots, d, cw, x_next, lin, structured)
+                });
+            }
+        });
+        results.iter().all(|r| *r)
+    }
+
+    /// Without the `parallel` feature, `Settings::validate` refuses threads > 1.
+    #[cfg(not(feature = "parallel"))]
+    fn linearize_parallel(&mut self, _: &Problem<D, C>, _: usize) -> bool {
+        unreachable!("threads > 1 is refused without the `parallel` feature")
     }
 }
 

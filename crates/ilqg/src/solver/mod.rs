@@ -81,6 +81,7 @@ pub struct Solver<D: Dynamics, C: Cost> {
     u_start: Vec<f64>,
     x_start: Vec<f64>,
     /// Per extra thread: workspaces and scratch (x_next, then nx × nz).
+    #[cfg_attr(not(feature = "parallel"), allow(dead_code))]
     pool: Vec<(D::Workspace, C::Workspace, Vec<f64>)>,
     /// With control noise: its weights ½ σ_j² d_kj from the last backward
     /// pass (K·nu), and the deterministic part of the current cost.
