@@ -58,6 +58,9 @@ class Result:
     @property
     def iterations(self) -> int: ...
     @property
+    def solve_s(self) -> float:
+        """The solve's own wall time (s), as `ofc solve` reports it."""
+    @property
     def error_mm(self) -> float: ...
     @property
     def limit_violation(self) -> tuple[float, float]: ...

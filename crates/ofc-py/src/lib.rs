@@ -265,6 +265,12 @@ impl PyResult_ {
         self.r.solution.iterations
     }
 
+    /// The solve's own wall time (s), as `ofc solve` reports it.
+    #[getter]
+    fn solve_s(&self) -> f64 {
+        self.r.solution.timings.total_s
+    }
+
     /// |r(q̄_K) − r_target| of the plan (mm).
     #[getter]
     fn error_mm(&self) -> f64 {
@@ -355,7 +361,8 @@ impl PyPolicy {
     /// unless `force=True`, as `ofc solve -o` does.
     #[pyo3(signature = (path, force = false))]
     fn write(&self, path: PathBuf, force: bool) -> PyResult<()> {
-        experiments::write_new(&path, &self.pf.to_json(), force).map_err(err)
+        experiments::write_new(&path, &self.pf.to_json(), force)
+            .map_err(|e| err(e.to_string().replace("--force", "force=True")))
     }
 
     /// The policy as JSON text, byte for byte what `write` writes.

@@ -65,7 +65,7 @@ def test_policy_round_trip(wam4, tmp_path):
     assert json.loads(path.read_text())["format"] == "ofc-policy/2"
     # Nothing is overwritten without asking.
     path.write_text("mine")
-    with pytest.raises(ofc.Error, match="exists"):
+    with pytest.raises(ofc.Error, match="exists; pass force=True"):
         p.write(path)
     assert path.read_text() == "mine"
     p.write(path, force=True)
