@@ -1,7 +1,5 @@
 //! Prints the iteration table of a torque-limited pendulum swing-up.
-#[path = "../tests/common/mod.rs"]
-mod common;
-use common::*;
+use ilqg::testing::*;
 use ilqg::{Euler, Problem, Settings, Solver, TablePrinter};
 
 fn main() {

@@ -206,6 +206,8 @@ mod resample;
 mod settings;
 mod solver;
 mod substeps;
+#[cfg(feature = "testing")]
+pub mod testing;
 mod traits;
 
 pub use constrained::{AlSettings, ConstrainedProblem, ConstrainedSolver, PenaltyUpdate};
