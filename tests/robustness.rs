@@ -110,3 +110,22 @@ fn the_push_moves_the_arm() {
 fn ep_before(ep: &plant_sim::Episode) -> usize {
     ep.reach_start + 300
 }
+
+#[test]
+fn a_re_plan_grid_too_coarse_for_the_arm_is_refused() {
+    // 40-tick knots are 80 ms steps: the WAM7's re-plan grid diverges there, and
+    // every re-plan would silently leave the offline plan in force.
+    let task = Task::from_toml_file(Path::new(ROOT).join("configs/tasks/wam7_right.toml")).unwrap();
+    let r = task.solve(&mut ());
+    let settings = MpcSettings {
+        knot_spacing: 40,
+        ..MpcSettings::default()
+    };
+    let e = ofc_costs::ReachMpc::new(&task, &r.policy, settings)
+        .expect_err("refused")
+        .to_string();
+    assert!(
+        e.contains("mpc.knot_spacing") && e.contains("diverged"),
+        "{e}"
+    );
+}

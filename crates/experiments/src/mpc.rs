@@ -17,6 +17,8 @@ pub struct MpcTiming {
     pub missed_deadlines: usize,
     /// Re-plans whose plan was applied.
     pub applied: usize,
+    /// Re-plans whose solve diverged (the previous plan stayed in force).
+    pub failed: usize,
 }
 
 impl MpcTiming {
@@ -32,12 +34,17 @@ impl MpcTiming {
     /// "p50 / p99 / max (ms), missed deadlines / re-plans".
     pub fn summary(&self) -> String {
         format!(
-            "re-plan p50 {:.2} / p99 {:.2} / max {:.2} ms; {} of {} re-plans longer than the control period",
+            "re-plan p50 {:.2} / p99 {:.2} / max {:.2} ms; {} of {} re-plans longer than the control period{}",
             1e3 * self.quantile(0.5),
             1e3 * self.quantile(0.99),
             1e3 * self.quantile(1.0),
             self.missed_deadlines,
-            self.solve_s.len()
+            self.solve_s.len(),
+            if self.failed > 0 {
+                format!("; {} re-plans diverged (the previous plan kept)", self.failed)
+            } else {
+                String::new()
+            }
         )
     }
 }
@@ -75,6 +82,8 @@ pub fn mpc_trials(
         timing.solve_s.extend_from_slice(&c.stats.solve_s);
         timing.missed_deadlines += c.stats.missed_deadlines;
         timing.applied += c.stats.applied;
+        drop(c);
+        timing.failed += mpc.failed_replans();
         each(i, &ep);
     }
     Ok(timing)

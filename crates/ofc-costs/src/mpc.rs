@@ -84,6 +84,8 @@ pub struct ReachMpc {
     base: Settings,
     /// The plan and μ before the reach, for [`Self::reset`].
     initial: (AffinePolicy, f64),
+    /// Re-plans whose solve diverged since construction or [`Self::reset`].
+    failed: usize,
 }
 
 impl ReachMpc {
@@ -146,6 +148,7 @@ impl ReachMpc {
                 let sol = solver
                     .solve_from_policy(&problem, &warm, &mut ())
                     .map_err(invalid)?;
+                check_grid(sol, m, coarse.dt)?;
                 let plan = AffinePolicy::from_solution(sol, problem.bounds());
                 let mu = sol.mu;
                 (Planner::Soft { problem, solver }, plan, mu)
@@ -159,6 +162,7 @@ impl ReachMpc {
                 .map_err(invalid)?;
                 let u: Vec<f64> = warm.u_nominal.concat();
                 let sol = full.solve(&mut problem, &u, &mut ()).map_err(invalid)?;
+                check_grid(sol, m, coarse.dt)?;
                 let plan = AffinePolicy::from_solution(sol, problem.inner().bounds());
                 let mu = sol.mu;
                 let solver = Box::new(Solver::new(problem.inner(), base.clone()).map_err(invalid)?);
@@ -175,6 +179,7 @@ impl ReachMpc {
             dt: task.dt,
             mu,
             base,
+            failed: 0,
         })
     }
 
@@ -183,6 +188,13 @@ impl ReachMpc {
         self.plan.clone_from(&self.initial.0);
         self.mu = self.initial.1;
         self.start = 0;
+        self.failed = 0;
+    }
+
+    /// Re-plans whose solve diverged (NaN) since construction or
+    /// [`Self::reset`]: the previous plan stayed in force for them.
+    pub fn failed_replans(&self) -> usize {
+        self.failed
     }
 
     /// The settings.
@@ -238,6 +250,7 @@ impl ReachMpc {
             }
         };
         let Ok(plan) = solved else {
+            self.failed += 1;
             return false;
         };
         let fine = if m == 1 {
@@ -261,6 +274,23 @@ impl ReachMpc {
         self.start = j;
         true
     }
+}
+
+/// The re-plan grid's own plan (solved before the reach) must be finite: a
+/// grid too coarse for the dynamics diverges there, and every re-plan would
+/// then fail and leave the offline plan in force.
+fn check_grid(sol: &ilqg::Solution, m: usize, dt: f64) -> Result<(), TaskError> {
+    if sol.status == ilqg::Status::NonFinite || !sol.cost.is_finite() {
+        return Err(TaskError::Invalid {
+            key: "mpc.knot_spacing".into(),
+            value: m.to_string(),
+            reason: format!(
+                "the re-plan grid's problem (dt = {dt} s) diverged ({:?}): use a smaller knot spacing",
+                sol.status
+            ),
+        });
+    }
+    Ok(())
 }
 
 /// The policy of a solve that produced a finite plan.

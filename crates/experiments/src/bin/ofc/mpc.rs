@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use experiments::console::{note, num};
+use experiments::console::{note, num, warn};
 use experiments::{ExperimentError, Outputs, MAX_TRIALS};
 use ofc_costs::Task;
 use plant_sim::{OfcController, PlantConfig};
@@ -148,6 +148,24 @@ pub fn run(a: Args) -> Result<(), ExperimentError> {
         num(fs, 3)
     );
     say!("{}", timing.summary());
+    if timing.failed > 0 {
+        warn(format_args!(
+            "{} re-plans diverged and left the previous plan in force: use a smaller --knot-spacing",
+            timing.failed
+        ));
+    }
+    // Re-planning that does much worse than the plan it started from is a
+    // re-plan grid too coarse for the task (or too few iterations), not a result.
+    if me > 2.0 * fe + 1.0 {
+        warn(format_args!(
+            "MPC ended {} mm from the target, the fixed policy {} mm: re-plans on {}-tick knots ({} ms) with {} iteration(s) are too coarse for this task; use a smaller --knot-spacing or more --iterations",
+            num(me, 1),
+            num(fe, 1),
+            settings.knot_spacing,
+            num(1e3 * t.dt * settings.knot_spacing as f64, 0),
+            settings.iterations
+        ));
+    }
     if let Some(j) = &a.json {
         let doc = serde_json::json!({ "trials": trials, "timing": timing });
         experiments::write_new(
