@@ -24,11 +24,7 @@ pub struct MpcTiming {
 impl MpcTiming {
     /// The `p`-quantile of the re-plan times (s).
     pub fn quantile(&self, p: f64) -> f64 {
-        let s = plant_sim::MpcStats {
-            solve_s: self.solve_s.clone(),
-            ..Default::default()
-        };
-        s.quantile(p)
+        plant_sim::quantile(&self.solve_s, p)
     }
 
     /// "p50 / p99 / max (ms), missed deadlines / re-plans".

@@ -56,6 +56,19 @@ impl Observer for () {
     }
 }
 
+/// Two observers in turn (a recorder and a printer, say): both hear every
+/// iteration, and the solve stops if either says so.
+impl<A: Observer, B: Observer> Observer for (A, B) {
+    fn observe(&mut self, stats: &IterStats) -> Control {
+        let (a, b) = (self.0.observe(stats), self.1.observe(stats));
+        if a == Control::Stop || b == Control::Stop {
+            Control::Stop
+        } else {
+            Control::Continue
+        }
+    }
+}
+
 impl<F: FnMut(&IterStats) -> Control> Observer for F {
     fn observe(&mut self, stats: &IterStats) -> Control {
         self(stats)

@@ -359,3 +359,30 @@ pub fn random_lq(nx: usize, nu: usize, horizon: usize, seed: u64) -> Problem<Aff
     Problem::new(dynamics, cost, uniform(nx, &mut seed), horizon)
         .expect("the shapes are consistent by construction")
 }
+
+/// A double integrator p̈ = u sampled exactly at `dt` (x = (p, ṗ)), and the cost
+/// of moving it from rest to p = 1 at the end: 10⁻³|x|² + 0.01 u² per knot,
+/// 100 ((p − 1)² + ṗ²) − 100 at the end (the constant dropped). The LQ problem
+/// of the constrained and shrinking-horizon tests.
+pub fn double_integrator(dt: f64) -> (Affine, Quadratic) {
+    let dynamics = Affine {
+        nx: 2,
+        nu: 1,
+        a: vec![1.0, 0.0, dt, 1.0],
+        b: vec![0.5 * dt * dt, dt],
+        c: vec![0.0, 0.0],
+    };
+    let w = 100.0;
+    let cost = Quadratic {
+        nx: 2,
+        nu: 1,
+        q: vec![1e-3, 0.0, 0.0, 1e-3],
+        r: vec![0.01],
+        n: vec![0.0, 0.0],
+        qv: vec![0.0, 0.0],
+        rv: vec![0.0],
+        qf: vec![w, 0.0, 0.0, w],
+        qfv: vec![-w, 0.0],
+    };
+    (dynamics, cost)
+}

@@ -19,31 +19,6 @@ use proptest::prelude::*;
 
 const DT: f64 = 0.1;
 
-/// A double integrator p̈ = u from rest at 0, to p = 1 at K·dt.
-fn double_integrator(horizon: usize) -> (Affine, Quadratic) {
-    let dynamics = Affine {
-        nx: 2,
-        nu: 1,
-        a: vec![1.0, 0.0, DT, 1.0],
-        b: vec![0.5 * DT * DT, DT],
-        c: vec![0.0, 0.0],
-    };
-    let w = 100.0;
-    let cost = Quadratic {
-        nx: 2,
-        nu: 1,
-        q: vec![1e-3, 0.0, 0.0, 1e-3],
-        r: vec![0.01],
-        n: vec![0.0, 0.0],
-        qv: vec![0.0, 0.0],
-        rv: vec![0.0],
-        qf: vec![w, 0.0, 0.0, w],
-        qfv: vec![-w, 0.0],
-    };
-    let _ = horizon;
-    (dynamics, cost)
-}
-
 /// The condensed QP over the stacked controls U (K·nu): ½ UᵀHU + gᵀU with
 /// x_k = s_k + S_k U, and the rows G U ≤ h of the state box (velocity ≤
 /// `v_max`, position ≤ `p_max` at knots 1..K) and of the control bounds.
@@ -242,7 +217,7 @@ struct Solved {
 }
 
 fn solve_constrained(kk: usize, p_max: f64, v_max: f64, u_max: f64) -> Solved {
-    let (dynamics, cost) = double_integrator(kk);
+    let (dynamics, cost) = double_integrator(DT);
     let problem = Problem::new(dynamics, cost, vec![0.0, 0.0], kk)
         .unwrap()
         .with_control_bounds(vec![-u_max], vec![u_max])
@@ -278,7 +253,7 @@ fn check_against_qp(kk: usize, p_max: f64, v_max: f64, u_max: f64) -> Result<(),
     let s = solve_constrained(kk, p_max, v_max, u_max);
     prop_assert_eq!(s.status, Status::Converged);
     prop_assert!(s.violation <= 1e-9, "violation {}", s.violation);
-    let (dynamics, cost) = double_integrator(kk);
+    let (dynamics, cost) = double_integrator(DT);
     let qp = condensed(&dynamics, &cost, kk, p_max, v_max, u_max);
     let reference = interior_point(&qp);
     let diff =
@@ -334,7 +309,7 @@ proptest! {
 #[test]
 fn inactive_constraints_leave_the_plan_unchanged() {
     let kk = 25;
-    let (dynamics, cost) = double_integrator(kk);
+    let (dynamics, cost) = double_integrator(DT);
     let problem = Problem::new(dynamics, cost, vec![0.0, 0.0], kk)
         .unwrap()
         .with_control_bounds(vec![-2.0], vec![2.0])
@@ -364,7 +339,7 @@ fn inactive_constraints_leave_the_plan_unchanged() {
 fn an_infeasible_box_is_never_converged() {
     // From rest at 0 with |u| ≤ 0.1, the position cannot be ≥ 0.5 at knot 1.
     let kk = 10;
-    let (dynamics, cost) = double_integrator(kk);
+    let (dynamics, cost) = double_integrator(DT);
     let problem = Problem::new(dynamics, cost, vec![0.0, 0.0], kk)
         .unwrap()
         .with_control_bounds(vec![-0.1], vec![0.1])
@@ -386,7 +361,7 @@ fn an_infeasible_box_is_never_converged() {
 #[test]
 fn a_warm_start_from_the_solution_is_done_at_once() {
     let kk = 30;
-    let (dynamics, cost) = double_integrator(kk);
+    let (dynamics, cost) = double_integrator(DT);
     let problem = Problem::new(dynamics, cost, vec![0.0, 0.0], kk).unwrap();
     let bounds = StateBox::new(2, &[1], &[f64::NEG_INFINITY], &[0.4]).unwrap();
     let mut cp = ConstrainedProblem::new(problem, bounds);

@@ -92,24 +92,7 @@ fn second_solve_on_a_warm_workspace_does_not_allocate() {
 /// allocates nothing and solves exactly as a solver made for that horizon.
 #[test]
 fn a_shorter_horizon_reuses_the_buffers() {
-    let dynamics = Affine {
-        nx: 2,
-        nu: 1,
-        a: vec![1.0, 0.0, 0.1, 1.0],
-        b: vec![0.005, 0.1],
-        c: vec![0.0, 0.0],
-    };
-    let cost = Quadratic {
-        nx: 2,
-        nu: 1,
-        q: vec![1e-3, 0.0, 0.0, 1e-3],
-        r: vec![0.01],
-        n: vec![0.0, 0.0],
-        qv: vec![0.0, 0.0],
-        rv: vec![0.0],
-        qf: vec![100.0, 0.0, 0.0, 100.0],
-        qfv: vec![-100.0, 0.0],
-    };
+    let (dynamics, cost) = ilqg::testing::double_integrator(0.1);
     let mut problem = Problem::new(dynamics, cost, vec![0.0, 0.0], 40)
         .unwrap()
         .with_control_bounds(vec![-0.5], vec![0.5])

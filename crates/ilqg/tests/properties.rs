@@ -334,6 +334,30 @@ fn observer_can_stop_the_solve() {
 }
 
 #[test]
+fn a_pair_of_observers_both_hear_every_iteration_and_either_stops() {
+    let problem = swing_up(2.0);
+    let mut solver = Solver::new(&problem, Settings::default()).unwrap();
+    let stop_at_3 = |s: &ilqg::IterStats| {
+        if s.iteration >= 3 {
+            ilqg::Control::Stop
+        } else {
+            ilqg::Control::Continue
+        }
+    };
+    let mut pair = (ilqg::Recorder::default(), stop_at_3);
+    let sol = solver.solve(&problem, &vec![0.0; K], &mut pair).unwrap();
+    assert_eq!(sol.status, Status::StoppedByObserver);
+    assert_eq!(pair.0.iterations.len(), 3);
+    let mut pair = (stop_at_3, ilqg::Recorder::default());
+    solver.solve(&problem, &vec![0.0; K], &mut pair).unwrap();
+    assert_eq!(
+        pair.1.iterations.len(),
+        3,
+        "the second hears the stopping iteration too"
+    );
+}
+
+#[test]
 fn iteration_limit_is_reported() {
     let problem = swing_up(2.0);
     let mut solver = Solver::new(

@@ -173,15 +173,15 @@ impl PyTask {
     fn solve(&self, py: Python<'_>, verbose: bool) -> PyResult<PyResult_> {
         let task = &self.task;
         let (r, stats) = py.detach(|| {
-            let mut rec = ilqg::Recorder::default();
-            let r = if verbose {
-                let mut printer = ilqg::TablePrinter::stderr();
-                let mut both = Both(&mut rec, &mut printer);
-                task.solve(&mut both)
+            if verbose {
+                let mut both = (ilqg::Recorder::default(), ilqg::TablePrinter::stderr());
+                let r = task.solve(&mut both);
+                (r, both.0.iterations)
             } else {
-                task.solve(&mut rec)
-            };
-            (r, rec.iterations)
+                let mut rec = ilqg::Recorder::default();
+                let r = task.solve(&mut rec);
+                (r, rec.iterations)
+            }
         });
         let policy = experiments::policy_file(task, &r.policy);
         Ok(PyResult_ { r, stats, policy })
@@ -195,16 +195,6 @@ impl PyTask {
             self.task.dt,
             self.task.target_position
         )
-    }
-}
-
-/// Two observers in turn (a recorder and the printer).
-struct Both<'a>(&'a mut ilqg::Recorder, &'a mut dyn ilqg::Observer);
-
-impl ilqg::Observer for Both<'_> {
-    fn observe(&mut self, s: &ilqg::IterStats) -> ilqg::Control {
-        let _ = self.0.observe(s);
-        self.1.observe(s)
     }
 }
 
@@ -318,9 +308,7 @@ impl PyResult_ {
     /// The policy file of this plan (`ofc-policy/2`), as `ofc solve -o` writes it.
     #[getter]
     fn policy(&self) -> PyPolicy {
-        PyPolicy {
-            pf: self.policy.clone(),
-        }
+        PyPolicy::new(self.policy.clone())
     }
 
     fn __repr__(&self) -> String {
@@ -339,6 +327,15 @@ impl PyResult_ {
 #[pyclass(name = "Policy", module = "ofc", frozen)]
 struct PyPolicy {
     pf: ofc_policy::PolicyFile,
+    /// The feedback law of `pf`, built once (not per `control` call).
+    affine: ilqg::AffinePolicy,
+}
+
+impl PyPolicy {
+    fn new(pf: ofc_policy::PolicyFile) -> Self {
+        let affine = pf.to_affine();
+        Self { pf, affine }
+    }
 }
 
 #[pymethods]
@@ -347,14 +344,14 @@ impl PyPolicy {
     #[staticmethod]
     fn read(path: PathBuf) -> PyResult<Self> {
         let pf = ofc_policy::PolicyFile::read(&path).map_err(err)?;
-        Ok(Self { pf })
+        Ok(Self::new(pf))
     }
 
     /// Parses a policy from JSON text.
     #[staticmethod]
     fn from_json(text: &str) -> PyResult<Self> {
         let pf = ofc_policy::PolicyFile::from_json_str(text, "<string>").map_err(err)?;
-        Ok(Self { pf })
+        Ok(Self::new(pf))
     }
 
     /// Writes the policy as JSON. An existing file is kept (an `ofc.Error`)
@@ -430,7 +427,7 @@ impl PyPolicy {
             )));
         }
         let mut u = vec![0.0; n];
-        self.pf.to_affine().control(k, x, &mut u);
+        self.affine.control(k, x, &mut u);
         Ok(Array1::from(u).into_pyarray(py))
     }
 
@@ -490,7 +487,7 @@ fn simulate<'py>(
     let pf = &policy.pf;
     let model = experiments::planning_model(pf, "<policy>").map_err(err)?;
     let plant = plant_config(plant)?.at_period(pf.dt).map_err(err)?;
-    let affine = pf.to_affine();
+    let affine = &policy.affine;
     let q0 = pf.q0().to_vec();
     let episodes = py.detach(|| {
         (0..trials)
@@ -500,7 +497,7 @@ fn simulate<'py>(
                 let ep = plant_sim::run_episode(
                     &model,
                     &mut p,
-                    &mut plant_sim::OfcController { policy: &affine },
+                    &mut plant_sim::OfcController { policy: affine },
                     &q0,
                     pf.horizon(),
                     plant.period(),
@@ -580,7 +577,7 @@ impl PyMpc {
         knot_spacing: usize,
         iterations: usize,
     ) -> PyResult<Self> {
-        let offline = plan.pf.to_affine();
+        let offline = plan.affine.clone();
         if offline.horizon() != task.task.steps || plan.pf.dt != task.task.dt {
             return Err(err(format!(
                 "Mpc: the plan has K = {} at dt = {} s, the task K = {} at dt = {} s",

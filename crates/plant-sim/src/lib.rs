@@ -49,6 +49,6 @@ pub use controllers::{
 pub use episode::{run_episode, Episode};
 pub use intervention::{intervention_split, InterventionSplit};
 pub use minjerk::MinJerk;
-pub use mpc::{MpcController, MpcStats};
+pub use mpc::{quantile, MpcController, MpcStats};
 pub use plant::Plant;
 pub use rng::Rng;

@@ -33,14 +33,20 @@ pub struct MpcStats {
 impl MpcStats {
     /// The `p`-quantile (0 ≤ p ≤ 1) of the re-plan times (s); 0 with none.
     pub fn quantile(&self, p: f64) -> f64 {
-        if self.solve_s.is_empty() {
-            return 0.0;
-        }
-        let mut v = self.solve_s.clone();
-        v.sort_by(f64::total_cmp);
-        let i = ((p * (v.len() - 1) as f64).round() as usize).min(v.len() - 1);
-        v[i]
+        quantile(&self.solve_s, p)
     }
+}
+
+/// The `p`-quantile (0 ≤ p ≤ 1) of `samples`, the nearest-rank sample; 0 for
+/// none.
+pub fn quantile(samples: &[f64], p: f64) -> f64 {
+    if samples.is_empty() {
+        return 0.0;
+    }
+    let mut v = samples.to_vec();
+    v.sort_by(f64::total_cmp);
+    let i = ((p * (v.len() - 1) as f64).round() as usize).min(v.len() - 1);
+    v[i]
 }
 
 /// The receding-horizon controller (module docs). `replan(k, x, plan)`

@@ -62,4 +62,4 @@ pub fn solve(a: &[f64], n: usize, b: &[f64], m: usize) -> Vec<f64> {
 }
 
 #[allow(unused_imports)]
-pub use ilqg::testing::{Affine, Pendulum, Quadratic, SwingUp};
+pub use ilqg::testing::{double_integrator, Affine, Pendulum, Quadratic, SwingUp};
