@@ -739,6 +739,13 @@ fn cases() -> Vec<Case> {
             says: &["mpc.iterations", "0"],
         },
         Case {
+            name: "an MPC line search of more steps than the solver's range",
+            setup: |d| write_task(d, |t| t + "\n[mpc]\nline_search_steps = 12\n"),
+            args: &["mpc", "task.toml", "--trials", "1"],
+            code: 1,
+            says: &["mpc.line_search_steps", "12", "11"],
+        },
+        Case {
             name: "a push on too few joints",
             setup: |d| {
                 write_task(d, |t| t);
@@ -1007,6 +1014,10 @@ fn documented_limits_are_the_code_s() {
         (
             "ofc_costs::MAX_SUBSTEPS",
             ofc_costs::MAX_SUBSTEPS.to_string(),
+        ),
+        (
+            "ofc_costs::MAX_LINE_SEARCH_STEPS",
+            ofc_costs::MAX_LINE_SEARCH_STEPS.to_string(),
         ),
         (
             "ofc_policy::MAX_SUBSTEPS",

@@ -113,8 +113,8 @@ fn ep_before(ep: &plant_sim::Episode) -> usize {
 
 #[test]
 fn a_re_plan_grid_too_coarse_for_the_arm_is_refused() {
-    // 40-tick knots are 80 ms steps: the WAM7's re-plan grid diverges there, and
-    // every re-plan would silently leave the offline plan in force.
+    // 40-tick knots are 80 ms steps: the WAM7's plan on that grid, run on the
+    // task's 2 ms grid, ends centimetres off, and so would every re-plan.
     let task = Task::from_toml_file(Path::new(ROOT).join("configs/tasks/wam7_right.toml")).unwrap();
     let r = task.solve(&mut ());
     let settings = MpcSettings {
@@ -125,7 +125,7 @@ fn a_re_plan_grid_too_coarse_for_the_arm_is_refused() {
         .expect_err("refused")
         .to_string();
     assert!(
-        e.contains("mpc.knot_spacing") && e.contains("diverged"),
+        e.contains("mpc.knot_spacing") && e.contains("too coarse") && e.contains("80 ms"),
         "{e}"
     );
 }

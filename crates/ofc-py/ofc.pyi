@@ -102,9 +102,17 @@ class Policy:
 
 class Mpc:
     """Model-predictive OFC for a control loop of your own: `step(t, x)`
-    re-plans on every `knot_spacing`-th tick (inside the call, GIL released)
-    and returns the newest plan's torques."""
-    def __init__(self, task: Task, plan: Policy, knot_spacing: int = 5, iterations: int = 1) -> None: ...
+    re-plans on every `knot_spacing`-th tick (inside the call, GIL released;
+    on the coarse grid while more than `max_knots` knots remain) and returns
+    the newest plan's torques. None: the task's `[mpc]` (defaults 1, 1, 80)."""
+    def __init__(
+        self,
+        task: Task,
+        plan: Policy,
+        knot_spacing: int | None = None,
+        iterations: int | None = None,
+        max_knots: int | None = None,
+    ) -> None: ...
     def step(self, t: float, x: Array) -> Array: ...
     def reset(self) -> None: ...
     @property

@@ -570,10 +570,8 @@ pub fn mpc_tick(root: &Path, robot: &str) -> Result<BenchRow, ExperimentError> {
     }
     times.sort_by(f64::total_cmp);
     let what = format!(
-        "paper, MPC re-plan at the reach's start: {} knots of {} ms, {} iteration (best of 20; median {:.2} ms)",
-        task.steps / settings.knot_spacing,
-        1e3 * task.dt * settings.knot_spacing as f64,
-        settings.iterations,
+        "paper, MPC re-plan at the reach's start (the largest), re-planning {} (best of 20; median {:.2} ms)",
+        settings.describe(task.steps, task.dt),
         1e3 * times[10]
     );
     let mut b = row(robot, "center", &what, &r);

@@ -223,7 +223,7 @@ pub use policy::{AffinePolicy, PolicyError};
 pub use problem::{ControlBounds, ControlNoise, Problem, ProblemError};
 pub use resample::{resample_controls, Interpolation};
 pub use settings::{BoundsStrategy, Regularization, Settings, SettingsError, MAX_ITERATIONS};
-pub use solver::{Solution, Solver, Status, Timings};
+pub use solver::{FeedbackLaw, Solution, Solver, Status, Timings};
 pub use substeps::{Substeps, SubstepsWorkspace};
 pub use traits::{
     ContinuousDynamics, Cost, Dynamics, SecondOrderStructure, StageDerivatives, Step, VectorField,

@@ -37,7 +37,7 @@ pub mod terms;
 pub use arm::{Arm, ArmDynamics, ArmDynamicsWorkspace, ArmWorkspace, Derivatives, Integrator};
 pub use cost::{CostBreakdown, ReachingCost, ReachingCostWorkspace};
 pub use library::{InitLibrary, LibraryEntry};
-pub use mpc::{MpcSettings, ReachMpc};
+pub use mpc::{MpcSettings, ReachMpc, MAX_LINE_SEARCH_STEPS};
 pub use task::{
     parse_toml, reach_of, read_toml, task_settings, HorizonConfig, InitialGuess, LimitKind,
     LimitViolation, Limits, LimitsConfig, LimitsMode, NoiseConfig, PlanIssue, ReachResult,

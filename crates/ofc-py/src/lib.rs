@@ -550,10 +550,12 @@ fn episode_dict<'py>(
 /// state while the arm moves, warm-started from the previous plan, for a
 /// control loop of the user's own (MuJoCo, a real robot…).
 ///
-/// `Mpc(task, plan, knot_spacing=5, iterations=1)`; each control tick call
-/// `step(t, x)` with the time since the reach started (s) and the measured
-/// state x = (q, q̇): on a re-plan tick (every `knot_spacing` control steps)
-/// it re-plans first, inside the call, with the GIL released, and then
+/// `Mpc(task, plan, knot_spacing=None, iterations=None, max_knots=None)`
+/// (None: the task's `[mpc]`, whose defaults are 1, 1 and 80); each control
+/// tick call `step(t, x)` with the time since the reach started (s) and the
+/// measured state x = (q, q̇): on a re-plan tick (every `knot_spacing` control
+/// steps, on the coarse grid while more than `max_knots` knots remain) it
+/// re-plans first, inside the call, with the GIL released, and then
 /// returns u = clamp(ū + L (x − x̄)) of the newest plan. Its compute time is
 /// the caller's: `last_solve_s` says how long the last re-plan took.
 #[pyclass(name = "Mpc", module = "ofc", unsendable)]
@@ -569,13 +571,14 @@ struct PyMpc {
 #[pymethods]
 impl PyMpc {
     #[new]
-    #[pyo3(signature = (task, plan, knot_spacing = 5, iterations = 1))]
+    #[pyo3(signature = (task, plan, knot_spacing = None, iterations = None, max_knots = None))]
     fn new(
         py: Python<'_>,
         task: &PyTask,
         plan: &PyPolicy,
-        knot_spacing: usize,
-        iterations: usize,
+        knot_spacing: Option<usize>,
+        iterations: Option<usize>,
+        max_knots: Option<usize>,
     ) -> PyResult<Self> {
         let offline = plan.affine.clone();
         if offline.horizon() != task.task.steps || plan.pf.dt != task.task.dt {
@@ -587,11 +590,16 @@ impl PyMpc {
                 task.task.dt
             )));
         }
-        let settings = ofc_costs::MpcSettings {
-            knot_spacing,
-            iterations,
-            ..task.task.config.mpc.clone()
-        };
+        let mut settings = task.task.config.mpc.clone();
+        if let Some(m) = knot_spacing {
+            settings.knot_spacing = m;
+        }
+        if let Some(i) = iterations {
+            settings.iterations = i;
+        }
+        if let Some(c) = max_knots {
+            settings.max_knots = c;
+        }
         let t = &task.task;
         let off = &offline;
         let mpc = py

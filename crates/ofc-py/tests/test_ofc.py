@@ -122,12 +122,17 @@ def test_simulate_is_seeded_and_reaches(wam4):
 
 def test_mpc_replans_on_its_grid(wam4):
     task, r = wam4
-    mpc = ofc.Mpc(task, r.policy, knot_spacing=5, iterations=1)
+    mpc = ofc.Mpc(task, r.policy, knot_spacing=5, iterations=1, max_knots=1000)
     x = task.x0
     for k in range(11):
         u = mpc.step(k * task.dt, x)
         assert u.shape == (4,) and np.all(np.isfinite(u))
     assert mpc.replans == 3  # ticks 0, 5, 10
+    # The task's defaults: the 2 ms grid for the last 80 knots, 20 ms knots before.
+    coarse = ofc.Mpc(task, r.policy)
+    for k in range(21):
+        coarse.step(k * task.dt, x)
+    assert coarse.replans == 3  # ticks 0, 10, 20
     assert mpc.last_solve_s > 0
     with pytest.raises(ofc.Error, match="2n = 8"):
         mpc.step(0.0, np.zeros(3))

@@ -32,12 +32,10 @@ pub(super) fn robustness(exp: &Experiment, trials: usize) -> Section {
     let _ = writeln!(
         md,
         "Error [mm] and energy [N·m] over {trials} trials per cell. Stochastic terms: σ = {} on every joint's torque \
-         (the plant's mass and friction errors as a relative torque error). MPC: re-planned every {} ms on {}-tick knots, \
-         {} iLQG iteration(s) per re-plan, each plan applied from the tick after its measured compute time.\n",
+         (the plant's mass and friction errors as a relative torque error). MPC: re-planned {}, \
+         each plan applied from the tick after its measured compute time.\n",
         rc.control_noise,
-        1e3 * exp.tasks[0].1.dt * rc.mpc.knot_spacing as f64,
-        rc.mpc.knot_spacing,
-        rc.mpc.iterations
+        rc.mpc.describe(exp.tasks[0].1.steps, exp.tasks[0].1.dt),
     );
     let _ = write!(md, "| target | controller |");
     for (label, _) in &exp.plants {

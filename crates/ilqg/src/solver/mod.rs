@@ -102,9 +102,13 @@ impl<D: Dynamics, C: Cost> std::fmt::Debug for Solver<D, C> {
     }
 }
 
+/// A feedback law `law(k, x_k, u_k)`: writes the control of knot k for the
+/// state x_k ([`Solver::solve_from_feedback`]).
+pub type FeedbackLaw<'a> = dyn FnMut(usize, &[f64], &mut [f64]) + 'a;
+
 enum Initial<'a> {
     Controls(&'a [f64]),
-    Policy(&'a AffinePolicy),
+    Feedback(&'a mut FeedbackLaw<'a>),
 }
 
 enum Backward {
@@ -287,7 +291,29 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
                 got: policy.horizon(),
             });
         }
-        self.solve_from(problem, Initial::Policy(policy), observer)
+        self.solve_from(
+            problem,
+            Initial::Feedback(&mut |k, x, u| policy.control(k, x, u)),
+            observer,
+        )
+    }
+
+    /// Solves `problem` starting from the closed-loop rollout of any feedback
+    /// law: `law(k, x̂_k, u_k)` writes the control of knot k for the state x̂_k
+    /// of the rollout from x0 (the result is clamped into the bounds). The warm
+    /// start of a re-planner that keeps its previous plan in its own buffers
+    /// (shifted in time, say) without building an [`AffinePolicy`]; allocates
+    /// nothing. [`Self::solve_from_policy`] is this with `policy.control`.
+    pub fn solve_from_feedback(
+        &mut self,
+        problem: &Problem<D, C>,
+        law: &mut FeedbackLaw<'_>,
+        observer: &mut dyn Observer,
+    ) -> Result<&Solution, ProblemError> {
+        if problem.horizon() != self.horizon {
+            self.set_horizon(problem.horizon())?;
+        }
+        self.solve_from(problem, Initial::Feedback(law), observer)
     }
 
     fn solve_from(
@@ -296,41 +322,71 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
         initial: Initial<'_>,
         observer: &mut dyn Observer,
     ) -> Result<&Solution, ProblemError> {
+        let mut rolled = None;
+        let start = Instant::now();
         let u_init = match initial {
             Initial::Controls(u) => u,
-            Initial::Policy(p) => {
-                // The closed-loop rollout's controls become the initial sequence.
+            Initial::Feedback(law) => {
+                // The closed-loop rollout's controls become the initial
+                // sequence; its states and cost are the first nominal (what an
+                // open-loop rollout of those controls would give again).
                 let (nx, nu) = (self.nx, self.nu);
+                let mut u = std::mem::take(&mut self.u_guess);
+                let mut j = 0.0;
+                let mut finite = true;
                 self.x_trial[..nx].copy_from_slice(problem.x0());
                 for k in 0..self.horizon {
                     let (head, tail) = self.x_trial.split_at_mut((k + 1) * nx);
-                    let uk = &mut self.u_guess[k * nu..(k + 1) * nu];
-                    p.control(k, &head[k * nx..], uk);
+                    let xk = &head[k * nx..];
+                    let uk = &mut u[k * nu..(k + 1) * nu];
+                    law(k, xk, uk);
                     if let Some(b) = problem.bounds() {
                         b.clamp(uk);
                     }
-                    problem.dynamics.step(
-                        &mut self.dyn_ws,
-                        k,
-                        &head[k * nx..],
-                        uk,
-                        &mut tail[..nx],
-                    );
+                    finite &= uk.iter().all(|v| v.is_finite());
+                    if finite {
+                        j += problem.cost.running(&mut self.cost_ws, k, xk, uk);
+                    }
+                    problem
+                        .dynamics
+                        .step(&mut self.dyn_ws, k, xk, uk, &mut tail[..nx]);
                     for v in uk.iter_mut() {
                         if !v.is_finite() {
                             *v = 0.0;
                         }
                     }
                 }
-                let u = std::mem::take(&mut self.u_guess);
+                if finite {
+                    let kk = self.horizon;
+                    j += problem
+                        .cost
+                        .terminal(&mut self.cost_ws, &self.x_trial[kk * nx..]);
+                    if j.is_finite() && self.x_trial.iter().all(|v| v.is_finite()) {
+                        rolled = Some(j);
+                    }
+                }
                 let r = self
-                    .solve_from(problem, Initial::Controls(&u), observer)
+                    .solve_prepared(problem, &u, rolled, start, observer)
                     .map(|_| ());
                 self.u_guess = u;
                 r?;
                 return Ok(&self.sol);
             }
         };
+        self.solve_prepared(problem, u_init, None, start, observer)
+    }
+
+    /// The solve from `u_init`, timed from `start`; `rolled`: its rollout is
+    /// already in `x_trial` with this cost (a finite closed-loop warm start,
+    /// since `start`), not to be repeated.
+    fn solve_prepared(
+        &mut self,
+        problem: &Problem<D, C>,
+        u_init: &[f64],
+        rolled: Option<f64>,
+        start: Instant,
+        observer: &mut dyn Observer,
+    ) -> Result<&Solution, ProblemError> {
         if problem.horizon() != self.horizon {
             self.set_horizon(problem.horizon())?;
         }
@@ -353,7 +409,6 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
         if problem.noise().is_some() && self.noise_w.len() != kk * nu {
             self.noise_w.resize(kk * nu, 0.0);
         }
-        let start = Instant::now();
         let s = self.settings.clone();
         self.sol.cost_history.clear();
         self.sol.iterations = 0;
@@ -367,7 +422,14 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
         self.sol.k_ff.fill(0.0);
         self.sol.gains.fill(0.0);
 
-        let j0 = self.rollout_nominal(problem);
+        let j0 = match rolled {
+            Some(j) => {
+                self.sol.x.copy_from_slice(&self.x_trial);
+                self.sol.timings.forward_s += start.elapsed().as_secs_f64();
+                self.record_nominal(j)
+            }
+            None => self.rollout_nominal(problem),
+        };
         if !j0.is_finite() {
             return Ok(self.finish(Status::NonFinite, start));
         }
@@ -468,6 +530,11 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             &mut self.sol.x,
         );
         self.sol.timings.forward_s += t0.elapsed().as_secs_f64();
+        self.record_nominal(j)
+    }
+
+    /// `j` becomes the nominal's cost and the history's first entry.
+    fn record_nominal(&mut self, j: f64) -> f64 {
         self.sol.cost = j;
         self.cost_det = j;
         self.noise_w.fill(0.0);

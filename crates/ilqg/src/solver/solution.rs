@@ -135,6 +135,12 @@ impl Solution {
         let s = self.nu * self.nx;
         view(&self.gains[k * s..(k + 1) * s], self.nu, self.nx)
     }
+    /// All feedback gains, knot-major, each L_k column-major (entry (i, j)
+    /// of knot k at k·nu·nx + j·nu + i; K·nu·nx): for a caller that keeps
+    /// plans in flat buffers.
+    pub fn feedback_gains_flat(&self) -> &[f64] {
+        &self.gains
+    }
     /// ∂V/∂x at knot k (nx), from the last backward pass.
     pub fn value_gradient(&self, k: usize) -> &[f64] {
         &self.vx[k * self.nx..(k + 1) * self.nx]

@@ -240,6 +240,21 @@ impl Task {
                     return Err(invalid("mpc.time_budget_s", b, "must be > 0"));
                 }
             }
+            if m.max_knots == 0 || m.max_knots > MAX_STEPS {
+                return Err(invalid(
+                    "mpc.max_knots",
+                    m.max_knots,
+                    format!("must be between 1 and {MAX_STEPS}"),
+                ));
+            }
+            let max = crate::mpc::MAX_LINE_SEARCH_STEPS;
+            if !(1..=max).contains(&m.line_search_steps) {
+                return Err(invalid(
+                    "mpc.line_search_steps",
+                    m.line_search_steps,
+                    format!("must be between 1 and {max}"),
+                ));
+            }
         }
         if let Some(x) = q0.iter().find(|x| !x.is_finite()) {
             return Err(invalid("start.q0", &q0, format!("contains {x}")));

@@ -30,6 +30,14 @@ pub struct Args {
     /// Overrides `[mpc] iterations` (iLQG iterations per re-plan).
     #[arg(long)]
     iterations: Option<usize>,
+    /// Overrides `[mpc] max_knots` (the most knots of one re-plan; more
+    /// remaining: a coarser grid).
+    #[arg(long)]
+    max_knots: Option<usize>,
+    /// Overrides `[mpc] line_search_steps` (step lengths a re-plan tries;
+    /// default 1: the full step or none).
+    #[arg(long)]
+    line_search_steps: Option<usize>,
     /// Also write every trial's figures and the re-plan times as JSON.
     #[arg(long)]
     json: Option<PathBuf>,
@@ -67,6 +75,12 @@ pub fn run(a: Args) -> Result<(), ExperimentError> {
     if let Some(i) = a.iterations {
         settings.iterations = i;
     }
+    if let Some(c) = a.max_knots {
+        settings.max_knots = c;
+    }
+    if let Some(n) = a.line_search_steps {
+        settings.line_search_steps = n;
+    }
     let plant = match &a.plant {
         None => PlantConfig::default(),
         Some(f) => {
@@ -87,14 +101,12 @@ pub fn run(a: Args) -> Result<(), ExperimentError> {
         });
     }
     say!(
-        "{}: offline plan {:?} after {} iterations, {} mm from the target; re-planning every {} ms on {}-tick knots, {} iteration(s) each",
+        "{}: offline plan {:?} after {} iterations, {} mm from the target; re-planning {}",
         a.task.display(),
         r.solution.status,
         r.solution.iterations,
         num(r.error_mm, 3),
-        num(1e3 * t.dt * settings.knot_spacing as f64, 0),
-        settings.knot_spacing,
-        settings.iterations
+        settings.describe(t.steps, t.dt)
     );
     let mut trials: Vec<Trial> = Vec::with_capacity(a.trials.min(1 << 16));
     let started = std::time::Instant::now();
@@ -158,12 +170,10 @@ pub fn run(a: Args) -> Result<(), ExperimentError> {
     // re-plan grid too coarse for the task (or too few iterations), not a result.
     if me > 2.0 * fe + 1.0 {
         warn(format_args!(
-            "MPC ended {} mm from the target, the fixed policy {} mm: re-plans on {}-tick knots ({} ms) with {} iteration(s) are too coarse for this task; use a smaller --knot-spacing or more --iterations",
+            "MPC ended {} mm from the target, the fixed policy {} mm: re-plans {} are too coarse for this task; use a smaller --knot-spacing, a larger --max-knots or more --iterations",
             num(me, 1),
             num(fe, 1),
-            settings.knot_spacing,
-            num(1e3 * t.dt * settings.knot_spacing as f64, 0),
-            settings.iterations
+            settings.describe(t.steps, t.dt)
         ));
     }
     if let Some(j) = &a.json {

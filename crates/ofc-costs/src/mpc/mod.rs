@@ -1,0 +1,508 @@
+//! Model-predictive OFC: the reach re-planned from the measured state while
+//! the arm moves (issue #14), a shrinking horizon to the task's fixed end
+//! time, warm-started from the previous plan.
+//!
+//! [`ReachMpc::replan`] is one re-plan: from the state measured at control
+//! tick k it solves the remaining reach, on knots `knot_spacing` ticks apart
+//! (default 1: the task's own 2 ms grid) — on a coarser grid while more than
+//! `max_knots` remain — with at most `iterations` iLQG iterations (or
+//! `time_budget_s`) and `line_search_steps` step lengths, warm-started by the
+//! closed-loop rollout of the previous plan; the result, resampled to the
+//! control period, overwrites the plan from tick k on, in place (a re-plan
+//! allocates nothing). Timing — when the new plan may be applied, missed
+//! deadlines — is the caller's (`plant_sim::MpcController`). With
+//! `[limits] mode = "hard"` the re-plans solve the augmented problem with the
+//! multipliers of a full constrained solve before the reach, held fixed (no
+//! outer iterations at run time).
+
+use ilqg::{
+    AffinePolicy, AugmentedCost, ConstrainedProblem, ConstrainedSolver, Problem, ProblemError,
+    Settings, Solver, StateBox,
+};
+use serde::{Deserialize, Serialize};
+
+use crate::arm::ArmDynamics;
+use crate::cost::ReachingCost;
+use crate::task::{Task, TaskError};
+
+mod knot_plan;
+use knot_plan::KnotPlan;
+
+/// The most line-search step lengths a re-plan may try (`[mpc]
+/// line_search_steps`): the solver's own default range (1 down to 1e-3).
+pub const MAX_LINE_SEARCH_STEPS: usize = 11;
+
+/// `[mpc]`: how the reach is re-planned.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MpcSettings {
+    /// Control ticks between the re-plan's knots (≥ 1; must divide K).
+    /// Default 1: the task's own grid (2 ms at 500 Hz), for the last
+    /// `max_knots` knots of the reach; before, the coarse grid.
+    pub knot_spacing: usize,
+    /// iLQG iterations per re-plan. Default 1.
+    pub iterations: usize,
+    /// Wall-clock limit of one re-plan (s); `None`: iterations only.
+    pub time_budget_s: Option<f64>,
+    /// Step lengths the line search of a re-plan tries (1, β, β², …; β the
+    /// task's `solver.step_factor`). Default 1, a real-time iteration: the
+    /// full step or none. A rejected step leaves the previous plan's
+    /// closed-loop rollout from the measured state, with the gains of the new
+    /// backward pass, and raises μ for the next re-plan; the next re-plan, 10
+    /// ms later, starts from a better state. The re-plan's time is then at most
+    /// two rollouts, one linearisation and one backward pass (plus any backward
+    /// pass repeated with a larger μ): its p99, not its median, is what the
+    /// control period bounds.
+    pub line_search_steps: usize,
+    /// The most knots one re-plan solves (≥ 1; at least the reach's knots: no
+    /// coarse grid). While more than
+    /// this remain on the `knot_spacing` grid, the re-plans run on a coarser
+    /// grid of `c · knot_spacing` ticks, c the smallest divisor of the reach's
+    /// knots with at most `max_knots` of them (its own solver and plan, solved
+    /// before the reach; re-plans only on its ticks); the rest of the reach
+    /// on the `knot_spacing` grid, warm-started from the coarse plan. A
+    /// re-plan's cost grows with its knots, so the cap bounds the worst re-plan
+    /// (the first) while the end of the reach, which decides the error, keeps
+    /// the fine grid. Default 80: the paper's 1.6 s reach on 20 ms knots, its
+    /// last 0.16 s on the task's 2 ms grid.
+    pub max_knots: usize,
+}
+
+impl MpcSettings {
+    /// The coarse grid's knots per `knot_spacing` knot for a reach of `knots`
+    /// such knots: the smallest divisor c ≥ 2 of `knots` with at most
+    /// `max_knots` coarse knots; `None` when `knots ≤ max_knots`.
+    pub fn coarse_factor(&self, knots: usize) -> Option<usize> {
+        (knots > self.max_knots).then(|| {
+            (2..=knots)
+                .find(|c| knots.is_multiple_of(*c) && knots / c <= self.max_knots)
+                .unwrap_or(knots)
+        })
+    }
+
+    /// The re-plan schedule in words, for a task of `steps` control periods of
+    /// `dt` seconds: "on 2 ms knots for the last 80 (0.16 s), 20 ms knots
+    /// before; 1 iteration and 1 step length per re-plan".
+    pub fn describe(&self, steps: usize, dt: f64) -> String {
+        let m = self.knot_spacing.max(1);
+        let knots = steps / m;
+        let ms = |ticks: usize| format!("{} ms", (1e3 * dt * ticks as f64 * 1e3).round() / 1e3);
+        let grid = match self.coarse_factor(knots) {
+            Some(c) => format!(
+                "on {} knots for the last {} ({} s), {} knots before",
+                ms(m),
+                self.max_knots,
+                (dt * (self.max_knots * m) as f64 * 1e3).round() / 1e3,
+                ms(c * m)
+            ),
+            None => format!("on {} knots", ms(m)),
+        };
+        format!(
+            "{grid}; {} iteration(s) and {} line-search step length(s) per re-plan",
+            self.iterations, self.line_search_steps
+        )
+    }
+}
+
+impl Default for MpcSettings {
+    fn default() -> Self {
+        Self {
+            knot_spacing: 1,
+            iterations: 1,
+            time_budget_s: None,
+            line_search_steps: 1,
+            max_knots: 80,
+        }
+    }
+}
+
+impl std::fmt::Debug for ReachMpc {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let spacings: Vec<usize> = self.levels.iter().map(|l| l.spacing).collect();
+        f.debug_struct("ReachMpc")
+            .field("settings", &self.settings)
+            .field(
+                "hard_limits",
+                &matches!(self.levels[0].planner, Planner::Hard { .. }),
+            )
+            .field("spacings", &spacings)
+            .field("failed", &self.failed)
+            .finish_non_exhaustive()
+    }
+}
+
+enum Planner {
+    Soft {
+        problem: Problem<ArmDynamics, ReachingCost>,
+        solver: Box<Solver<ArmDynamics, ReachingCost>>,
+    },
+    Hard {
+        problem: ConstrainedProblem<ArmDynamics, ReachingCost, StateBox>,
+        solver: Box<Solver<ArmDynamics, AugmentedCost<ReachingCost, StateBox>>>,
+    },
+}
+
+/// One re-plan grid: its problem and solver, sized once, and its last plan.
+struct Level {
+    /// Control ticks per knot.
+    spacing: usize,
+    /// Knots over the whole reach.
+    knots: usize,
+    planner: Planner,
+    plan: KnotPlan,
+    mu: f64,
+    /// The settings of every re-plan (iterations, budget; μ set per re-plan).
+    replan_settings: Settings,
+    /// The plan and μ before the reach, for [`ReachMpc::reset`].
+    initial: (KnotPlan, f64),
+}
+
+impl Level {
+    /// The grid of `m` ticks per knot, its plan solved to convergence from
+    /// `offline` (before the reach, not timed).
+    fn new(
+        task: &Task,
+        offline: &AffinePolicy,
+        m: usize,
+        settings: &MpcSettings,
+        key: &str,
+    ) -> Result<Self, TaskError> {
+        let bad = |key: &str, v: String, why: &str| TaskError::Invalid {
+            key: key.to_string(),
+            value: v,
+            reason: why.to_string(),
+        };
+        let knots = task.steps / m;
+        let coarse = if m == 1 {
+            task.clone()
+        } else {
+            let k_s = task.config.weights.k_s;
+            task.variant(|c| {
+                c.horizon.steps = knots;
+                if k_s > 0 {
+                    c.weights.k_s = ((k_s as f64 / m as f64).round() as usize).max(1);
+                }
+            })?
+        };
+        let warm = if m == 1 {
+            offline.clone()
+        } else {
+            offline.resample(task.dt, coarse.dt, knots)
+        };
+        let invalid = |e: ProblemError| bad("mpc", String::new(), &e.to_string());
+        let base = coarse.settings.clone();
+        let (planner, plan, mu) = match coarse.constrained_problem() {
+            None => {
+                let problem = coarse.problem();
+                let mut solver = Box::new(Solver::new(&problem, base.clone()).map_err(invalid)?);
+                // On its own grid the offline plan is warm-started closed loop;
+                // on a coarser one open loop: its 2 ms gains, held over longer
+                // steps, make the closed-loop rollout unstable (costs of 1e7
+                // where the open loop starts at 1e4 on the WAM7), and the solve
+                // from there ends in other optima (a wrist turned by 2π).
+                let sol = if m == 1 {
+                    solver.solve_from_policy(&problem, &warm, &mut ())
+                } else {
+                    solver.solve(&problem, &warm.u_nominal.concat(), &mut ())
+                }
+                .map_err(invalid)?;
+                check_grid(sol, m, coarse.dt, key)?;
+                let plan = KnotPlan::from_solution(sol);
+                let mu = sol.mu;
+                (Planner::Soft { problem, solver }, plan, mu)
+            }
+            Some(mut problem) => {
+                let mut full = ConstrainedSolver::new(
+                    &problem,
+                    base.clone(),
+                    coarse.config.solver.constraints.clone(),
+                )
+                .map_err(invalid)?;
+                let u: Vec<f64> = warm.u_nominal.concat();
+                let sol = full.solve(&mut problem, &u, &mut ()).map_err(invalid)?;
+                check_grid(sol, m, coarse.dt, key)?;
+                let plan = KnotPlan::from_solution(sol);
+                let mu = sol.mu;
+                let solver = Box::new(Solver::new(problem.inner(), base.clone()).map_err(invalid)?);
+                (Planner::Hard { problem, solver }, plan, mu)
+            }
+        };
+        if m > 1 {
+            check_replay(task, offline, &plan, m, key)?;
+        }
+        let mut replan_settings = base;
+        replan_settings.max_iterations = settings.iterations;
+        replan_settings.time_limit_s = settings.time_budget_s;
+        // Step lengths 1, β, …, β^(n−1): the smallest tried is β^(n−1) (a
+        // hair below, so that rounding does not drop it).
+        replan_settings.min_step = replan_settings
+            .step_factor
+            .powi(settings.line_search_steps as i32 - 1)
+            * (1.0 - 1e-12);
+        Ok(Self {
+            spacing: m,
+            knots,
+            planner,
+            initial: (plan.clone(), mu),
+            plan,
+            mu,
+            replan_settings,
+        })
+    }
+
+    /// Re-plans from `x` at knot `j` of this grid, warm-started from the own
+    /// last plan shifted to j; the new plan is written into `out`. False if
+    /// the solve failed (the previous plan stays).
+    fn replan(&mut self, j: usize, x: &[f64], out: &mut AffinePolicy) -> bool {
+        let remaining = self.knots - j;
+        let mut s = self.replan_settings.clone();
+        s.mu_init = self.mu.max(s.mu_init);
+        let plan = &self.plan;
+        let shift = j - plan.start;
+        let mut law = |k: usize, xk: &[f64], uk: &mut [f64]| plan.control(k + shift, xk, uk);
+        let solved = match &mut self.planner {
+            Planner::Soft { problem, solver } => {
+                problem.cost.knot_offset = j;
+                (|| -> Result<&ilqg::Solution, ProblemError> {
+                    problem.set_x0(x)?;
+                    problem.set_horizon(remaining)?;
+                    solver.set_settings(s)?;
+                    solver.solve_from_feedback(problem, &mut law, &mut ())
+                })()
+            }
+            Planner::Hard { problem, solver } => {
+                problem.cost_mut().knot_offset = j;
+                (|| -> Result<&ilqg::Solution, ProblemError> {
+                    problem.set_x0(x)?;
+                    problem.set_window(j, remaining)?;
+                    solver.set_settings(s)?;
+                    solver.solve_from_feedback(problem.inner(), &mut law, &mut ())
+                })()
+            }
+        };
+        match solved {
+            Ok(sol) if sol.status != ilqg::Status::NonFinite && sol.cost.is_finite() => {
+                self.mu = sol.mu;
+                self.plan.copy_from(sol, j);
+                self.plan.write_into(self.spacing, out);
+                true
+            }
+            _ => false,
+        }
+    }
+}
+
+/// The re-planner of one reach (module docs).
+pub struct ReachMpc {
+    settings: MpcSettings,
+    /// The `knot_spacing` grid, then (with `max_knots`) the coarse one.
+    levels: Vec<Level>,
+    /// The fine level's plan has been taken over from the coarse one.
+    handed_over: bool,
+    /// Re-plans whose solve diverged since construction or [`Self::reset`].
+    failed: usize,
+}
+
+impl ReachMpc {
+    /// A re-planner for `task`, starting from `offline` (the task's plan on its
+    /// own grid). With `knot_spacing` > 1 the re-plan grid's plan is first
+    /// solved to convergence from `offline`, before the reach (not timed), and
+    /// so is the coarse grid's with `max_knots`.
+    pub fn new(
+        task: &Task,
+        offline: &AffinePolicy,
+        settings: MpcSettings,
+    ) -> Result<Self, TaskError> {
+        let m = settings.knot_spacing;
+        let bad = |key: &str, v: String, why: &str| TaskError::Invalid {
+            key: key.to_string(),
+            value: v,
+            reason: why.to_string(),
+        };
+        if m == 0 || !task.steps.is_multiple_of(m) {
+            return Err(bad(
+                "mpc.knot_spacing",
+                m.to_string(),
+                &format!("must be ≥ 1 and divide the task's steps K = {}", task.steps),
+            ));
+        }
+        if settings.iterations == 0 || settings.iterations > ilqg::MAX_ITERATIONS {
+            return Err(bad(
+                "mpc.iterations",
+                settings.iterations.to_string(),
+                "must be between 1 and ilqg::MAX_ITERATIONS",
+            ));
+        }
+        if let Some(b) = settings.time_budget_s {
+            if !(b.is_finite() && b > 0.0) {
+                return Err(bad("mpc.time_budget_s", b.to_string(), "must be > 0"));
+            }
+        }
+        if !(1..=MAX_LINE_SEARCH_STEPS).contains(&settings.line_search_steps) {
+            return Err(bad(
+                "mpc.line_search_steps",
+                settings.line_search_steps.to_string(),
+                &format!("must be between 1 and {MAX_LINE_SEARCH_STEPS}"),
+            ));
+        }
+        if settings.max_knots == 0 {
+            return Err(bad("mpc.max_knots", "0".into(), "must be ≥ 1"));
+        }
+        let knots = task.steps / m;
+        let mut levels = vec![Level::new(task, offline, m, &settings, "mpc.knot_spacing")?];
+        if let Some(c) = settings.coarse_factor(knots) {
+            levels.push(Level::new(
+                task,
+                offline,
+                c * m,
+                &settings,
+                "mpc.max_knots",
+            )?);
+        }
+        Ok(Self {
+            settings,
+            levels,
+            handed_over: false,
+            failed: 0,
+        })
+    }
+
+    /// Back to the plan before the reach (the next trial of the same task).
+    pub fn reset(&mut self) {
+        for l in &mut self.levels {
+            l.plan.clone_from(&l.initial.0);
+            l.mu = l.initial.1;
+        }
+        self.handed_over = false;
+        self.failed = 0;
+    }
+
+    /// Re-plans whose solve diverged (NaN) since construction or
+    /// [`Self::reset`]: the previous plan stayed in force for them.
+    pub fn failed_replans(&self) -> usize {
+        self.failed
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &MpcSettings {
+        &self.settings
+    }
+
+    /// The control ticks per knot of the re-plan grids: `knot_spacing`, then
+    /// the coarse grid's while more than `max_knots` knots remain (if any).
+    pub fn spacings(&self) -> Vec<usize> {
+        self.levels.iter().map(|l| l.spacing).collect()
+    }
+
+    /// Re-plans from the state `x` measured at control tick `tick` and writes
+    /// the new plan into `out` (the task's full horizon on its control grid)
+    /// from tick `tick` on. `false`, and `out` unchanged, when `tick` is not on
+    /// the re-plan grid in use, the reach is over, or the solve failed (NaN):
+    /// the previous plan stays.
+    pub fn replan(&mut self, tick: usize, x: &[f64], out: &mut AffinePolicy) -> bool {
+        let fine = &self.levels[0];
+        let (m, knots) = (fine.spacing, fine.knots);
+        if out.horizon() != knots * m || !tick.is_multiple_of(m) || tick / m >= knots {
+            return false;
+        }
+        let j = tick / m;
+        let cap = self.settings.max_knots;
+        let on_coarse = self.levels.len() > 1 && knots - j > cap;
+        let done = if on_coarse {
+            let coarse = &mut self.levels[1];
+            if !tick.is_multiple_of(coarse.spacing) || tick / coarse.spacing < coarse.plan.start {
+                return false;
+            }
+            coarse.replan(tick / coarse.spacing, x, out)
+        } else {
+            if self.levels.len() > 1 && !self.handed_over {
+                // The first fine re-plan starts from the coarse plan.
+                let (fine, coarse) = self.levels.split_at_mut(1);
+                let c = coarse[0].spacing / m;
+                fine[0].plan.resample_from(&coarse[0].plan, c, j);
+                fine[0].mu = coarse[0].mu;
+                self.handed_over = true;
+            }
+            let fine = &mut self.levels[0];
+            if j < fine.plan.start {
+                return false;
+            }
+            fine.replan(j, x, out)
+        };
+        if !done {
+            self.failed += 1;
+        }
+        done
+    }
+}
+
+/// The re-plan grid's own plan (solved before the reach) must be finite: a
+/// grid too coarse for the dynamics diverges there, and every re-plan would
+/// then fail and leave the offline plan in force.
+fn check_grid(sol: &ilqg::Solution, m: usize, dt: f64, key: &str) -> Result<(), TaskError> {
+    if sol.status == ilqg::Status::NonFinite || !sol.cost.is_finite() {
+        return Err(TaskError::Invalid {
+            key: key.into(),
+            value: m.to_string(),
+            reason: format!(
+                "the re-plan grid's problem ({m}-tick knots, dt = {dt} s) diverged ({:?}): use finer re-plan knots",
+                sol.status
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// The re-plan grid's plan, run closed loop on the task's own grid (its
+/// model at the task's dt), must still reach: a grid too coarse to represent
+/// the arm plans a reach that the arm does not make, and re-planning on it
+/// ends far off (80 ms knots: 39 mm on the heavier WAM7, against 9 mm without
+/// re-planning). Refused beyond the offline plan's error plus the task's
+/// `[target] tolerance`.
+fn check_replay(
+    task: &Task,
+    offline: &AffinePolicy,
+    plan: &KnotPlan,
+    m: usize,
+    key: &str,
+) -> Result<(), TaskError> {
+    use ilqg::Step;
+    let mut fine = offline.clone();
+    plan.write_into(m, &mut fine);
+    let dynamics = task.dynamics();
+    let mut ws = dynamics.workspace();
+    let n = task.nq();
+    let mut x = task.x0();
+    let (mut next, mut u) = (vec![0.0; 2 * n], vec![0.0; n]);
+    let error = |policy: &AffinePolicy,
+                 x: &mut Vec<f64>,
+                 next: &mut Vec<f64>,
+                 u: &mut Vec<f64>,
+                 ws: &mut _| {
+        x.copy_from_slice(&task.x0());
+        for k in 0..task.steps {
+            policy.control(k, x, u);
+            dynamics.step(ws, k, x, u, next);
+            std::mem::swap(x, next);
+        }
+        let mut data = wam_model::Data::new(&task.model);
+        wam_model::forward_kinematics(&task.model, &mut data, &x[..n]);
+        let (p, t) = (data.tool_position(), task.target_position);
+        1e3 * ((p[0] - t[0]).powi(2) + (p[1] - t[1]).powi(2) + (p[2] - t[2]).powi(2)).sqrt()
+    };
+    let replayed = error(&fine, &mut x, &mut next, &mut u, &mut ws);
+    let own = error(offline, &mut x, &mut next, &mut u, &mut ws);
+    let allowed = own + 1e3 * task.config.target.tolerance;
+    if replayed.is_nan() || replayed > allowed {
+        return Err(TaskError::Invalid {
+            key: key.into(),
+            value: m.to_string(),
+            reason: format!(
+                "the plan on the re-plan grid ({m}-tick knots, {} ms), run on the task's own {} ms grid, ends {replayed:.1} mm from the target, beyond the offline plan's {own:.1} mm plus the [target] tolerance: the grid is too coarse for this arm; use finer re-plan knots",
+                1e3 * task.dt * m as f64,
+                1e3 * task.dt
+            ),
+        });
+    }
+    Ok(())
+}
