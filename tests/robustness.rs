@@ -62,12 +62,17 @@ fn mpc_reaches_within_3_mm_on_a_heavier_wam7() {
             "MPC {e:.2} mm, fixed policy {fixed_mm:.2} mm"
         );
     }
-    // At most one re-plan per re-plan knot of the 1.6 s reach (every 5th), per
-    // trial. A re-plan that takes longer than the 10 ms between re-plan knots
-    // (a loaded machine) makes the controller skip the next one, so the count
-    // depends on the machine: most of them, not all.
+    // At most one re-plan per re-plan knot, per trial: the default re-plans on
+    // 20 ms knots (every 10th tick) until 80 knots of 2 ms remain, then every
+    // tick. A re-plan longer than the period (a loaded machine) makes the
+    // controller skip the next ones, so the count depends on the machine: most
+    // of them, not all.
+    let s = MpcSettings::default();
+    let fine = s.max_knots * s.knot_spacing;
+    let c = s.coarse_factor(task.steps / s.knot_spacing).unwrap();
+    let per_trial = (task.steps - fine) / (c * s.knot_spacing) + s.max_knots;
     let replans = timing.solve_s.len();
-    let knots = 2 * task.steps / 5;
+    let knots = 2 * per_trial;
     assert!(
         replans <= knots && 2 * replans >= knots,
         "{replans} re-plans for {knots} re-plan knots"
@@ -109,6 +114,49 @@ fn the_push_moves_the_arm() {
 
 fn ep_before(ep: &plant_sim::Episode) -> usize {
     ep.reach_start + 300
+}
+
+/// The receding hold after the reach: on the heavier WAM7 the model's gravity
+/// compensation lets the arm sag off the target within the 0.4 s hold; a
+/// 40 ms window re-planned to the target every tick holds it closer.
+#[test]
+fn the_receding_hold_keeps_the_heavier_wam7_nearer_the_target() {
+    let task =
+        Task::from_toml_file(Path::new(ROOT).join("configs/tasks/wam7_center.toml")).unwrap();
+    let r = task.solve(&mut ());
+    let plant = heavy_accurate().at_period(task.dt).unwrap();
+    let end = |ep: &plant_sim::Episode| {
+        let (p, t) = (ep.tool[ep.tool.len() - 1], task.target_position);
+        1e3 * ((p[0] - t[0]).powi(2) + (p[1] - t[1]).powi(2) + (p[2] - t[2]).powi(2)).sqrt()
+    };
+    let mut after = vec![];
+    for hold_knots in [0, 20] {
+        let settings = MpcSettings {
+            hold_knots,
+            ..MpcSettings::default()
+        };
+        let mut e = 0.0;
+        let t = experiments::mpc::mpc_trials(
+            &task,
+            &r.policy,
+            &plant,
+            1,
+            1,
+            &settings,
+            &mut |_, ep| {
+                e = end(ep);
+            },
+        )
+        .unwrap();
+        assert_eq!(t.failed, 0);
+        after.push(e);
+    }
+    assert!(
+        after[1] < 0.5 * after[0] && after[1] < 4.0,
+        "after the hold: {:.2} mm re-planned, {:.2} mm with gravity compensation",
+        after[1],
+        after[0]
+    );
 }
 
 #[test]

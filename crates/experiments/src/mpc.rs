@@ -62,9 +62,15 @@ pub fn mpc_trials(
     for i in 0..trials {
         mpc.reset();
         let mut p = Plant::sample(&task.model, plant, seed.wrapping_add(i as u64));
-        let mut c = MpcController::new(offline.clone(), task.dt, |k, x, plan| {
+        let hold_ticks = if settings.hold_knots > 0 {
+            (plant.hold_after / plant.period()).round() as usize
+        } else {
+            0
+        };
+        let c = MpcController::new(with_hold(offline, hold_ticks), task.dt, |k, x, plan| {
             mpc.replan(k, x, plan)
         });
+        let mut c = if hold_ticks > 0 { c.holding() } else { c };
         let ep = run_episode(
             &task.model,
             &mut p,
@@ -83,4 +89,21 @@ pub fn mpc_trials(
         each(i, &ep);
     }
     Ok(timing)
+}
+
+/// `plan` followed by `ticks` more of its last law (ū_{K−1}, L_{K−1} about
+/// x̄_K): the hold's plan before its first re-plan.
+fn with_hold(plan: &AffinePolicy, ticks: usize) -> AffinePolicy {
+    let mut p = plan.clone();
+    let (x, u, l) = (
+        plan.x_nominal[plan.horizon()].clone(),
+        plan.u_nominal[plan.horizon() - 1].clone(),
+        plan.feedback_gains[plan.horizon() - 1].clone(),
+    );
+    for _ in 0..ticks {
+        p.x_nominal.push(x.clone());
+        p.u_nominal.push(u.clone());
+        p.feedback_gains.push(l.clone());
+    }
+    p
 }

@@ -11,6 +11,13 @@ use crate::minjerk::MinJerk;
 pub trait Controller {
     /// Writes the torque command for reach step `k` from the measured state.
     fn control(&mut self, k: usize, x_measured: &[f64], u: &mut [f64]);
+
+    /// Whether the controller also commands the hold after the reach (steps
+    /// k ≥ K of [`crate::run_episode`]) instead of the planning model's
+    /// gravity compensation. Default false.
+    fn holds(&self) -> bool {
+        false
+    }
 }
 
 /// The OFC law of eq. 7–8: `u_k = clamp(ū_k + L_k (x_k − x̄_k))`.

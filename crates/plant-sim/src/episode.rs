@@ -32,7 +32,8 @@ pub struct Episode {
 }
 
 /// Runs hold (u = g_model(q0)) – reach (the controller, `reach_steps` periods) –
-/// hold (u = g_model at the measured final posture) on `plant`, starting at rest at
+/// hold (u = g_model at the measured final posture, or the controller's steps
+/// `reach_steps..` if it [`Controller::holds`]) on `plant`, starting at rest at
 /// `q0`. The holds use the planning model, as the robot's gravity compensation does.
 pub fn run_episode(
     planning: &Model,
@@ -77,7 +78,7 @@ pub fn run_episode(
         plant.measure(&mut xm);
         if s < nb {
             u.copy_from_slice(&g0);
-        } else if s < nb + reach_steps {
+        } else if s < nb + reach_steps || controller.holds() {
             controller.control(s - nb, &xm, &mut u);
         } else {
             if s == nb + reach_steps {

@@ -60,6 +60,8 @@ pub struct MpcController<F: FnMut(usize, &[f64], &mut AffinePolicy) -> bool> {
     /// The tick from which `pending` is ready (`None`: the solver is free).
     ready_at: Option<usize>,
     dt: f64,
+    /// Commands the hold after the reach too (its plan covers it).
+    hold: bool,
     /// The episode's statistics.
     pub stats: MpcStats,
 }
@@ -74,8 +76,16 @@ impl<F: FnMut(usize, &[f64], &mut AffinePolicy) -> bool> MpcController<F> {
             active: plan,
             ready_at: None,
             dt,
+            hold: false,
             stats: MpcStats::default(),
         }
+    }
+
+    /// Also commands the hold after the reach ([`Controller::holds`]): the
+    /// plan must then cover the hold's ticks after the reach's.
+    pub fn holding(mut self) -> Self {
+        self.hold = true;
+        self
     }
 
     /// The plan in force.
@@ -109,7 +119,11 @@ impl<F: FnMut(usize, &[f64], &mut AffinePolicy) -> bool> Controller for MpcContr
                 self.ready_at = Some(k + ticks);
             }
         }
-        self.active.control(k, x, u);
+        self.active.control(k.min(self.active.horizon() - 1), x, u);
+    }
+
+    fn holds(&self) -> bool {
+        self.hold
     }
 }
 

@@ -92,12 +92,14 @@ impl KnotPlan {
     }
 
     /// Writes the plan into `out` (the control grid, `m` ticks per knot) from
-    /// tick `m · start` on, in place: x̄ interpolated linearly between knots,
-    /// ū and L held (what [`AffinePolicy::resample`] gives).
-    pub(super) fn write_into(&self, m: usize, out: &mut AffinePolicy) {
+    /// tick `base + m · start` on, in place, up to `out`'s end: x̄ interpolated
+    /// linearly between knots, ū and L held (what [`AffinePolicy::resample`]
+    /// gives).
+    pub(super) fn write_into(&self, m: usize, base: usize, out: &mut AffinePolicy) {
         let (nx, nu) = (self.nx, self.nu);
-        let tick0 = self.start * m;
-        for t in 0..=self.len * m {
+        let tick0 = base + self.start * m;
+        let end = (self.len * m).min(out.horizon().saturating_sub(tick0));
+        for t in 0..=end {
             let (a, r) = (t / m, t % m);
             let dst = &mut out.x_nominal[tick0 + t];
             let xa = &self.x[a * nx..(a + 1) * nx];
@@ -110,7 +112,7 @@ impl KnotPlan {
                     *d = (1.0 - w) * va + w * vb;
                 }
             }
-            if t == self.len * m {
+            if t == end {
                 break;
             }
             out.u_nominal[tick0 + t].copy_from_slice(&self.u[a * nu..(a + 1) * nu]);
@@ -161,7 +163,7 @@ mod tests {
         for v in out.x_nominal.iter_mut().flatten() {
             *v = f64::NAN;
         }
-        p.write_into(5, &mut out);
+        p.write_into(5, 0, &mut out);
         for (a, b) in out
             .x_nominal
             .iter()

@@ -66,6 +66,13 @@ pub struct MpcSettings {
     /// the fine grid. Default 80: the paper's 1.6 s reach on 20 ms knots, its
     /// last 0.16 s on the task's 2 ms grid.
     pub max_knots: usize,
+    /// The receding hold after the reach: knots (of `knot_spacing` ticks) of a
+    /// window re-planned to the target from the measured state while the arm
+    /// holds, always this long ahead. 0 (default): no hold, the robot's
+    /// gravity compensation takes over at the end of the reach, as in the
+    /// paper. A plan given to [`ReachMpc::replan`] longer than the reach
+    /// carries the hold's ticks.
+    pub hold_knots: usize,
 }
 
 impl MpcSettings {
@@ -112,6 +119,7 @@ impl Default for MpcSettings {
             time_budget_s: None,
             line_search_steps: 1,
             max_knots: 80,
+            hold_knots: 0,
         }
     }
 }
@@ -254,11 +262,27 @@ impl Level {
     /// last plan shifted to j; the new plan is written into `out`. False if
     /// the solve failed (the previous plan stays).
     fn replan(&mut self, j: usize, x: &[f64], out: &mut AffinePolicy) -> bool {
+        let shift = j - self.plan.start;
+        self.replan_window(j, shift, j, 0, x, out)
+    }
+
+    /// The problem's knots `j..` from `x`, warm-started by the own last plan
+    /// `shift` knots on (its last knot held beyond its end); the result becomes
+    /// the plan from knot `start` and is written into `out` from tick
+    /// `base + start · spacing`.
+    fn replan_window(
+        &mut self,
+        j: usize,
+        shift: usize,
+        start: usize,
+        base: usize,
+        x: &[f64],
+        out: &mut AffinePolicy,
+    ) -> bool {
         let remaining = self.knots - j;
         let mut s = self.replan_settings.clone();
         s.mu_init = self.mu.max(s.mu_init);
         let plan = &self.plan;
-        let shift = j - plan.start;
         let mut law = |k: usize, xk: &[f64], uk: &mut [f64]| plan.control(k + shift, xk, uk);
         let solved = match &mut self.planner {
             Planner::Soft { problem, solver } => {
@@ -283,12 +307,96 @@ impl Level {
         match solved {
             Ok(sol) if sol.status != ilqg::Status::NonFinite && sol.cost.is_finite() => {
                 self.mu = sol.mu;
-                self.plan.copy_from(sol, j);
-                self.plan.write_into(self.spacing, out);
+                self.plan.copy_from(sol, start);
+                self.plan.write_into(self.spacing, base, out);
                 true
             }
             _ => false,
         }
+    }
+
+    /// The receding hold after the reach: a window of `window` knots of `m`
+    /// ticks from the offline plan's final state, to the same target (the
+    /// reach's cost on a reach of that length, without its soft start/stop),
+    /// solved to convergence before the reach from gravity compensation.
+    fn hold(
+        task: &Task,
+        offline: &AffinePolicy,
+        m: usize,
+        window: usize,
+        settings: &MpcSettings,
+    ) -> Result<Self, TaskError> {
+        let n = task.nq();
+        let x_end = offline.x_nominal[task.steps].clone();
+        let (lo, hi) = (&task.limits.q_min, &task.limits.q_max);
+        let margin = task.config.limits.margin.max(0.0) + 1e-6;
+        let q_start: Vec<f64> = (0..n)
+            .map(|i| {
+                let (a, b) = (lo[i] + margin, hi[i] - margin);
+                if a < b {
+                    x_end[i].clamp(a, b)
+                } else {
+                    0.5 * (lo[i] + hi[i])
+                }
+            })
+            .collect();
+        let dt = task.dt * m as f64;
+        let hold = task.variant(|c| {
+            c.start.q0 = q_start;
+            c.horizon.steps = window;
+            c.horizon.duration = dt * window as f64;
+            c.weights.k_s = 0;
+        })?;
+        let bad = |e: ProblemError| TaskError::Invalid {
+            key: "mpc.hold_knots".into(),
+            value: window.to_string(),
+            reason: e.to_string(),
+        };
+        let base = hold.settings.clone();
+        let u0 = hold.gravity_compensation().repeat(window);
+        let (planner, plan, mu) = match hold.constrained_problem() {
+            None => {
+                let mut problem = hold.problem();
+                problem.set_x0(&x_end).map_err(bad)?;
+                let mut solver = Box::new(Solver::new(&problem, base.clone()).map_err(bad)?);
+                let sol = solver.solve(&problem, &u0, &mut ()).map_err(bad)?;
+                check_grid(sol, m, dt, "mpc.hold_knots")?;
+                let plan = KnotPlan::from_solution(sol);
+                let mu = sol.mu;
+                (Planner::Soft { problem, solver }, plan, mu)
+            }
+            Some(mut problem) => {
+                problem.set_x0(&x_end).map_err(bad)?;
+                let mut full = ConstrainedSolver::new(
+                    &problem,
+                    base.clone(),
+                    hold.config.solver.constraints.clone(),
+                )
+                .map_err(bad)?;
+                let sol = full.solve(&mut problem, &u0, &mut ()).map_err(bad)?;
+                check_grid(sol, m, dt, "mpc.hold_knots")?;
+                let plan = KnotPlan::from_solution(sol);
+                let mu = sol.mu;
+                let solver = Box::new(Solver::new(problem.inner(), base.clone()).map_err(bad)?);
+                (Planner::Hard { problem, solver }, plan, mu)
+            }
+        };
+        let mut replan_settings = base;
+        replan_settings.max_iterations = settings.iterations;
+        replan_settings.time_limit_s = settings.time_budget_s;
+        replan_settings.min_step = replan_settings
+            .step_factor
+            .powi(settings.line_search_steps as i32 - 1)
+            * (1.0 - 1e-12);
+        Ok(Self {
+            spacing: m,
+            knots: window,
+            planner,
+            initial: (plan.clone(), mu),
+            plan,
+            mu,
+            replan_settings,
+        })
     }
 }
 
@@ -299,6 +407,10 @@ pub struct ReachMpc {
     levels: Vec<Level>,
     /// The fine level's plan has been taken over from the coarse one.
     handed_over: bool,
+    /// The receding hold after the reach (`hold_knots` > 0).
+    hold: Option<Level>,
+    /// Control ticks of the reach (K).
+    steps: usize,
     /// Re-plans whose solve diverged since construction or [`Self::reset`].
     failed: usize,
 }
@@ -338,6 +450,13 @@ impl ReachMpc {
                 return Err(bad("mpc.time_budget_s", b.to_string(), "must be > 0"));
             }
         }
+        if settings.hold_knots > crate::MAX_STEPS {
+            return Err(bad(
+                "mpc.hold_knots",
+                settings.hold_knots.to_string(),
+                &format!("must be at most {}", crate::MAX_STEPS),
+            ));
+        }
         if !(1..=MAX_LINE_SEARCH_STEPS).contains(&settings.line_search_steps) {
             return Err(bad(
                 "mpc.line_search_steps",
@@ -359,17 +478,30 @@ impl ReachMpc {
                 "mpc.max_knots",
             )?);
         }
+        let hold = if settings.hold_knots > 0 {
+            Some(Level::hold(
+                task,
+                offline,
+                m,
+                settings.hold_knots,
+                &settings,
+            )?)
+        } else {
+            None
+        };
         Ok(Self {
             settings,
             levels,
             handed_over: false,
+            hold,
+            steps: task.steps,
             failed: 0,
         })
     }
 
     /// Back to the plan before the reach (the next trial of the same task).
     pub fn reset(&mut self) {
-        for l in &mut self.levels {
+        for l in self.levels.iter_mut().chain(self.hold.as_mut()) {
             l.plan.clone_from(&l.initial.0);
             l.mu = l.initial.1;
         }
@@ -395,15 +527,33 @@ impl ReachMpc {
     }
 
     /// Re-plans from the state `x` measured at control tick `tick` and writes
-    /// the new plan into `out` (the task's full horizon on its control grid)
-    /// from tick `tick` on. `false`, and `out` unchanged, when `tick` is not on
-    /// the re-plan grid in use, the reach is over, or the solve failed (NaN):
-    /// the previous plan stays.
+    /// the new plan into `out` (the task's full horizon on its control grid,
+    /// and the hold's ticks after it with `hold_knots`) from tick `tick` on.
+    /// `false`, and `out` unchanged, when `tick` is not on the re-plan grid in
+    /// use, the reach is over (without a hold), or the solve failed (NaN): the
+    /// previous plan stays.
     pub fn replan(&mut self, tick: usize, x: &[f64], out: &mut AffinePolicy) -> bool {
         let fine = &self.levels[0];
         let (m, knots) = (fine.spacing, fine.knots);
-        if out.horizon() != knots * m || !tick.is_multiple_of(m) || tick / m >= knots {
+        if out.horizon() < knots * m || !tick.is_multiple_of(m) {
             return false;
+        }
+        if tick / m >= knots {
+            // The receding hold: the window from the measured state, always
+            // `hold_knots` ahead, warm-started by the last hold plan.
+            let Some(hold) = self.hold.as_mut() else {
+                return false;
+            };
+            let h = (tick - self.steps) / m;
+            if tick >= out.horizon() || h < hold.plan.start {
+                return false;
+            }
+            let shift = h - hold.plan.start;
+            let done = hold.replan_window(0, shift, h, self.steps, x, out);
+            if !done {
+                self.failed += 1;
+            }
+            return done;
         }
         let j = tick / m;
         let cap = self.settings.max_knots;
@@ -468,7 +618,7 @@ fn check_replay(
 ) -> Result<(), TaskError> {
     use ilqg::Step;
     let mut fine = offline.clone();
-    plan.write_into(m, &mut fine);
+    plan.write_into(m, 0, &mut fine);
     let dynamics = task.dynamics();
     let mut ws = dynamics.workspace();
     let n = task.nq();

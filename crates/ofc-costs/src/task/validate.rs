@@ -247,6 +247,13 @@ impl Task {
                     format!("must be between 1 and {MAX_STEPS}"),
                 ));
             }
+            if m.hold_knots > MAX_STEPS {
+                return Err(invalid(
+                    "mpc.hold_knots",
+                    m.hold_knots,
+                    format!("must be at most {MAX_STEPS}"),
+                ));
+            }
             let max = crate::mpc::MAX_LINE_SEARCH_STEPS;
             if !(1..=max).contains(&m.line_search_steps) {
                 return Err(invalid(

@@ -3,7 +3,7 @@
 //! ```text
 //! ofc solve TASK.toml -o policy.json [--plot plan.svg] [--force] [--allow-far] [--force-partial]
 //! ofc simulate policy.json [--task TASK.toml] [--plant PLANT.toml] [--trials N] [--plot trials.svg] [--json trials.json] [--force]
-//! ofc mpc TASK.toml [--plant PLANT.toml] [--trials N] [--knot-spacing M] [--iterations I] [--max-knots C] [--line-search-steps N] [--json FILE] [--force]
+//! ofc mpc TASK.toml [--plant PLANT.toml] [--trials N] [--knot-spacing M] [--iterations I] [--max-knots C] [--hold-knots H] [--line-search-steps N] [--json FILE] [--force]
 //! ofc run EXPERIMENT.toml [--out DIR] [--trials N] [--force]
 //! ofc run-all DIR [--out DIR] [--trials N] [--force]
 //! ofc bench [--json FILE] [--crocoddyl SUMMARY.json] [--force]

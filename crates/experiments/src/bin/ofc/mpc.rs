@@ -34,6 +34,10 @@ pub struct Args {
     /// remaining: a coarser grid).
     #[arg(long)]
     max_knots: Option<usize>,
+    /// Overrides `[mpc] hold_knots` (a receding hold after the reach: the
+    /// window's knots; 0: gravity compensation).
+    #[arg(long)]
+    hold_knots: Option<usize>,
     /// Overrides `[mpc] line_search_steps` (step lengths a re-plan tries;
     /// default 1: the full step or none).
     #[arg(long)]
@@ -53,6 +57,9 @@ struct Trial {
     error_mm: f64,
     energy: f64,
     fixed_policy_error_mm: f64,
+    /// At the end of the hold after the reach (mm).
+    after_hold_error_mm: f64,
+    fixed_policy_after_hold_error_mm: f64,
 }
 
 pub fn run(a: Args) -> Result<(), ExperimentError> {
@@ -77,6 +84,9 @@ pub fn run(a: Args) -> Result<(), ExperimentError> {
     }
     if let Some(c) = a.max_knots {
         settings.max_knots = c;
+    }
+    if let Some(h) = a.hold_knots {
+        settings.hold_knots = h;
     }
     if let Some(n) = a.line_search_steps {
         settings.line_search_steps = n;
@@ -125,6 +135,8 @@ pub fn run(a: Args) -> Result<(), ExperimentError> {
                 error_mm: ep.final_error_mm(t.target_position),
                 energy: ep.energy(),
                 fixed_policy_error_mm: f64::NAN,
+                after_hold_error_mm: end_error_mm(ep, t.target_position),
+                fixed_policy_after_hold_error_mm: f64::NAN,
             });
             if last.elapsed().as_secs_f64() > 2.0 {
                 note(format_args!(
@@ -142,6 +154,7 @@ pub fn run(a: Args) -> Result<(), ExperimentError> {
     });
     for (tr, ep) in trials.iter_mut().zip(&fixed) {
         tr.fixed_policy_error_mm = ep.final_error_mm(t.target_position);
+        tr.fixed_policy_after_hold_error_mm = end_error_mm(ep, t.target_position);
     }
     let stat = |f: &dyn Fn(&Trial) -> f64| {
         experiments::mean_std(&trials.iter().map(f).collect::<Vec<_>>())
@@ -159,6 +172,34 @@ pub fn run(a: Args) -> Result<(), ExperimentError> {
         num(fe, 3),
         num(fs, 3)
     );
+    if plant.hold_after > 0.0 {
+        let (ha, hs) = stat(&|t| t.after_hold_error_mm);
+        let (fa, fs) = stat(&|t| t.fixed_policy_after_hold_error_mm);
+        say!(
+            "after the {} s hold: error {} ± {} mm ({}; the fixed policy, then gravity compensation: {} ± {} mm)",
+            num(plant.hold_after, 2),
+            num(ha, 3),
+            num(hs, 3),
+            if settings.hold_knots > 0 {
+                format!(
+                    "re-planned to the target over a {} s window",
+                    num(t.dt * (settings.hold_knots * settings.knot_spacing) as f64, 2)
+                )
+            } else {
+                "gravity compensation, no --hold-knots".to_string()
+            },
+            num(fa, 3),
+            num(fs, 3)
+        );
+        if settings.hold_knots > 0 && ha > fa + 1.0 {
+            warn(format_args!(
+                "the receding hold ended {} mm from the target, gravity compensation {} mm: its window ({} knots) leaves the arm free until the window's end (the reach's cost has its target only there); try a shorter --hold-knots",
+                num(ha, 1),
+                num(fa, 1),
+                settings.hold_knots
+            ));
+        }
+    }
     say!("{}", timing.summary());
     if timing.failed > 0 {
         warn(format_args!(
@@ -186,4 +227,11 @@ pub fn run(a: Args) -> Result<(), ExperimentError> {
         say!("wrote {}", j.display());
     }
     Ok(())
+}
+
+/// The tool's distance from `target` at the end of the episode, after the hold (mm).
+fn end_error_mm(ep: &plant_sim::Episode, target: [f64; 3]) -> f64 {
+    let p = ep.tool[ep.tool.len() - 1];
+    1e3 * ((p[0] - target[0]).powi(2) + (p[1] - target[1]).powi(2) + (p[2] - target[2]).powi(2))
+        .sqrt()
 }
