@@ -70,7 +70,9 @@ fn mpc_reaches_within_3_mm_on_a_heavier_wam7() {
     let s = MpcSettings::default();
     let fine = s.max_knots * s.knot_spacing;
     let c = s.coarse_factor(task.steps / s.knot_spacing).unwrap();
-    let per_trial = (task.steps - fine) / (c * s.knot_spacing) + s.max_knots;
+    // Then, with the receding hold, every tick of the hold after the reach.
+    let hold_ticks = (plant.hold_after / plant.period()).round() as usize;
+    let per_trial = (task.steps - fine) / (c * s.knot_spacing) + s.max_knots + hold_ticks;
     let replans = timing.solve_s.len();
     let knots = 2 * per_trial;
     assert!(
@@ -117,20 +119,17 @@ fn ep_before(ep: &plant_sim::Episode) -> usize {
 }
 
 /// The receding hold after the reach: on the heavier WAM7 the model's gravity
-/// compensation lets the arm sag off the target within the 0.4 s hold; a
-/// 40 ms window re-planned to the target every tick holds it closer.
+/// compensation lets the arm sag off the target within the 0.4 s hold; the
+/// default 0.1 s window, re-planned to the target every tick, holds it.
 #[test]
 fn the_receding_hold_keeps_the_heavier_wam7_nearer_the_target() {
     let task =
         Task::from_toml_file(Path::new(ROOT).join("configs/tasks/wam7_center.toml")).unwrap();
     let r = task.solve(&mut ());
     let plant = heavy_accurate().at_period(task.dt).unwrap();
-    let end = |ep: &plant_sim::Episode| {
-        let (p, t) = (ep.tool[ep.tool.len() - 1], task.target_position);
-        1e3 * ((p[0] - t[0]).powi(2) + (p[1] - t[1]).powi(2) + (p[2] - t[2]).powi(2)).sqrt()
-    };
+    let end = |ep: &plant_sim::Episode| ep.end_error_mm(task.target_position);
     let mut after = vec![];
-    for hold_knots in [0, 20] {
+    for hold_knots in [0, MpcSettings::default().hold_knots] {
         let settings = MpcSettings {
             hold_knots,
             ..MpcSettings::default()
@@ -152,7 +151,7 @@ fn the_receding_hold_keeps_the_heavier_wam7_nearer_the_target() {
         after.push(e);
     }
     assert!(
-        after[1] < 0.5 * after[0] && after[1] < 4.0,
+        after[1] < 0.25 * after[0] && after[1] < 1.0,
         "after the hold: {:.2} mm re-planned, {:.2} mm with gravity compensation",
         after[1],
         after[0]

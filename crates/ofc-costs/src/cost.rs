@@ -44,6 +44,23 @@ pub struct ReachingCost {
     /// re-plan from knot j sets j, so that the soft start/stop of eq. 15
     /// stays where it is in time).
     pub knot_offset: usize,
+    /// The regulator terms of a receding hold after the reach (`None` for a
+    /// reach, the paper's cost).
+    pub hold: Option<HoldTerms>,
+}
+
+/// A hold's running terms, beside the reach's: the tool at the target at every
+/// knot, `dt Σ w_h |r(q_k) − r_tar|²`, and the energy measured from a torque
+/// reference (gravity at the held posture), `dt Σ w_e |u_k − u_ref|²` in place
+/// of `w_e |u_k|²`: a window that holds the arm where it is, not one that lets
+/// it sag until the window's end. Not split out by [`ReachingCost::breakdown`]
+/// (a reach's report).
+#[derive(Clone, Debug)]
+pub struct HoldTerms {
+    /// w_h (1/(m² s)) and r_tar.
+    pub position: TargetPosition,
+    /// u_ref (N m), one per joint.
+    pub u_ref: Vec<f64>,
 }
 
 /// The cost of a trajectory split by term (the same numbers the solver sees).
@@ -101,6 +118,7 @@ impl ReachingCost {
             },
             final_knot_in_running_sum: false,
             knot_offset: 0,
+            hold: None,
             model,
         }
     }
@@ -188,15 +206,26 @@ impl Cost for ReachingCost {
         weights.iter().all(|&w| w >= 0.0)
     }
 
-    fn running(&self, _ws: &mut ReachingCostWorkspace, k: usize, x: &[f64], u: &[f64]) -> f64 {
+    fn running(&self, ws: &mut ReachingCostWorkspace, k: usize, x: &[f64], u: &[f64]) -> f64 {
         let n = self.model.nq();
         let (q, qd) = x.split_at(n);
-        self.dt * self.running_parts(k, q, qd, u).iter().sum::<f64>()
+        let Some(h) = &self.hold else {
+            return self.dt * self.running_parts(k, q, qd, u).iter().sum::<f64>();
+        };
+        let p = self.running_parts(k, q, qd, &[]);
+        let energy = self.energy.weight
+            * u.iter()
+                .zip(&h.u_ref)
+                .map(|(a, b)| (a - b) * (a - b))
+                .sum::<f64>();
+        wam_model::forward_kinematics(&self.model, &mut ws.data, q);
+        let position = h.position.value(ws.data.tool_position());
+        self.dt * (energy + p[1] + p[2] + p[3] + position)
     }
 
     fn running_derivatives(
         &self,
-        _ws: &mut ReachingCostWorkspace,
+        ws: &mut ReachingCostWorkspace,
         k: usize,
         x: &[f64],
         u: &[f64],
@@ -217,7 +246,27 @@ impl Cost for ReachingCost {
         luu.fill(0.0);
         lux.fill(0.0);
         let (lq, lqd) = lx.split_at_mut(n);
-        let mut v = self.energy.add_derivatives(u, lu, luu.rb_mut());
+        let mut v = match &self.hold {
+            None => self.energy.add_derivatives(u, lu, luu.rb_mut()),
+            Some(h) => {
+                let w2 = 2.0 * self.energy.weight;
+                let mut e = 0.0;
+                for i in 0..n {
+                    let d = u[i] - h.u_ref[i];
+                    lu[i] += w2 * d;
+                    luu[(i, i)] += w2;
+                    e += d * d;
+                }
+                wam_model::tool_jacobian(&self.model, &mut ws.data, q, &mut ws.jac);
+                self.energy.weight * e
+                    + h.position.add_derivatives(
+                        ws.data.tool_position(),
+                        &ws.jac,
+                        lq,
+                        lxx.rb_mut().submatrix_mut(0, 0, n, n),
+                    )
+            }
+        };
         v += self
             .position_barrier
             .add_derivatives(q, lq, lxx.rb_mut().submatrix_mut(0, 0, n, n));

@@ -35,7 +35,7 @@ mod task;
 pub mod terms;
 
 pub use arm::{Arm, ArmDynamics, ArmDynamicsWorkspace, ArmWorkspace, Derivatives, Integrator};
-pub use cost::{CostBreakdown, ReachingCost, ReachingCostWorkspace};
+pub use cost::{CostBreakdown, HoldTerms, ReachingCost, ReachingCostWorkspace};
 pub use library::{InitLibrary, LibraryEntry};
 pub use mpc::{MpcSettings, ReachMpc, MAX_LINE_SEARCH_STEPS};
 pub use task::{

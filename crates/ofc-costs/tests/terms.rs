@@ -108,6 +108,48 @@ fn checked_terminal_gradient(
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(64))]
 
+    /// The receding hold's regulator terms (`HoldTerms`): the value the
+    /// derivatives return is the cost's, the gradient matches central
+    /// differences, and the added Hessian is Gauss–Newton's 2 w_h JₚᵀJₚ (so
+    /// the energy block stays 2 w_e dt I).
+    #[test]
+    fn hold_terms_derivatives_match_central_differences((x, u, k) in state_near_limits()) {
+        let task = full_task();
+        let mut cost = task.cost();
+        cost.hold = Some(ofc_costs::HoldTerms {
+            position: ofc_costs::terms::TargetPosition { weight: 3e4, target: [0.4, 0.1, 0.3] },
+            u_ref: (0..7).map(|i| 5.0 - i as f64).collect(),
+        });
+        let mut ws = cost.workspace();
+        let h = 1e-6;
+        prop_assume!(!near_kink(&cost, &x, 10.0 * h));
+        let (mut lx, mut lu) = (vec![0.0; 14], vec![0.0; 7]);
+        let (mut lxx, mut luu, mut lux) = (Mat::<f64>::zeros(14, 14), Mat::<f64>::zeros(7, 7), Mat::<f64>::zeros(7, 14));
+        let v = cost.running_derivatives(&mut ws, k, &x, &u, StageDerivatives {
+            lx: &mut lx, lu: &mut lu, lxx: lxx.as_mut(), luu: luu.as_mut(), lux: lux.as_mut(),
+        });
+        prop_assert!((v - cost.running(&mut ws, k, &x, &u)).abs() < 1e-12 * (1.0 + v.abs()));
+        for j in 0..21 {
+            let (mut xp, mut up, mut xm, mut um) = (x.clone(), u.clone(), x.clone(), u.clone());
+            if j < 14 { xp[j] += h; xm[j] -= h; } else { up[j - 14] += h; um[j - 14] -= h; }
+            let fd = (cost.running(&mut ws, k, &xp, &up) - cost.running(&mut ws, k, &xm, &um)) / (2.0 * h);
+            let an = if j < 14 { lx[j] } else { lu[j - 14] };
+            prop_assert!((fd - an).abs() < 1e-5 * (1.0 + an.abs()), "gradient {}: {} vs {}", j, an, fd);
+        }
+        for i in 0..7 {
+            for j in 0..7 {
+                let expected = if i == j { 2.0 * cost.energy.weight * cost.dt } else { 0.0 };
+                prop_assert!((luu[(i, j)] - expected).abs() < 1e-12);
+            }
+        }
+        // The position block is symmetric positive semidefinite (Gauss–Newton).
+        for i in 0..7 {
+            for j in 0..7 {
+                prop_assert!((lxx[(i, j)] - lxx[(j, i)]).abs() < 1e-9 * (1.0 + lxx[(i, j)].abs()));
+            }
+        }
+    }
+
     #[test]
     fn running_cost_derivatives_match_central_differences((x, u, k) in state_near_limits()) {
         let task = full_task();

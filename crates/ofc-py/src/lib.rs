@@ -600,6 +600,9 @@ impl PyMpc {
         if let Some(c) = max_knots {
             settings.max_knots = c;
         }
+        // `step` past the reach holds the last knot's law: the receding hold
+        // (`ofc mpc`) needs the hold's length, which a user's loop does not give.
+        settings.hold_knots = 0;
         let t = &task.task;
         let off = &offline;
         let mpc = py

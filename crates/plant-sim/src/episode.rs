@@ -110,6 +110,14 @@ impl Episode {
                 .sqrt()
     }
 
+    /// Euclidean tool error at the end of the episode, after the hold (mm).
+    pub fn end_error_mm(&self, target: [f64; 3]) -> f64 {
+        let p = self.tool[self.tool.len() - 1];
+        1000.0
+            * ((p[0] - target[0]).powi(2) + (p[1] - target[1]).powi(2) + (p[2] - target[2]).powi(2))
+                .sqrt()
+    }
+
     /// The paper's energy (Fig. 6): Σ_i Σ_k |u_k(i)| over the reach (N m), commanded.
     pub fn energy(&self) -> f64 {
         self.u_command[self.n * self.reach_start..self.n * self.reach_end]

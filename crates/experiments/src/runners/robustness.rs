@@ -44,6 +44,7 @@ pub(super) fn robustness(exp: &Experiment, trials: usize) -> Section {
     let _ = writeln!(md);
     let _ = writeln!(md, "|---|---|{}", "---|---|".repeat(exp.plants.len()));
     let mut timing_lines = vec![];
+    let mut hold_lines: Vec<String> = vec![];
     let mut rounding = vec![];
     for (tr, task) in &exp.tasks {
         let n = task.nq();
@@ -91,6 +92,7 @@ pub(super) fn robustness(exp: &Experiment, trials: usize) -> Section {
                 Box::new(OfcController { policy: &rs.policy })
             });
             let mut mpc_eps = vec![];
+            let mut mpc_hold = vec![];
             let timing = crate::mpc::mpc_trials(
                 task,
                 &r.policy,
@@ -100,8 +102,22 @@ pub(super) fn robustness(exp: &Experiment, trials: usize) -> Section {
                 &rc.mpc,
                 &mut |_, ep| {
                     mpc_eps.push(Cell::of(task, std::slice::from_ref(ep)));
+                    mpc_hold.push(ep.end_error_mm(task.target_position));
                 },
             );
+            if rc.mpc.hold_knots > 0 && !mpc_hold.is_empty() {
+                let gravity: Vec<f64> = fixed
+                    .iter()
+                    .map(|ep| ep.end_error_mm(task.target_position))
+                    .collect();
+                let (a, b) = (mean_std(&mpc_hold).0, mean_std(&gravity).0);
+                sec.headline
+                    .insert(format!("{}.mpc_after_hold_mm.{}", tr.name, slug(label)), a);
+                hold_lines.push(format!(
+                    "{} on {label}: MPC {a:.2} mm, fixed policy then gravity compensation {b:.2} mm",
+                    tr.name
+                ));
+            }
             let mpc_cell = match timing {
                 Ok(t) => {
                     mpc_timing.solve_s.extend(t.solve_s);
@@ -211,9 +227,20 @@ pub(super) fn robustness(exp: &Experiment, trials: usize) -> Section {
     }
     let _ = writeln!(
         md,
-        "\nMPC compute, single thread, measured on this run: {}.",
+        "\nMPC compute, single thread, measured on this run (re-plans of the hold included): {}.",
         timing_lines.join("; ")
     );
+    if !hold_lines.is_empty() {
+        let hold_s = exp.plants.first().map_or(0.0, |(_, c)| c.hold_after);
+        let _ = writeln!(
+            md,
+            "\nAfter the {hold_s} s hold that follows the reach (mean error at its end): MPC keeps \
+             re-planning a {} s window to the target (the receding hold, `[mpc] hold_knots`), the \
+             fixed policy hands over to the model's gravity compensation: {}.",
+            exp.tasks[0].1.dt * (rc.mpc.hold_knots * rc.mpc.knot_spacing) as f64,
+            hold_lines.join("; ")
+        );
+    }
     if !rounding.is_empty() {
         let _ = writeln!(
             md,

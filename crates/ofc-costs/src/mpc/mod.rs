@@ -67,10 +67,11 @@ pub struct MpcSettings {
     /// last 0.16 s on the task's 2 ms grid.
     pub max_knots: usize,
     /// The receding hold after the reach: knots (of `knot_spacing` ticks) of a
-    /// window re-planned to the target from the measured state while the arm
-    /// holds, always this long ahead. 0 (default): no hold, the robot's
-    /// gravity compensation takes over at the end of the reach, as in the
-    /// paper. A plan given to [`ReachMpc::replan`] longer than the reach
+    /// window re-planned every tick from the measured state while the arm
+    /// holds at the target, always this long ahead, with regulator terms
+    /// ([`crate::HoldTerms`]). Default 50 (0.1 s at 2 ms); 0: no hold, the
+    /// robot's gravity compensation takes over at the end of the reach, as in
+    /// the paper. A plan given to [`ReachMpc::replan`] longer than the reach
     /// carries the hold's ticks.
     pub hold_knots: usize,
 }
@@ -89,7 +90,8 @@ impl MpcSettings {
 
     /// The re-plan schedule in words, for a task of `steps` control periods of
     /// `dt` seconds: "on 2 ms knots for the last 80 (0.16 s), 20 ms knots
-    /// before; 1 iteration and 1 step length per re-plan".
+    /// before; 1 iteration and 1 step length per re-plan; after the reach a
+    /// receding hold …".
     pub fn describe(&self, steps: usize, dt: f64) -> String {
         let m = self.knot_spacing.max(1);
         let knots = steps / m;
@@ -104,8 +106,16 @@ impl MpcSettings {
             ),
             None => format!("on {} knots", ms(m)),
         };
+        let hold = if self.hold_knots > 0 {
+            format!(
+                "; after the reach a receding hold, a {} s window re-planned every tick",
+                (dt * (self.hold_knots * m) as f64 * 1e3).round() / 1e3
+            )
+        } else {
+            "; after the reach gravity compensation".to_string()
+        };
         format!(
-            "{grid}; {} iteration(s) and {} line-search step length(s) per re-plan",
+            "{grid}; {} iteration(s) and {} line-search step length(s) per re-plan{hold}",
             self.iterations, self.line_search_steps
         )
     }
@@ -119,7 +129,7 @@ impl Default for MpcSettings {
             time_budget_s: None,
             line_search_steps: 1,
             max_knots: 80,
-            hold_knots: 0,
+            hold_knots: 50,
         }
     }
 }
@@ -317,8 +327,9 @@ impl Level {
 
     /// The receding hold after the reach: a window of `window` knots of `m`
     /// ticks from the offline plan's final state, to the same target (the
-    /// reach's cost on a reach of that length, without its soft start/stop),
-    /// solved to convergence before the reach from gravity compensation.
+    /// reach's cost on a reach of that length, without its soft start/stop,
+    /// plus the regulator terms of [`crate::HoldTerms`]), solved to convergence
+    /// before the reach from gravity compensation.
     fn hold(
         task: &Task,
         offline: &AffinePolicy,
@@ -354,9 +365,23 @@ impl Level {
         };
         let base = hold.settings.clone();
         let u0 = hold.gravity_compensation().repeat(window);
+        // The regulator terms: the target at every knot (w_p spread over the
+        // window: w_p / T_window per second) and the energy from gravity at
+        // the plan's final posture.
+        let mut u_ref = vec![0.0; n];
+        let mut data = wam_model::Data::new(&task.model);
+        wam_model::gravity(&task.model, &mut data, &x_end[..n], &mut u_ref);
+        let terms = crate::HoldTerms {
+            position: crate::terms::TargetPosition {
+                weight: task.config.weights.w_p / (dt * window as f64),
+                target: task.target_position,
+            },
+            u_ref,
+        };
         let (planner, plan, mu) = match hold.constrained_problem() {
             None => {
                 let mut problem = hold.problem();
+                problem.cost.hold = Some(terms);
                 problem.set_x0(&x_end).map_err(bad)?;
                 let mut solver = Box::new(Solver::new(&problem, base.clone()).map_err(bad)?);
                 let sol = solver.solve(&problem, &u0, &mut ()).map_err(bad)?;
@@ -366,6 +391,7 @@ impl Level {
                 (Planner::Soft { problem, solver }, plan, mu)
             }
             Some(mut problem) => {
+                problem.cost_mut().hold = Some(terms);
                 problem.set_x0(&x_end).map_err(bad)?;
                 let mut full = ConstrainedSolver::new(
                     &problem,

@@ -135,7 +135,7 @@ pub fn run(a: Args) -> Result<(), ExperimentError> {
                 error_mm: ep.final_error_mm(t.target_position),
                 energy: ep.energy(),
                 fixed_policy_error_mm: f64::NAN,
-                after_hold_error_mm: end_error_mm(ep, t.target_position),
+                after_hold_error_mm: ep.end_error_mm(t.target_position),
                 fixed_policy_after_hold_error_mm: f64::NAN,
             });
             if last.elapsed().as_secs_f64() > 2.0 {
@@ -154,7 +154,7 @@ pub fn run(a: Args) -> Result<(), ExperimentError> {
     });
     for (tr, ep) in trials.iter_mut().zip(&fixed) {
         tr.fixed_policy_error_mm = ep.final_error_mm(t.target_position);
-        tr.fixed_policy_after_hold_error_mm = end_error_mm(ep, t.target_position);
+        tr.fixed_policy_after_hold_error_mm = ep.end_error_mm(t.target_position);
     }
     let stat = |f: &dyn Fn(&Trial) -> f64| {
         experiments::mean_std(&trials.iter().map(f).collect::<Vec<_>>())
@@ -186,14 +186,14 @@ pub fn run(a: Args) -> Result<(), ExperimentError> {
                     num(t.dt * (settings.hold_knots * settings.knot_spacing) as f64, 2)
                 )
             } else {
-                "gravity compensation, no --hold-knots".to_string()
+                "gravity compensation, --hold-knots 0".to_string()
             },
             num(fa, 3),
             num(fs, 3)
         );
         if settings.hold_knots > 0 && ha > fa + 1.0 {
             warn(format_args!(
-                "the receding hold ended {} mm from the target, gravity compensation {} mm: its window ({} knots) leaves the arm free until the window's end (the reach's cost has its target only there); try a shorter --hold-knots",
+                "the receding hold ended {} mm from the target, gravity compensation {} mm ({} knots per window)",
                 num(ha, 1),
                 num(fa, 1),
                 settings.hold_knots
@@ -227,11 +227,4 @@ pub fn run(a: Args) -> Result<(), ExperimentError> {
         say!("wrote {}", j.display());
     }
     Ok(())
-}
-
-/// The tool's distance from `target` at the end of the episode, after the hold (mm).
-fn end_error_mm(ep: &plant_sim::Episode, target: [f64; 3]) -> f64 {
-    let p = ep.tool[ep.tool.len() - 1];
-    1e3 * ((p[0] - target[0]).powi(2) + (p[1] - target[1]).powi(2) + (p[2] - target[2]).powi(2))
-        .sqrt()
 }
