@@ -104,7 +104,9 @@ class Mpc:
     """Model-predictive OFC for a control loop of your own: `step(t, x)`
     re-plans on every `knot_spacing`-th tick (inside the call, GIL released;
     on the coarse grid while more than `max_knots` knots remain) and returns
-    the newest plan's torques. None: the task's `[mpc]` (defaults 1, 1, 80)."""
+    the newest plan's torques. None: the task's `[mpc]` (defaults 1, 1, 80).
+    With `hold_s` > 0 it also re-plans every tick of that long a hold after
+    the reach (the receding hold of `[mpc] hold_knots`)."""
     def __init__(
         self,
         task: Task,
@@ -112,6 +114,7 @@ class Mpc:
         knot_spacing: int | None = None,
         iterations: int | None = None,
         max_knots: int | None = None,
+        hold_s: float = 0.0,
     ) -> None: ...
     def step(self, t: float, x: Array) -> Array: ...
     def reset(self) -> None: ...

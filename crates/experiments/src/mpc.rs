@@ -92,8 +92,9 @@ pub fn mpc_trials(
 }
 
 /// `plan` followed by `ticks` more of its last law (ū_{K−1}, L_{K−1} about
-/// x̄_K): the hold's plan before its first re-plan.
-fn with_hold(plan: &AffinePolicy, ticks: usize) -> AffinePolicy {
+/// x̄_K): the hold's plan before its first re-plan (what `ReachMpc::replan`
+/// writes the receding hold into).
+pub fn with_hold(plan: &AffinePolicy, ticks: usize) -> AffinePolicy {
     let mut p = plan.clone();
     let (x, u, l) = (
         plan.x_nominal[plan.horizon()].clone(),

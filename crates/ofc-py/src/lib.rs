@@ -550,12 +550,13 @@ fn episode_dict<'py>(
 /// state while the arm moves, warm-started from the previous plan, for a
 /// control loop of the user's own (MuJoCo, a real robot…).
 ///
-/// `Mpc(task, plan, knot_spacing=None, iterations=None, max_knots=None)`
-/// (None: the task's `[mpc]`, whose defaults are 1, 1 and 80); each control
-/// tick call `step(t, x)` with the time since the reach started (s) and the
-/// measured state x = (q, q̇): on a re-plan tick (every `knot_spacing` control
-/// steps, on the coarse grid while more than `max_knots` knots remain) it
-/// re-plans first, inside the call, with the GIL released, and then
+/// `Mpc(task, plan, knot_spacing=None, iterations=None, max_knots=None,
+/// hold_s=0.0)` (None: the task's `[mpc]`, whose defaults are 1, 1 and 80);
+/// each control tick call `step(t, x)` with the time since the reach started
+/// (s) and the measured state x = (q, q̇): on a re-plan tick (every
+/// `knot_spacing` control steps, on the coarse grid while more than
+/// `max_knots` knots remain; with `hold_s` > 0 every tick of the hold after
+/// the reach, the receding hold of `[mpc] hold_knots`) it re-plans first, inside the call, with the GIL released, and then
 /// returns u = clamp(ū + L (x − x̄)) of the newest plan. Its compute time is
 /// the caller's: `last_solve_s` says how long the last re-plan took.
 #[pyclass(name = "Mpc", module = "ofc", unsendable)]
@@ -571,7 +572,7 @@ struct PyMpc {
 #[pymethods]
 impl PyMpc {
     #[new]
-    #[pyo3(signature = (task, plan, knot_spacing = None, iterations = None, max_knots = None))]
+    #[pyo3(signature = (task, plan, knot_spacing = None, iterations = None, max_knots = None, hold_s = 0.0))]
     fn new(
         py: Python<'_>,
         task: &PyTask,
@@ -579,7 +580,14 @@ impl PyMpc {
         knot_spacing: Option<usize>,
         iterations: Option<usize>,
         max_knots: Option<usize>,
+        hold_s: f64,
     ) -> PyResult<Self> {
+        if !(hold_s.is_finite() && (0.0..=plant_sim::MAX_HOLD_S).contains(&hold_s)) {
+            return Err(err(format!(
+                "Mpc: hold_s = {hold_s} must be between 0 and {} s",
+                plant_sim::MAX_HOLD_S
+            )));
+        }
         let offline = plan.affine.clone();
         if offline.horizon() != task.task.steps || plan.pf.dt != task.task.dt {
             return Err(err(format!(
@@ -600,14 +608,19 @@ impl PyMpc {
         if let Some(c) = max_knots {
             settings.max_knots = c;
         }
-        // `step` past the reach holds the last knot's law: the receding hold
-        // (`ofc mpc`) needs the hold's length, which a user's loop does not give.
-        settings.hold_knots = 0;
+        // The receding hold re-plans into the plan's ticks after the reach:
+        // without `hold_s` there are none (`step` past the reach then applies
+        // the last knot's law), and no hold is prepared.
+        let hold_ticks = (hold_s / task.task.dt).round() as usize;
+        if hold_ticks == 0 {
+            settings.hold_knots = 0;
+        }
         let t = &task.task;
         let off = &offline;
         let mpc = py
             .detach(|| ofc_costs::ReachMpc::new(t, off, settings))
             .map_err(err)?;
+        let offline = experiments::mpc::with_hold(&offline, hold_ticks);
         Ok(Self {
             mpc,
             plan: offline.clone(),
@@ -620,7 +633,7 @@ impl PyMpc {
 
     /// The torques for the measured state `x` at time `t` (s) since the reach
     /// started; re-plans first on a re-plan tick. Past the end of the reach
-    /// it holds the last knot's law.
+    /// (and of `hold_s`) it holds the last knot's law.
     fn step<'py>(
         &mut self,
         py: Python<'py>,

@@ -133,6 +133,15 @@ def test_mpc_replans_on_its_grid(wam4):
     for k in range(21):
         coarse.step(k * task.dt, x)
     assert coarse.replans == 3  # ticks 0, 10, 20
+    # The receding hold: every tick of the 20 ms after the 800-tick reach.
+    held = ofc.Mpc(task, r.policy, hold_s=0.02)
+    end = r.policy.x[-1]
+    for k in range(800, 810):
+        u = held.step(k * task.dt, end)
+        assert u.shape == (4,) and np.all(np.isfinite(u))
+    assert held.replans == 10
+    with pytest.raises(ofc.Error, match="hold_s"):
+        ofc.Mpc(task, r.policy, hold_s=-1.0)
     assert mpc.last_solve_s > 0
     with pytest.raises(ofc.Error, match="2n = 8"):
         mpc.step(0.0, np.zeros(3))
