@@ -349,7 +349,10 @@ fn mpc_runs_a_task_and_reports_its_compute() {
     assert_eq!(doc["trials"].as_array().unwrap().len(), 2);
     // 160 ticks / 2 ticks per re-plan knot = 80 re-plans per trial in the
     // reach, and the receding hold's every 2nd of the 0.4 s hold's 40 ticks.
-    assert_eq!(doc["timing"]["solve_s"].as_array().unwrap().len(), 2 * (80 + 20));
+    assert_eq!(
+        doc["timing"]["solve_s"].as_array().unwrap().len(),
+        2 * (80 + 20)
+    );
     assert!(so.contains("after the 0.40 s hold: error"), "{so}");
     let _ = std::fs::remove_file(&json);
     let _ = std::fs::remove_file(&task);
