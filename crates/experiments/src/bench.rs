@@ -196,9 +196,10 @@ pub fn run_bench(
             }
         }
     }
-    // One MPC tick: `ReachMpc::replan` at the start of the reach (160 knots of
-    // 10 ms, one iteration, warm from the offline plan, the state perturbed),
-    // as `ofc mpc` and the robustness experiment run it.
+    // One MPC tick: `ReachMpc::replan` at the start of the reach (the default
+    // `[mpc]`: 80 knots of 20 ms, one iteration, one step length; warm from
+    // the offline plan, the state perturbed), as `ofc mpc` and the robustness
+    // experiment run it.
     for robot in ["wam4", "wam7"] {
         rows.push(mpc_tick(root, robot)?);
     }

@@ -7,6 +7,9 @@
 
 use std::path::{Path, PathBuf};
 
+mod mpc;
+use mpc::PyMpc;
+
 use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray1};
 use pyo3::create_exception;
@@ -101,7 +104,7 @@ fn gains_to_array3<'py>(py: Python<'py>, gains: &[Vec<Vec<f64>>]) -> Bound<'py, 
 /// current directory); `Task.from_toml(path)` reads a task file.
 #[pyclass(name = "Task", module = "ofc", frozen)]
 struct PyTask {
-    task: ofc_costs::Task,
+    pub(crate) task: ofc_costs::Task,
 }
 
 #[pymethods]
@@ -326,9 +329,9 @@ impl PyResult_ {
 /// limits, and the planning model (self-contained).
 #[pyclass(name = "Policy", module = "ofc", frozen)]
 struct PyPolicy {
-    pf: ofc_policy::PolicyFile,
+    pub(crate) pf: ofc_policy::PolicyFile,
     /// The feedback law of `pf`, built once (not per `control` call).
-    affine: ilqg::AffinePolicy,
+    pub(crate) affine: ilqg::AffinePolicy,
 }
 
 impl PyPolicy {
@@ -544,147 +547,6 @@ fn episode_dict<'py>(
             .into_pyarray(py),
     )?;
     Ok(d)
-}
-
-/// Model-predictive OFC (issue #14): the reach re-planned from the measured
-/// state while the arm moves, warm-started from the previous plan, for a
-/// control loop of the user's own (MuJoCo, a real robot…).
-///
-/// `Mpc(task, plan, knot_spacing=None, iterations=None, max_knots=None,
-/// hold_s=0.0)` (None: the task's `[mpc]`, whose defaults are 1, 1 and 80);
-/// each control tick call `step(t, x)` with the time since the reach started
-/// (s) and the measured state x = (q, q̇): on a re-plan tick (every
-/// `knot_spacing` control steps, on the coarse grid while more than
-/// `max_knots` knots remain; with `hold_s` > 0 every tick of the hold after
-/// the reach, the receding hold of `[mpc] hold_knots`) it re-plans first, inside the call, with the GIL released, and then
-/// returns u = clamp(ū + L (x − x̄)) of the newest plan. Its compute time is
-/// the caller's: `last_solve_s` says how long the last re-plan took.
-#[pyclass(name = "Mpc", module = "ofc", unsendable)]
-struct PyMpc {
-    mpc: ofc_costs::ReachMpc,
-    plan: ilqg::AffinePolicy,
-    offline: ilqg::AffinePolicy,
-    dt: f64,
-    last_solve_s: f64,
-    replans: usize,
-}
-
-#[pymethods]
-impl PyMpc {
-    #[new]
-    #[pyo3(signature = (task, plan, knot_spacing = None, iterations = None, max_knots = None, hold_s = 0.0))]
-    fn new(
-        py: Python<'_>,
-        task: &PyTask,
-        plan: &PyPolicy,
-        knot_spacing: Option<usize>,
-        iterations: Option<usize>,
-        max_knots: Option<usize>,
-        hold_s: f64,
-    ) -> PyResult<Self> {
-        if !(hold_s.is_finite() && (0.0..=plant_sim::MAX_HOLD_S).contains(&hold_s)) {
-            return Err(err(format!(
-                "Mpc: hold_s = {hold_s} must be between 0 and {} s",
-                plant_sim::MAX_HOLD_S
-            )));
-        }
-        let offline = plan.affine.clone();
-        if offline.horizon() != task.task.steps || plan.pf.dt != task.task.dt {
-            return Err(err(format!(
-                "Mpc: the plan has K = {} at dt = {} s, the task K = {} at dt = {} s",
-                offline.horizon(),
-                plan.pf.dt,
-                task.task.steps,
-                task.task.dt
-            )));
-        }
-        let mut settings = task.task.config.mpc.clone();
-        if let Some(m) = knot_spacing {
-            settings.knot_spacing = m;
-        }
-        if let Some(i) = iterations {
-            settings.iterations = i;
-        }
-        if let Some(c) = max_knots {
-            settings.max_knots = c;
-        }
-        // The receding hold re-plans into the plan's ticks after the reach:
-        // without `hold_s` there are none (`step` past the reach then applies
-        // the last knot's law), and no hold is prepared.
-        let hold_ticks = (hold_s / task.task.dt).round() as usize;
-        if hold_ticks == 0 {
-            settings.hold_knots = 0;
-        }
-        let t = &task.task;
-        let off = &offline;
-        let mpc = py
-            .detach(|| ofc_costs::ReachMpc::new(t, off, settings))
-            .map_err(err)?;
-        let offline = experiments::mpc::with_hold(&offline, hold_ticks);
-        Ok(Self {
-            mpc,
-            plan: offline.clone(),
-            offline,
-            dt: task.task.dt,
-            last_solve_s: 0.0,
-            replans: 0,
-        })
-    }
-
-    /// The torques for the measured state `x` at time `t` (s) since the reach
-    /// started; re-plans first on a re-plan tick. Past the end of the reach
-    /// (and of `hold_s`) it holds the last knot's law.
-    fn step<'py>(
-        &mut self,
-        py: Python<'py>,
-        t: f64,
-        x: PyReadonlyArray1<'py, f64>,
-    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let x = x.as_slice().map_err(err)?.to_vec();
-        let n = self.plan.u_min.len();
-        if x.len() != 2 * n || !x.iter().all(|v| v.is_finite()) || !t.is_finite() {
-            return Err(err(format!(
-                "Mpc.step: x must have 2n = {} finite entries (got {}), t finite (got {t})",
-                2 * n,
-                x.len()
-            )));
-        }
-        let kk = self.plan.horizon();
-        let k = ((t / self.dt).round().max(0.0) as usize).min(kk - 1);
-        let (mpc, plan) = (&mut self.mpc, &mut self.plan);
-        let (done, w) = py.detach(|| {
-            let start = std::time::Instant::now();
-            let done = mpc.replan(k, &x, plan);
-            (done, start.elapsed().as_secs_f64())
-        });
-        if done {
-            self.last_solve_s = w;
-            self.replans += 1;
-        }
-        let mut u = vec![0.0; n];
-        self.plan.control(k, &x, &mut u);
-        Ok(Array1::from(u).into_pyarray(py))
-    }
-
-    /// Back to the plan given at construction, for another reach.
-    fn reset(&mut self) {
-        self.mpc.reset();
-        self.plan = self.offline.clone();
-        self.last_solve_s = 0.0;
-        self.replans = 0;
-    }
-
-    /// Seconds of the last re-plan.
-    #[getter]
-    fn last_solve_s(&self) -> f64 {
-        self.last_solve_s
-    }
-
-    /// Re-plans since construction or `reset`.
-    #[getter]
-    fn replans(&self) -> usize {
-        self.replans
-    }
 }
 
 /// The model check of a URDF arm, as `ofc check-model` prints it: joints,
