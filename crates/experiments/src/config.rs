@@ -249,6 +249,29 @@ pub struct Experiment {
 /// The most trials a row (an experiment, `ofc simulate`) may ask for.
 pub const MAX_TRIALS: usize = 100_000;
 
+/// A command's `--trials N`: between 1 and [`MAX_TRIALS`].
+pub fn check_trials(n: usize) -> Result<(), ExperimentError> {
+    if (1..=MAX_TRIALS).contains(&n) {
+        Ok(())
+    } else {
+        Err(ExperimentError::Invalid {
+            what: "--trials".into(),
+            message: format!("{n} must be between 1 and {MAX_TRIALS}"),
+        })
+    }
+}
+
+/// A command's `--plant FILE`, read and validated; the default plant without
+/// one.
+pub fn read_plant(path: Option<&Path>) -> Result<plant_sim::PlantConfig, ExperimentError> {
+    let Some(f) = path else {
+        return Ok(plant_sim::PlantConfig::default());
+    };
+    let c: plant_sim::PlantConfig = ofc_costs::read_toml(f)?;
+    c.validate()?;
+    Ok(c)
+}
+
 impl Experiment {
     /// Reads and validates an experiment file and everything it names.
     pub fn load(path: &Path) -> Result<Self, ExperimentError> {

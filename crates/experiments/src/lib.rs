@@ -30,8 +30,8 @@ pub use bench::{
     LIBRARY_CANDIDATES, REFERENCE_TOLERANCE,
 };
 pub use config::{
-    ComplianceConfig, ComputationConfig, Experiment, ExperimentConfig, Kind, MinJerkConfig,
-    PlantRef, RobustnessConfig, SteepnessConfig, TaskRef, MAX_TRIALS,
+    check_trials, read_plant, ComplianceConfig, ComputationConfig, Experiment, ExperimentConfig,
+    Kind, MinJerkConfig, PlantRef, RobustnessConfig, SteepnessConfig, TaskRef, MAX_TRIALS,
 };
 pub use error::{ExperimentError, EXIT_BROKEN_PIPE, EXIT_ERROR, EXIT_UNFIT};
 pub use ofc_policy::{PolicyFile, FORMAT as POLICY_FORMAT};
@@ -113,7 +113,7 @@ pub fn check_model(
         p[0], p[1], p[2]
     );
     for (name, t) in targets {
-        let d = ((p[0] - t[0]).powi(2) + (p[1] - t[1]).powi(2) + (p[2] - t[2]).powi(2)).sqrt();
+        let d = wam_model::spatial::distance(p, *t);
         let _ = writeln!(w, "distance to target {name} {t:?}: {d:.4} m");
     }
     let mut g = vec![0.0; n];

@@ -5,7 +5,7 @@ use std::fmt::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use crate::config::{Experiment, MAX_TRIALS};
+use crate::config::Experiment;
 use crate::error::ExperimentError;
 use crate::output::{manifest_text, read_manifest, write_new, Outputs};
 use crate::runners::{output_files, run, Section};
@@ -104,12 +104,7 @@ pub fn run_all(
 ) -> Result<Vec<Section>, ExperimentError> {
     let start = Instant::now();
     if let Some(t) = trials {
-        if !(1..=MAX_TRIALS).contains(&t) {
-            return Err(ExperimentError::Invalid {
-                what: "--trials".into(),
-                message: format!("{t} must be between 1 and {MAX_TRIALS}"),
-            });
-        }
+        crate::config::check_trials(t)?;
     }
     // Load everything first: a bad file fails before any work or output.
     let exps: Vec<Experiment> = files

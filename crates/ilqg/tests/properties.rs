@@ -313,6 +313,16 @@ fn bad_inputs_are_errors() {
     };
     let e = Solver::new(&problem, bad).err().unwrap();
     assert!(e.to_string().contains("step_factor"), "{e}");
+    // A warm start on a problem of other dimensions than the solver's is an
+    // error before its rollout, not a panic inside it.
+    let small = ilqg::testing::random_lq(2, 1, 10, 1);
+    let other = ilqg::testing::random_lq(3, 2, 10, 1);
+    let mut lq = Solver::new(&small, Settings::default()).unwrap();
+    let mut law = |_: usize, _: &[f64], u: &mut [f64]| u.fill(0.0);
+    let e = lq
+        .solve_from_feedback(&other, &mut law, &mut ())
+        .unwrap_err();
+    assert!(e.to_string().contains("differs from the solver's"), "{e}");
 }
 
 #[test]

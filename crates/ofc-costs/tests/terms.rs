@@ -105,47 +105,118 @@ fn checked_terminal_gradient(
     Ok(lxx)
 }
 
+/// The running cost's derivatives at (x, u, k).
+struct RunningDerivatives {
+    lx: Vec<f64>,
+    lu: Vec<f64>,
+    lxx: Mat<f64>,
+    luu: Mat<f64>,
+    lux: Mat<f64>,
+}
+
+/// The running cost's derivatives at (x, u, k): the value they return is the
+/// cost's, and the gradient matches central differences with step `h`.
+fn checked_running_gradient(
+    cost: &ReachingCost,
+    x: &[f64],
+    u: &[f64],
+    k: usize,
+    h: f64,
+) -> Result<RunningDerivatives, TestCaseError> {
+    let mut ws = cost.workspace();
+    let mut d = RunningDerivatives {
+        lx: vec![0.0; 14],
+        lu: vec![0.0; 7],
+        lxx: Mat::zeros(14, 14),
+        luu: Mat::zeros(7, 7),
+        lux: Mat::zeros(7, 14),
+    };
+    let v = cost.running_derivatives(
+        &mut ws,
+        k,
+        x,
+        u,
+        StageDerivatives {
+            lx: &mut d.lx,
+            lu: &mut d.lu,
+            lxx: d.lxx.as_mut(),
+            luu: d.luu.as_mut(),
+            lux: d.lux.as_mut(),
+        },
+    );
+    prop_assert!((v - cost.running(&mut ws, k, x, u)).abs() < 1e-12 * (1.0 + v.abs()));
+    for j in 0..21 {
+        let (mut xp, mut up, mut xm, mut um) = (x.to_vec(), u.to_vec(), x.to_vec(), u.to_vec());
+        if j < 14 {
+            xp[j] += h;
+            xm[j] -= h;
+        } else {
+            up[j - 14] += h;
+            um[j - 14] -= h;
+        }
+        let fd =
+            (cost.running(&mut ws, k, &xp, &up) - cost.running(&mut ws, k, &xm, &um)) / (2.0 * h);
+        let an = if j < 14 { d.lx[j] } else { d.lu[j - 14] };
+        prop_assert!(
+            (fd - an).abs() < 1e-5 * (1.0 + an.abs()),
+            "gradient {}: {} vs {}",
+            j,
+            an,
+            fd
+        );
+    }
+    Ok(d)
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(64))]
 
     /// The receding hold's regulator terms (`HoldTerms`): the value the
     /// derivatives return is the cost's, the gradient matches central
-    /// differences, and the added Hessian is Gauss–Newton's 2 w_h JₚᵀJₚ (so
-    /// the energy block stays 2 w_e dt I).
+    /// differences, the energy block stays 2 w_e dt I, and the terms add
+    /// Gauss–Newton's 2 w_h dt JₚᵀJₚ to the joint-angle block (Jₚ from central
+    /// differences of the tool position).
     #[test]
     fn hold_terms_derivatives_match_central_differences((x, u, k) in state_near_limits()) {
         let task = full_task();
-        let mut cost = task.cost();
+        let plain = task.cost();
+        let mut cost = plain.clone();
+        let w = 3e4;
         cost.hold = Some(ofc_costs::HoldTerms {
-            position: ofc_costs::terms::TargetPosition { weight: 3e4, target: [0.4, 0.1, 0.3] },
+            position: ofc_costs::terms::TargetPosition { weight: w, target: [0.4, 0.1, 0.3] },
             u_ref: (0..7).map(|i| 5.0 - i as f64).collect(),
         });
-        let mut ws = cost.workspace();
         let h = 1e-6;
         prop_assume!(!near_kink(&cost, &x, 10.0 * h));
-        let (mut lx, mut lu) = (vec![0.0; 14], vec![0.0; 7]);
-        let (mut lxx, mut luu, mut lux) = (Mat::<f64>::zeros(14, 14), Mat::<f64>::zeros(7, 7), Mat::<f64>::zeros(7, 14));
-        let v = cost.running_derivatives(&mut ws, k, &x, &u, StageDerivatives {
-            lx: &mut lx, lu: &mut lu, lxx: lxx.as_mut(), luu: luu.as_mut(), lux: lux.as_mut(),
-        });
-        prop_assert!((v - cost.running(&mut ws, k, &x, &u)).abs() < 1e-12 * (1.0 + v.abs()));
-        for j in 0..21 {
-            let (mut xp, mut up, mut xm, mut um) = (x.clone(), u.clone(), x.clone(), u.clone());
-            if j < 14 { xp[j] += h; xm[j] -= h; } else { up[j - 14] += h; um[j - 14] -= h; }
-            let fd = (cost.running(&mut ws, k, &xp, &up) - cost.running(&mut ws, k, &xm, &um)) / (2.0 * h);
-            let an = if j < 14 { lx[j] } else { lu[j - 14] };
-            prop_assert!((fd - an).abs() < 1e-5 * (1.0 + an.abs()), "gradient {}: {} vs {}", j, an, fd);
-        }
+        let held = checked_running_gradient(&cost, &x, &u, k, h)?;
+        let without = checked_running_gradient(&plain, &x, &u, k, h)?;
         for i in 0..7 {
             for j in 0..7 {
                 let expected = if i == j { 2.0 * cost.energy.weight * cost.dt } else { 0.0 };
-                prop_assert!((luu[(i, j)] - expected).abs() < 1e-12);
+                prop_assert!((held.luu[(i, j)] - expected).abs() < 1e-12);
             }
         }
-        // The position block is symmetric positive semidefinite (Gauss–Newton).
+        let model = cost.model();
+        let tool = |q: &[f64]| {
+            let mut d = wam_model::Data::new(model);
+            wam_model::forward_kinematics(model, &mut d, q);
+            d.tool_position()
+        };
+        let mut jp = [[0.0; 7]; 3];
+        for j in 0..7 {
+            let (mut qp, mut qm) = (x[..7].to_vec(), x[..7].to_vec());
+            qp[j] += h;
+            qm[j] -= h;
+            let (pp, pm) = (tool(&qp), tool(&qm));
+            for r in 0..3 {
+                jp[r][j] = (pp[r] - pm[r]) / (2.0 * h);
+            }
+        }
         for i in 0..7 {
             for j in 0..7 {
-                prop_assert!((lxx[(i, j)] - lxx[(j, i)]).abs() < 1e-9 * (1.0 + lxx[(i, j)].abs()));
+                let gn = 2.0 * w * cost.dt * (0..3).map(|r| jp[r][i] * jp[r][j]).sum::<f64>();
+                let added = held.lxx[(i, j)] - without.lxx[(i, j)];
+                prop_assert!((added - gn).abs() < 1e-4 * (1.0 + gn.abs()), "({}, {}): {} vs {}", i, j, added, gn);
             }
         }
     }
@@ -154,38 +225,30 @@ proptest! {
     fn running_cost_derivatives_match_central_differences((x, u, k) in state_near_limits()) {
         let task = full_task();
         let cost = task.cost();
-        let mut ws = cost.workspace();
         let h = 1e-6;
         prop_assume!(!near_kink(&cost, &x, 10.0 * h));
-        let (mut lx, mut lu) = (vec![0.0; 14], vec![0.0; 7]);
-        let (mut lxx, mut luu, mut lux) = (Mat::<f64>::zeros(14, 14), Mat::<f64>::zeros(7, 7), Mat::<f64>::zeros(7, 14));
-        let v = cost.running_derivatives(&mut ws, k, &x, &u, StageDerivatives {
-            lx: &mut lx, lu: &mut lu, lxx: lxx.as_mut(), luu: luu.as_mut(), lux: lux.as_mut(),
-        });
-        prop_assert!((v - cost.running(&mut ws, k, &x, &u)).abs() < 1e-12 * (1.0 + v.abs()));
-        // gradient vs differences of the value; Hessian vs differences of the gradient
+        // The value and gradient (against differences of the value), then the
+        // Hessian against differences of the gradient.
+        let d = checked_running_gradient(&cost, &x, &u, k, h)?;
+        let grad = |xx: &[f64], uu: &[f64]| {
+            let mut ws = cost.workspace();
+            let (mut gx, mut gu) = (vec![0.0; 14], vec![0.0; 7]);
+            let (mut a, mut b, mut c) = (Mat::<f64>::zeros(14, 14), Mat::<f64>::zeros(7, 7), Mat::<f64>::zeros(7, 14));
+            cost.running_derivatives(&mut ws, k, xx, uu, StageDerivatives { lx: &mut gx, lu: &mut gu, lxx: a.as_mut(), luu: b.as_mut(), lux: c.as_mut() });
+            gx.extend(gu);
+            gx
+        };
         for j in 0..21 {
             let (mut xp, mut up, mut xm, mut um) = (x.clone(), u.clone(), x.clone(), u.clone());
             if j < 14 { xp[j] += h; xm[j] -= h; } else { up[j - 14] += h; um[j - 14] -= h; }
-            let fd = (cost.running(&mut ws, k, &xp, &up) - cost.running(&mut ws, k, &xm, &um)) / (2.0 * h);
-            let an = if j < 14 { lx[j] } else { lu[j - 14] };
-            prop_assert!((fd - an).abs() < 1e-5 * (1.0 + an.abs()), "gradient {}: {} vs {}", j, an, fd);
-            let grad = |xx: &[f64], uu: &[f64]| {
-                let mut ws = cost.workspace();
-                let (mut gx, mut gu) = (vec![0.0; 14], vec![0.0; 7]);
-                let (mut a, mut b, mut c) = (Mat::<f64>::zeros(14, 14), Mat::<f64>::zeros(7, 7), Mat::<f64>::zeros(7, 14));
-                cost.running_derivatives(&mut ws, k, xx, uu, StageDerivatives { lx: &mut gx, lu: &mut gu, lxx: a.as_mut(), luu: b.as_mut(), lux: c.as_mut() });
-                gx.extend(gu);
-                gx
-            };
             let (gp, gm) = (grad(&xp, &up), grad(&xm, &um));
             for i in 0..21 {
                 let fd = (gp[i] - gm[i]) / (2.0 * h);
                 let an = match (i < 14, j < 14) {
-                    (true, true) => lxx[(i, j)],
-                    (false, false) => luu[(i - 14, j - 14)],
-                    (false, true) => lux[(i - 14, j)],
-                    (true, false) => lux[(j - 14, i)],
+                    (true, true) => d.lxx[(i, j)],
+                    (false, false) => d.luu[(i - 14, j - 14)],
+                    (false, true) => d.lux[(i - 14, j)],
+                    (true, false) => d.lux[(j - 14, i)],
                 };
                 prop_assert!((fd - an).abs() < 1e-5 * (1.0 + an.abs()), "hessian ({}, {}): {} vs {}", i, j, an, fd);
             }

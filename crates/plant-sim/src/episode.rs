@@ -104,18 +104,12 @@ impl Episode {
 
     /// Euclidean tool error at the end of the reach (mm).
     pub fn final_error_mm(&self, target: [f64; 3]) -> f64 {
-        let p = self.tool[self.reach_end];
-        1000.0
-            * ((p[0] - target[0]).powi(2) + (p[1] - target[1]).powi(2) + (p[2] - target[2]).powi(2))
-                .sqrt()
+        1e3 * wam_model::spatial::distance(self.tool[self.reach_end], target)
     }
 
     /// Euclidean tool error at the end of the episode, after the hold (mm).
     pub fn end_error_mm(&self, target: [f64; 3]) -> f64 {
-        let p = self.tool[self.tool.len() - 1];
-        1000.0
-            * ((p[0] - target[0]).powi(2) + (p[1] - target[1]).powi(2) + (p[2] - target[2]).powi(2))
-                .sqrt()
+        1e3 * wam_model::spatial::distance(self.tool[self.tool.len() - 1], target)
     }
 
     /// The paper's energy (Fig. 6): Σ_i Σ_k |u_k(i)| over the reach (N m), commanded.

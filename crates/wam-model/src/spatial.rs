@@ -34,6 +34,12 @@ pub(crate) fn sub3(a: Vec3, b: Vec3) -> Vec3 {
 pub(crate) fn scale3(s: f64, a: Vec3) -> Vec3 {
     [s * a[0], s * a[1], s * a[2]]
 }
+/// The Euclidean distance |a − b| (m for positions).
+pub fn distance(a: Vec3, b: Vec3) -> f64 {
+    let d = sub3(a, b);
+    dot3(d, d).sqrt()
+}
+
 #[inline(always)]
 pub(crate) fn dot3(a: Vec3, b: Vec3) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]

@@ -11,16 +11,7 @@ pub(super) fn intervention(exp: &Experiment, trials: usize) -> Section {
     for (tr, task) in &exp.tasks {
         let (r, _) = solve(task, &tr.name);
         let n = task.nq();
-        let kk = task.steps;
-        let mj = MinJerk {
-            q0: task.q0.clone(),
-            qf: r.policy.x_nominal[kk][..n].to_vec(),
-            duration: task.dt * kk as f64,
-            dt: task.dt,
-        };
         let plant = check_rate(task, &exp.plant);
-        let umax = task.limits.u_max.clone();
-        let model = task.model.clone();
         let runs: Vec<(&str, Vec<Episode>)> = vec![
             (
                 "ILQG",
@@ -30,15 +21,7 @@ pub(super) fn intervention(exp: &Experiment, trials: usize) -> Section {
             ),
             (
                 "FF+PD (2000, 40)",
-                run_trials(task, &plant, trials, exp.config.seed, || {
-                    Box::new(MinJerkPd::feedforward_pd(
-                        mj.clone(),
-                        vec![mjc.factory_p; n],
-                        vec![mjc.stable_d; n],
-                        umax.clone(),
-                        model.clone(),
-                    ))
-                }),
+                run_trials(task, &plant, trials, exp.config.seed, c_star(task, &r, mjc)),
             ),
         ];
         for (label, eps) in runs {

@@ -103,6 +103,33 @@ pub fn run_trials<'a>(
         .collect()
 }
 
+/// Fig. 6's (c*) for `task`: the minimum-jerk reference from q0 to the final
+/// posture of the plan `r` over the task's duration, with the planning
+/// model's inverse-dynamics feedforward and the sampled-stable PD gains of
+/// `[min_jerk]` (eq. 16–17): a fresh controller for each trial.
+fn c_star<'a>(
+    task: &'a Task,
+    r: &ReachResult,
+    c: &'a crate::config::MinJerkConfig,
+) -> impl FnMut() -> Box<dyn Controller + 'a> {
+    let n = task.nq();
+    let mj = MinJerk {
+        q0: task.q0.clone(),
+        qf: r.policy.x_nominal[task.steps][..n].to_vec(),
+        duration: task.dt * task.steps as f64,
+        dt: task.dt,
+    };
+    move || {
+        Box::new(MinJerkPd::feedforward_pd(
+            mj.clone(),
+            vec![c.factory_p; n],
+            vec![c.stable_d; n],
+            task.limits.u_max.clone(),
+            task.model.clone(),
+        ))
+    }
+}
+
 /// The plant at the task's control rate (checked when the experiment loaded).
 fn check_rate(task: &Task, plant: &PlantConfig) -> PlantConfig {
     plant

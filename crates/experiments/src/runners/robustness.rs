@@ -69,12 +69,6 @@ pub(super) fn robustness(exp: &Experiment, trials: usize) -> Section {
             &noisy,
             &rs,
         ));
-        let mj = MinJerk {
-            q0: task.q0.clone(),
-            qf: r.policy.x_nominal[task.steps][..n].to_vec(),
-            duration: task.dt * task.steps as f64,
-            dt: task.dt,
-        };
         let mjc = &exp.config.min_jerk;
         let mut rows: Vec<(&str, Vec<Cell>)> = vec![
             ("OFC, fixed policy", vec![]),
@@ -135,17 +129,7 @@ pub(super) fn robustness(exp: &Experiment, trials: usize) -> Section {
                     }
                 }
             };
-            let umax = task.limits.u_max.clone();
-            let model = task.model.clone();
-            let ffpd = run_trials(task, &plant, trials, seed, || {
-                Box::new(MinJerkPd::feedforward_pd(
-                    mj.clone(),
-                    vec![mjc.factory_p; n],
-                    vec![mjc.stable_d; n],
-                    umax.clone(),
-                    model.clone(),
-                ))
-            });
+            let ffpd = run_trials(task, &plant, trials, seed, c_star(task, &r, mjc));
             for (row, cell) in rows.iter_mut().zip([
                 Cell::of(task, &fixed),
                 Cell::of(task, &stoch),

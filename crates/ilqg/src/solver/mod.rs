@@ -281,13 +281,13 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
         observer: &mut dyn Observer,
     ) -> Result<&Solution, ProblemError> {
         policy.validate()?;
-        if problem.horizon() != self.horizon {
-            self.set_horizon(problem.horizon())?;
-        }
-        if policy.horizon() != self.horizon || policy.nx() != self.nx || policy.nu() != self.nu {
+        if policy.horizon() != problem.horizon()
+            || policy.nx() != problem.nx()
+            || policy.nu() != problem.nu()
+        {
             return Err(ProblemError::Dimension {
                 what: "policy horizon",
-                expected: self.horizon,
+                expected: problem.horizon(),
                 got: policy.horizon(),
             });
         }
@@ -310,9 +310,6 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
         law: &mut FeedbackLaw<'_>,
         observer: &mut dyn Observer,
     ) -> Result<&Solution, ProblemError> {
-        if problem.horizon() != self.horizon {
-            self.set_horizon(problem.horizon())?;
-        }
         self.solve_from(problem, Initial::Feedback(law), observer)
     }
 
@@ -322,6 +319,18 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
         initial: Initial<'_>,
         observer: &mut dyn Observer,
     ) -> Result<&Solution, ProblemError> {
+        // The shapes first: the warm start's rollout below runs on them.
+        if problem.horizon() != self.horizon {
+            self.set_horizon(problem.horizon())?;
+        }
+        let (nx, nu, kk) = (self.nx, self.nu, self.horizon);
+        if problem.nx() != nx || problem.nu() != nu || problem.horizon() != kk {
+            return Err(ProblemError::Dimension {
+                what: "problem (nx, nu, K) differs from the solver's",
+                expected: nx * 1_000_000 + nu * 1000 + kk,
+                got: problem.nx() * 1_000_000 + problem.nu() * 1000 + problem.horizon(),
+            });
+        }
         let mut rolled = None;
         let start = Instant::now();
         let u_init = match initial {
@@ -387,17 +396,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
         start: Instant,
         observer: &mut dyn Observer,
     ) -> Result<&Solution, ProblemError> {
-        if problem.horizon() != self.horizon {
-            self.set_horizon(problem.horizon())?;
-        }
-        let (nx, nu, kk) = (self.nx, self.nu, self.horizon);
-        if problem.nx() != nx || problem.nu() != nu || problem.horizon() != kk {
-            return Err(ProblemError::Dimension {
-                what: "problem (nx, nu, K) differs from the solver's",
-                expected: nx * 1_000_000 + nu * 1000 + kk,
-                got: problem.nx() * 1_000_000 + problem.nu() * 1000 + problem.horizon(),
-            });
-        }
+        let (nu, kk) = (self.nu, self.horizon);
         if u_init.len() != kk * nu {
             return Err(ProblemError::Dimension {
                 what: "u_init (K·nu)",

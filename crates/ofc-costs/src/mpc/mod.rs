@@ -22,7 +22,7 @@ use ilqg::{
 use serde::{Deserialize, Serialize};
 
 use crate::arm::ArmDynamics;
-use crate::cost::ReachingCost;
+use crate::cost::{HoldTerms, ReachingCost};
 use crate::task::{Task, TaskError};
 
 mod knot_plan;
@@ -48,8 +48,7 @@ pub struct MpcSettings {
     /// task's `solver.step_factor`). Default 1, a real-time iteration: the
     /// full step or none. A rejected step leaves the previous plan's
     /// closed-loop rollout from the measured state, with the gains of the new
-    /// backward pass, and raises μ for the next re-plan; the next re-plan, 10
-    /// ms later, starts from a better state. The re-plan's time is then at most
+    /// backward pass, and raises μ for the next re-plan, one grid period later. The re-plan's time is then at most
     /// two rollouts, one linearisation and one backward pass (plus any backward
     /// pass repeated with a larger μ): its p99, not its median, is what the
     /// control period bounds.
@@ -77,6 +76,49 @@ pub struct MpcSettings {
 }
 
 impl MpcSettings {
+    /// Checks every range (the task loader and [`ReachMpc::new`] both call
+    /// it; that `knot_spacing` divides the reach's steps is checked by the
+    /// latter, which knows the task).
+    pub fn validate(&self) -> Result<(), TaskError> {
+        let bad = |key: &str, value: String, reason: String| TaskError::Invalid {
+            key: key.to_string(),
+            value,
+            reason,
+        };
+        let max = crate::MAX_STEPS;
+        let in_range = |key: &str, v: usize, lo: usize, hi: usize| {
+            if (lo..=hi).contains(&v) {
+                Ok(())
+            } else {
+                Err(bad(
+                    key,
+                    v.to_string(),
+                    format!("must be between {lo} and {hi}"),
+                ))
+            }
+        };
+        in_range("mpc.knot_spacing", self.knot_spacing, 1, max)?;
+        in_range("mpc.iterations", self.iterations, 1, ilqg::MAX_ITERATIONS)?;
+        in_range(
+            "mpc.line_search_steps",
+            self.line_search_steps,
+            1,
+            MAX_LINE_SEARCH_STEPS,
+        )?;
+        in_range("mpc.max_knots", self.max_knots, 1, max)?;
+        in_range("mpc.hold_knots", self.hold_knots, 0, max)?;
+        if let Some(b) = self.time_budget_s {
+            if !(b.is_finite() && b > 0.0) {
+                return Err(bad(
+                    "mpc.time_budget_s",
+                    b.to_string(),
+                    "must be > 0".into(),
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// The coarse grid's knots per `knot_spacing` knot for a reach of `knots`
     /// such knots: the smallest divisor c ≥ 2 of `knots` with at most
     /// `max_knots` coarse knots; `None` when `knots ≤ max_knots`.
@@ -160,6 +202,105 @@ enum Planner {
     },
 }
 
+/// Where a grid's plan before the reach starts.
+enum Warm<'a> {
+    /// This policy's closed-loop rollout (the offline plan on its own grid).
+    Policy(&'a AffinePolicy),
+    /// These controls, open loop.
+    Controls(Vec<f64>),
+}
+
+impl Planner {
+    /// The problem of `t` from `x0` (the task's start if `None`) with the
+    /// regulator terms `hold`, solved to convergence from `warm` (the
+    /// constrained problem, with hard limits, from `warm`'s controls): the
+    /// planner, its plan and final μ. A diverging solve is refused under `key`
+    /// = `value` ([`check_grid`]).
+    fn solved(
+        t: &Task,
+        x0: Option<&[f64]>,
+        hold: Option<HoldTerms>,
+        warm: Warm<'_>,
+        (key, value): (&str, usize),
+    ) -> Result<(Self, KnotPlan, f64), TaskError> {
+        let bad = |e: ProblemError| TaskError::Invalid {
+            key: key.into(),
+            value: value.to_string(),
+            reason: e.to_string(),
+        };
+        let controls = |w: Warm<'_>| match w {
+            Warm::Policy(p) => p.u_nominal.concat(),
+            Warm::Controls(u) => u,
+        };
+        let base = t.settings.clone();
+        match t.constrained_problem() {
+            None => {
+                let mut problem = t.problem();
+                problem.cost.hold = hold;
+                if let Some(x) = x0 {
+                    problem.set_x0(x).map_err(bad)?;
+                }
+                let mut solver = Box::new(Solver::new(&problem, base).map_err(bad)?);
+                let sol = match warm {
+                    Warm::Policy(p) => solver.solve_from_policy(&problem, p, &mut ()),
+                    w => solver.solve(&problem, &controls(w), &mut ()),
+                }
+                .map_err(bad)?;
+                check_grid(sol, t.dt, key, value)?;
+                let (plan, mu) = (KnotPlan::from_solution(sol), sol.mu);
+                Ok((Planner::Soft { problem, solver }, plan, mu))
+            }
+            Some(mut problem) => {
+                problem.cost_mut().hold = hold;
+                if let Some(x) = x0 {
+                    problem.set_x0(x).map_err(bad)?;
+                }
+                let mut full = ConstrainedSolver::new(
+                    &problem,
+                    base.clone(),
+                    t.config.solver.constraints.clone(),
+                )
+                .map_err(bad)?;
+                let sol = full
+                    .solve(&mut problem, &controls(warm), &mut ())
+                    .map_err(bad)?;
+                check_grid(sol, t.dt, key, value)?;
+                let (plan, mu) = (KnotPlan::from_solution(sol), sol.mu);
+                let solver = Box::new(Solver::new(problem.inner(), base).map_err(bad)?);
+                Ok((Planner::Hard { problem, solver }, plan, mu))
+            }
+        }
+    }
+
+    /// One re-plan of the problem's knots `j..j + remaining` from `x`, with
+    /// `settings`, warm-started by `law`.
+    fn solve(
+        &mut self,
+        j: usize,
+        remaining: usize,
+        x: &[f64],
+        settings: Settings,
+        law: &mut ilqg::FeedbackLaw<'_>,
+    ) -> Result<&ilqg::Solution, ProblemError> {
+        match self {
+            Planner::Soft { problem, solver } => {
+                problem.cost.knot_offset = j;
+                problem.set_x0(x)?;
+                problem.set_horizon(remaining)?;
+                solver.set_settings(settings)?;
+                solver.solve_from_feedback(problem, law, &mut ())
+            }
+            Planner::Hard { problem, solver } => {
+                problem.cost_mut().knot_offset = j;
+                problem.set_x0(x)?;
+                problem.set_window(j, remaining)?;
+                solver.set_settings(settings)?;
+                solver.solve_from_feedback(problem.inner(), law, &mut ())
+            }
+        }
+    }
+}
+
 /// One re-plan grid: its problem and solver, sized once, and its last plan.
 struct Level {
     /// Control ticks per knot.
@@ -176,79 +317,16 @@ struct Level {
 }
 
 impl Level {
-    /// The grid of `m` ticks per knot, its plan solved to convergence from
-    /// `offline` (before the reach, not timed).
-    fn new(
-        task: &Task,
-        offline: &AffinePolicy,
-        m: usize,
+    /// A grid of `spacing` ticks per knot from its solved planner; the
+    /// re-plans' settings are the task's `base` with `settings`' iterations,
+    /// budget and step lengths.
+    fn from_solved(
+        spacing: usize,
+        (planner, plan, mu): (Planner, KnotPlan, f64),
+        base: &Settings,
         settings: &MpcSettings,
-        key: &str,
-    ) -> Result<Self, TaskError> {
-        let bad = |key: &str, v: String, why: &str| TaskError::Invalid {
-            key: key.to_string(),
-            value: v,
-            reason: why.to_string(),
-        };
-        let knots = task.steps / m;
-        let coarse = if m == 1 {
-            task.clone()
-        } else {
-            let k_s = task.config.weights.k_s;
-            task.variant(|c| {
-                c.horizon.steps = knots;
-                if k_s > 0 {
-                    c.weights.k_s = ((k_s as f64 / m as f64).round() as usize).max(1);
-                }
-            })?
-        };
-        let warm = if m == 1 {
-            offline.clone()
-        } else {
-            offline.resample(task.dt, coarse.dt, knots)
-        };
-        let invalid = |e: ProblemError| bad("mpc", String::new(), &e.to_string());
-        let base = coarse.settings.clone();
-        let (planner, plan, mu) = match coarse.constrained_problem() {
-            None => {
-                let problem = coarse.problem();
-                let mut solver = Box::new(Solver::new(&problem, base.clone()).map_err(invalid)?);
-                // On its own grid the offline plan is warm-started closed loop;
-                // on a coarser one open loop: its 2 ms gains, held over longer
-                // steps, make the closed-loop rollout unstable (costs of 1e7
-                // where the open loop starts at 1e4 on the WAM7), and the solve
-                // from there ends in other optima (a wrist turned by 2π).
-                let sol = if m == 1 {
-                    solver.solve_from_policy(&problem, &warm, &mut ())
-                } else {
-                    solver.solve(&problem, &warm.u_nominal.concat(), &mut ())
-                }
-                .map_err(invalid)?;
-                check_grid(sol, m, coarse.dt, key)?;
-                let plan = KnotPlan::from_solution(sol);
-                let mu = sol.mu;
-                (Planner::Soft { problem, solver }, plan, mu)
-            }
-            Some(mut problem) => {
-                let mut full = ConstrainedSolver::new(
-                    &problem,
-                    base.clone(),
-                    coarse.config.solver.constraints.clone(),
-                )
-                .map_err(invalid)?;
-                let u: Vec<f64> = warm.u_nominal.concat();
-                let sol = full.solve(&mut problem, &u, &mut ()).map_err(invalid)?;
-                check_grid(sol, m, coarse.dt, key)?;
-                let plan = KnotPlan::from_solution(sol);
-                let mu = sol.mu;
-                let solver = Box::new(Solver::new(problem.inner(), base.clone()).map_err(invalid)?);
-                (Planner::Hard { problem, solver }, plan, mu)
-            }
-        };
-        if m > 1 {
-            check_replay(task, offline, &plan, m, key)?;
-        }
-        let mut replan_settings = base;
+    ) -> Self {
+        let mut replan_settings = base.clone();
         replan_settings.max_iterations = settings.iterations;
         replan_settings.time_limit_s = settings.time_budget_s;
         // Step lengths 1, β, …, β^(n−1): the smallest tried is β^(n−1) (a
@@ -257,15 +335,49 @@ impl Level {
             .step_factor
             .powi(settings.line_search_steps as i32 - 1)
             * (1.0 - 1e-12);
-        Ok(Self {
-            spacing: m,
-            knots,
+        Self {
+            spacing,
+            knots: plan.len,
             planner,
             initial: (plan.clone(), mu),
             plan,
             mu,
             replan_settings,
-        })
+        }
+    }
+
+    /// The grid of `m` ticks per knot, its plan solved to convergence from
+    /// `offline` (before the reach, not timed). On its own grid the offline
+    /// plan is warm-started closed loop; on a coarser one open loop: its 2 ms
+    /// gains, held over longer steps, make the closed-loop rollout unstable
+    /// (costs of 1e7 where the open loop starts at 1e4 on the WAM7), and the
+    /// solve from there ends in other optima (a wrist turned by 2π).
+    fn new(
+        task: &Task,
+        offline: &AffinePolicy,
+        m: usize,
+        settings: &MpcSettings,
+        key: &str,
+    ) -> Result<Self, TaskError> {
+        let knots = task.steps / m;
+        let (grid, warm) = if m == 1 {
+            (task.clone(), Warm::Policy(offline))
+        } else {
+            let k_s = task.config.weights.k_s;
+            let grid = task.variant(|c| {
+                c.horizon.steps = knots;
+                if k_s > 0 {
+                    c.weights.k_s = ((k_s as f64 / m as f64).round() as usize).max(1);
+                }
+            })?;
+            let u = offline.resample(task.dt, grid.dt, knots).u_nominal.concat();
+            (grid, Warm::Controls(u))
+        };
+        let solved = Planner::solved(&grid, None, None, warm, (key, m))?;
+        if m > 1 {
+            check_replay(task, offline, &solved.1, m, key)?;
+        }
+        Ok(Self::from_solved(m, solved, &grid.settings, settings))
     }
 
     /// Re-plans from `x` at knot `j` of this grid, warm-started from the own
@@ -289,32 +401,11 @@ impl Level {
         x: &[f64],
         out: &mut AffinePolicy,
     ) -> bool {
-        let remaining = self.knots - j;
         let mut s = self.replan_settings.clone();
         s.mu_init = self.mu.max(s.mu_init);
         let plan = &self.plan;
         let mut law = |k: usize, xk: &[f64], uk: &mut [f64]| plan.control(k + shift, xk, uk);
-        let solved = match &mut self.planner {
-            Planner::Soft { problem, solver } => {
-                problem.cost.knot_offset = j;
-                (|| -> Result<&ilqg::Solution, ProblemError> {
-                    problem.set_x0(x)?;
-                    problem.set_horizon(remaining)?;
-                    solver.set_settings(s)?;
-                    solver.solve_from_feedback(problem, &mut law, &mut ())
-                })()
-            }
-            Planner::Hard { problem, solver } => {
-                problem.cost_mut().knot_offset = j;
-                (|| -> Result<&ilqg::Solution, ProblemError> {
-                    problem.set_x0(x)?;
-                    problem.set_window(j, remaining)?;
-                    solver.set_settings(s)?;
-                    solver.solve_from_feedback(problem.inner(), &mut law, &mut ())
-                })()
-            }
-        };
-        match solved {
+        match self.planner.solve(j, self.knots - j, x, s, &mut law) {
             Ok(sol) if sol.status != ilqg::Status::NonFinite && sol.cost.is_finite() => {
                 self.mu = sol.mu;
                 self.plan.copy_from(sol, start);
@@ -338,7 +429,9 @@ impl Level {
         settings: &MpcSettings,
     ) -> Result<Self, TaskError> {
         let n = task.nq();
-        let x_end = offline.x_nominal[task.steps].clone();
+        let x_end = &offline.x_nominal[task.steps];
+        // The window's task starts at the final posture, inside the limits
+        // (its problem is then set to start at x̄_K itself).
         let (lo, hi) = (&task.limits.q_min, &task.limits.q_max);
         let margin = task.config.limits.margin.max(0.0) + 1e-6;
         let q_start: Vec<f64> = (0..n)
@@ -358,71 +451,28 @@ impl Level {
             c.horizon.duration = dt * window as f64;
             c.weights.k_s = 0;
         })?;
-        let bad = |e: ProblemError| TaskError::Invalid {
-            key: "mpc.hold_knots".into(),
-            value: window.to_string(),
-            reason: e.to_string(),
-        };
-        let base = hold.settings.clone();
-        let u0 = hold.gravity_compensation().repeat(window);
         // The regulator terms: the target at every knot (w_p spread over the
         // window: w_p / T_window per second) and the energy from gravity at
         // the plan's final posture.
         let mut u_ref = vec![0.0; n];
         let mut data = wam_model::Data::new(&task.model);
         wam_model::gravity(&task.model, &mut data, &x_end[..n], &mut u_ref);
-        let terms = crate::HoldTerms {
+        let terms = HoldTerms {
             position: crate::terms::TargetPosition {
                 weight: task.config.weights.w_p / (dt * window as f64),
                 target: task.target_position,
             },
             u_ref,
         };
-        let (planner, plan, mu) = match hold.constrained_problem() {
-            None => {
-                let mut problem = hold.problem();
-                problem.cost.hold = Some(terms);
-                problem.set_x0(&x_end).map_err(bad)?;
-                let mut solver = Box::new(Solver::new(&problem, base.clone()).map_err(bad)?);
-                let sol = solver.solve(&problem, &u0, &mut ()).map_err(bad)?;
-                check_grid(sol, m, dt, "mpc.hold_knots")?;
-                let plan = KnotPlan::from_solution(sol);
-                let mu = sol.mu;
-                (Planner::Soft { problem, solver }, plan, mu)
-            }
-            Some(mut problem) => {
-                problem.cost_mut().hold = Some(terms);
-                problem.set_x0(&x_end).map_err(bad)?;
-                let mut full = ConstrainedSolver::new(
-                    &problem,
-                    base.clone(),
-                    hold.config.solver.constraints.clone(),
-                )
-                .map_err(bad)?;
-                let sol = full.solve(&mut problem, &u0, &mut ()).map_err(bad)?;
-                check_grid(sol, m, dt, "mpc.hold_knots")?;
-                let plan = KnotPlan::from_solution(sol);
-                let mu = sol.mu;
-                let solver = Box::new(Solver::new(problem.inner(), base.clone()).map_err(bad)?);
-                (Planner::Hard { problem, solver }, plan, mu)
-            }
-        };
-        let mut replan_settings = base;
-        replan_settings.max_iterations = settings.iterations;
-        replan_settings.time_limit_s = settings.time_budget_s;
-        replan_settings.min_step = replan_settings
-            .step_factor
-            .powi(settings.line_search_steps as i32 - 1)
-            * (1.0 - 1e-12);
-        Ok(Self {
-            spacing: m,
-            knots: window,
-            planner,
-            initial: (plan.clone(), mu),
-            plan,
-            mu,
-            replan_settings,
-        })
+        let warm = Warm::Controls(hold.gravity_compensation().repeat(window));
+        let solved = Planner::solved(
+            &hold,
+            Some(x_end),
+            Some(terms),
+            warm,
+            ("mpc.hold_knots", window),
+        )?;
+        Ok(Self::from_solved(m, solved, &hold.settings, settings))
     }
 }
 
@@ -451,47 +501,14 @@ impl ReachMpc {
         offline: &AffinePolicy,
         settings: MpcSettings,
     ) -> Result<Self, TaskError> {
+        settings.validate()?;
         let m = settings.knot_spacing;
-        let bad = |key: &str, v: String, why: &str| TaskError::Invalid {
-            key: key.to_string(),
-            value: v,
-            reason: why.to_string(),
-        };
-        if m == 0 || !task.steps.is_multiple_of(m) {
-            return Err(bad(
-                "mpc.knot_spacing",
-                m.to_string(),
-                &format!("must be ≥ 1 and divide the task's steps K = {}", task.steps),
-            ));
-        }
-        if settings.iterations == 0 || settings.iterations > ilqg::MAX_ITERATIONS {
-            return Err(bad(
-                "mpc.iterations",
-                settings.iterations.to_string(),
-                "must be between 1 and ilqg::MAX_ITERATIONS",
-            ));
-        }
-        if let Some(b) = settings.time_budget_s {
-            if !(b.is_finite() && b > 0.0) {
-                return Err(bad("mpc.time_budget_s", b.to_string(), "must be > 0"));
-            }
-        }
-        if settings.hold_knots > crate::MAX_STEPS {
-            return Err(bad(
-                "mpc.hold_knots",
-                settings.hold_knots.to_string(),
-                &format!("must be at most {}", crate::MAX_STEPS),
-            ));
-        }
-        if !(1..=MAX_LINE_SEARCH_STEPS).contains(&settings.line_search_steps) {
-            return Err(bad(
-                "mpc.line_search_steps",
-                settings.line_search_steps.to_string(),
-                &format!("must be between 1 and {MAX_LINE_SEARCH_STEPS}"),
-            ));
-        }
-        if settings.max_knots == 0 {
-            return Err(bad("mpc.max_knots", "0".into(), "must be ≥ 1"));
+        if !task.steps.is_multiple_of(m) {
+            return Err(TaskError::Invalid {
+                key: "mpc.knot_spacing".into(),
+                value: m.to_string(),
+                reason: format!("must divide the task's steps K = {}", task.steps),
+            });
         }
         let knots = task.steps / m;
         let mut levels = vec![Level::new(task, offline, m, &settings, "mpc.knot_spacing")?];
@@ -544,12 +561,6 @@ impl ReachMpc {
     /// The settings.
     pub fn settings(&self) -> &MpcSettings {
         &self.settings
-    }
-
-    /// The control ticks per knot of the re-plan grids: `knot_spacing`, then
-    /// the coarse grid's while more than `max_knots` knots remain (if any).
-    pub fn spacings(&self) -> Vec<usize> {
-        self.levels.iter().map(|l| l.spacing).collect()
     }
 
     /// Re-plans from the state `x` measured at control tick `tick` and writes
@@ -615,13 +626,13 @@ impl ReachMpc {
 /// The re-plan grid's own plan (solved before the reach) must be finite: a
 /// grid too coarse for the dynamics diverges there, and every re-plan would
 /// then fail and leave the offline plan in force.
-fn check_grid(sol: &ilqg::Solution, m: usize, dt: f64, key: &str) -> Result<(), TaskError> {
+fn check_grid(sol: &ilqg::Solution, dt: f64, key: &str, value: usize) -> Result<(), TaskError> {
     if sol.status == ilqg::Status::NonFinite || !sol.cost.is_finite() {
         return Err(TaskError::Invalid {
             key: key.into(),
-            value: m.to_string(),
+            value: value.to_string(),
             reason: format!(
-                "the re-plan grid's problem ({m}-tick knots, dt = {dt} s) diverged ({:?}): use finer re-plan knots",
+                "the re-plan grid's problem (dt = {dt} s) diverged ({:?}): use finer re-plan knots",
                 sol.status
             ),
         });
@@ -646,28 +657,22 @@ fn check_replay(
     let mut fine = offline.clone();
     plan.write_into(m, 0, &mut fine);
     let dynamics = task.dynamics();
-    let mut ws = dynamics.workspace();
     let n = task.nq();
-    let mut x = task.x0();
-    let (mut next, mut u) = (vec![0.0; 2 * n], vec![0.0; n]);
-    let error = |policy: &AffinePolicy,
-                 x: &mut Vec<f64>,
-                 next: &mut Vec<f64>,
-                 u: &mut Vec<f64>,
-                 ws: &mut _| {
-        x.copy_from_slice(&task.x0());
+    // The closed-loop rollout of `policy` on the task's model; its final tool
+    // error (mm).
+    let error_mm = |policy: &AffinePolicy| {
+        let mut ws = dynamics.workspace();
+        let (mut x, mut next, mut u) = (task.x0(), vec![0.0; 2 * n], vec![0.0; n]);
         for k in 0..task.steps {
-            policy.control(k, x, u);
-            dynamics.step(ws, k, x, u, next);
-            std::mem::swap(x, next);
+            policy.control(k, &x, &mut u);
+            dynamics.step(&mut ws, k, &x, &u, &mut next);
+            std::mem::swap(&mut x, &mut next);
         }
         let mut data = wam_model::Data::new(&task.model);
         wam_model::forward_kinematics(&task.model, &mut data, &x[..n]);
-        let (p, t) = (data.tool_position(), task.target_position);
-        1e3 * ((p[0] - t[0]).powi(2) + (p[1] - t[1]).powi(2) + (p[2] - t[2]).powi(2)).sqrt()
+        1e3 * wam_model::spatial::distance(data.tool_position(), task.target_position)
     };
-    let replayed = error(&fine, &mut x, &mut next, &mut u, &mut ws);
-    let own = error(offline, &mut x, &mut next, &mut u, &mut ws);
+    let (replayed, own) = (error_mm(&fine), error_mm(offline));
     let allowed = own + 1e3 * task.config.target.tolerance;
     if replayed.is_nan() || replayed > allowed {
         return Err(TaskError::Invalid {

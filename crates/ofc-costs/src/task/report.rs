@@ -169,9 +169,7 @@ impl Task {
         let mut data = Data::new(&self.model);
         wam_model::forward_kinematics(&self.model, &mut data, &solution.x(kk)[..n]);
         let p = data.tool_position();
-        let t = self.target_position;
-        let error_mm =
-            1000.0 * ((p[0] - t[0]).powi(2) + (p[1] - t[1]).powi(2) + (p[2] - t[2]).powi(2)).sqrt();
+        let error_mm = 1e3 * wam_model::spatial::distance(p, self.target_position);
         let orientation_error_ypr = self
             .target_rotation
             .map(|r| orientation_error_ypr(&r, &data.tool_rotation()));

@@ -218,51 +218,8 @@ impl Task {
                 }
             }
         }
-        {
-            let m = &config.mpc;
-            // Dividing K is checked when re-planning starts (`ReachMpc::new`).
-            if m.knot_spacing == 0 || m.knot_spacing > MAX_STEPS {
-                return Err(invalid(
-                    "mpc.knot_spacing",
-                    m.knot_spacing,
-                    format!("must be between 1 and {MAX_STEPS}"),
-                ));
-            }
-            if !(1..=ilqg::MAX_ITERATIONS).contains(&m.iterations) {
-                return Err(invalid(
-                    "mpc.iterations",
-                    m.iterations,
-                    "must be between 1 and 1000000",
-                ));
-            }
-            if let Some(b) = m.time_budget_s {
-                if !(b.is_finite() && b > 0.0) {
-                    return Err(invalid("mpc.time_budget_s", b, "must be > 0"));
-                }
-            }
-            if m.max_knots == 0 || m.max_knots > MAX_STEPS {
-                return Err(invalid(
-                    "mpc.max_knots",
-                    m.max_knots,
-                    format!("must be between 1 and {MAX_STEPS}"),
-                ));
-            }
-            if m.hold_knots > MAX_STEPS {
-                return Err(invalid(
-                    "mpc.hold_knots",
-                    m.hold_knots,
-                    format!("must be at most {MAX_STEPS}"),
-                ));
-            }
-            let max = crate::mpc::MAX_LINE_SEARCH_STEPS;
-            if !(1..=max).contains(&m.line_search_steps) {
-                return Err(invalid(
-                    "mpc.line_search_steps",
-                    m.line_search_steps,
-                    format!("must be between 1 and {max}"),
-                ));
-            }
-        }
+        // Dividing K is checked when re-planning starts (`ReachMpc::new`).
+        config.mpc.validate()?;
         if let Some(x) = q0.iter().find(|x| !x.is_finite()) {
             return Err(invalid("start.q0", &q0, format!("contains {x}")));
         }

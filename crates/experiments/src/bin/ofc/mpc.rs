@@ -4,9 +4,9 @@
 use std::path::PathBuf;
 
 use experiments::console::{note, num, warn};
-use experiments::{ExperimentError, Outputs, MAX_TRIALS};
+use experiments::{ExperimentError, Outputs};
 use ofc_costs::Task;
-use plant_sim::{OfcController, PlantConfig};
+use plant_sim::OfcController;
 
 use crate::say;
 
@@ -68,12 +68,7 @@ pub fn run(a: Args) -> Result<(), ExperimentError> {
         outputs.add(j, "MPC JSON")?;
     }
     outputs.check(a.force)?;
-    if !(1..=MAX_TRIALS).contains(&a.trials) {
-        return Err(ExperimentError::Invalid {
-            what: "--trials".into(),
-            message: format!("{} must be between 1 and {MAX_TRIALS}", a.trials),
-        });
-    }
+    experiments::check_trials(a.trials)?;
     let t = Task::from_toml_file(&a.task)?;
     let mut settings = t.config.mpc.clone();
     if let Some(m) = a.knot_spacing {
@@ -91,15 +86,7 @@ pub fn run(a: Args) -> Result<(), ExperimentError> {
     if let Some(n) = a.line_search_steps {
         settings.line_search_steps = n;
     }
-    let plant = match &a.plant {
-        None => PlantConfig::default(),
-        Some(f) => {
-            let c: PlantConfig = ofc_costs::read_toml(f)?;
-            c.validate()?;
-            c
-        }
-    }
-    .at_period(t.dt)?;
+    let plant = experiments::read_plant(a.plant.as_deref())?.at_period(t.dt)?;
     plant.validate_for(t.nq())?;
     let r = t.solve(&mut ());
     if !r.issues.is_empty() {

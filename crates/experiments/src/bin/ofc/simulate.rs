@@ -5,8 +5,8 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use experiments::console::{note, num, warn};
-use experiments::{ExperimentError, Outputs, PolicyFile, MAX_TRIALS};
-use plant_sim::{Episode, OfcController, Plant, PlantConfig};
+use experiments::{ExperimentError, Outputs, PolicyFile};
+use plant_sim::{Episode, OfcController, Plant};
 
 use crate::say;
 
@@ -66,12 +66,7 @@ pub fn simulate(a: Args) -> Result<(), ExperimentError> {
         outputs.add(p, "trial figures")?;
     }
     outputs.check(a.force)?;
-    if !(1..=MAX_TRIALS).contains(&a.trials) {
-        return Err(ExperimentError::Invalid {
-            what: "--trials".into(),
-            message: format!("{} must be between 1 and {MAX_TRIALS}", a.trials),
-        });
-    }
+    experiments::check_trials(a.trials)?;
     let name = a.policy.display().to_string();
     let pf = PolicyFile::read(&a.policy)?;
     let policy = pf.to_affine();
@@ -90,15 +85,7 @@ pub fn simulate(a: Args) -> Result<(), ExperimentError> {
             None,
         ),
     };
-    let plant = match &a.plant {
-        None => PlantConfig::default(),
-        Some(f) => {
-            let c: PlantConfig = ofc_costs::read_toml(f)?;
-            c.validate()?;
-            c
-        }
-    }
-    .at_period(pf.dt)?;
+    let plant = experiments::read_plant(a.plant.as_deref())?.at_period(pf.dt)?;
     let (n, kk) = (model.nq(), pf.horizon());
     let started = Instant::now();
     let mut last_note = Instant::now();
