@@ -113,6 +113,11 @@ pub struct ComputationConfig {
     pub coarse_steps: usize,
     /// Iteration cap of the finite-difference solves (they are slow by design).
     pub fd_max_iterations: usize,
+    /// Cold solves per integrator for the time per iteration of the default
+    /// (implicit) step against the paper's explicit one, taken in turns; the
+    /// table shows the fastest (wall times on a shared machine vary by
+    /// ±15 %). At least 1.
+    pub iteration_repeats: usize,
 }
 
 impl Default for ComputationConfig {
@@ -120,6 +125,7 @@ impl Default for ComputationConfig {
         Self {
             coarse_steps: 160,
             fd_max_iterations: 40,
+            iteration_repeats: 3,
         }
     }
 }
@@ -296,6 +302,13 @@ impl Experiment {
             return Err(bad(
                 "trials",
                 format!("{} must be between 1 and {MAX_TRIALS}", config.trials),
+            ));
+        }
+        let cc = &config.computation;
+        if !(1..=20).contains(&cc.iteration_repeats) {
+            return Err(bad(
+                "computation.iteration_repeats",
+                format!("{} must be between 1 and 20", cc.iteration_repeats),
             ));
         }
         let mut rows = std::collections::BTreeMap::new();

@@ -81,7 +81,8 @@ struct SolveMemo {
 /// Slots of [`SolveMemo`]: well above the knots of the paper's horizon
 /// (K = 800), so that most of a rollout's solves survive until the
 /// linearisation.
-const MEMO_SLOTS: usize = 4096;
+const MEMO_SLOTS: usize = 1 << MEMO_BITS;
+const MEMO_BITS: u32 = 12;
 
 impl SolveMemo {
     fn new(n: usize) -> Self {
@@ -96,13 +97,15 @@ impl SolveMemo {
         4 * self.n + 1
     }
     fn slot(x: &[f64], u: &[f64], h: f64) -> usize {
-        // FNV-1a over the bits of the inputs.
-        let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
-        for v in x.iter().chain(u).chain(std::iter::once(&h)) {
-            hash ^= v.to_bits();
-            hash = hash.wrapping_mul(0x0100_0000_01b3);
+        // The inputs' bits folded by rotate-and-xor (one cycle each, unlike a
+        // chain of multiplications), then spread by one Fibonacci
+        // multiplication; the slot is the top bits. The key is compared
+        // exactly, so a collision costs a solve, never a wrong ā.
+        let mut acc: u64 = h.to_bits();
+        for v in x.iter().chain(u) {
+            acc = acc.rotate_left(7) ^ v.to_bits();
         }
-        ((hash ^ (hash >> 29)) % MEMO_SLOTS as u64) as usize
+        (acc.wrapping_mul(0x9e37_79b9_7f4a_7c15) >> (64 - MEMO_BITS)) as usize
     }
     fn store(&mut self, x: &[f64], u: &[f64], h: f64, a: &[f64]) {
         let (i, w, n) = (Self::slot(x, u, h), self.stride(), self.n);

@@ -12,6 +12,9 @@ pub(super) fn computation(exp: &Experiment) -> Section {
     let mut schemes = String::from(
         "| task | integrator | stable at rest | linearise [ms] | rollout [ms] |\n|---|---|---|---|---|\n",
     );
+    let mut per_iteration = String::from(
+        "| task | integrator | iterations | line-search trials / iteration | linearise | backward | forward | **ms / iteration** |\n|---|---|---|---|---|---|---|---|\n",
+    );
     for (tr, task) in &exp.tasks {
         let row = |md: &mut String, label: &str, r: &ReachResult| {
             let s = &r.solution;
@@ -139,6 +142,7 @@ pub(super) fn computation(exp: &Experiment) -> Section {
             1e3 * lin_fd
         );
         schemes.push_str(&scheme_rows(tr, task, cold.solution.u_nominal(), &mut sec));
+        per_iteration.push_str(&iteration_rows(tr, task, cc.iteration_repeats, &mut sec));
     }
     let _ = writeln!(md, "\nPaper: refinement 2–4 iterations; analytic derivatives ≥ 10× faster; 2–5 s per 7-DoF solve (2008 laptop, finite differences).");
     let _ = writeln!(
@@ -150,8 +154,84 @@ pub(super) fn computation(exp: &Experiment) -> Section {
         md,
         "\nThe integrators on the same plan (the cold solve's controls), best of {LINEARISE_REPEATS} each: one linearisation (dynamics and cost derivatives at every knot) and one rollout (the step alone, what each line-search trial costs):\n\n{schemes}"
     );
+    let _ = writeln!(
+        md,
+        "\nTime per iteration of a cold solve from gravity compensation, by integrator (ms per iteration; the fastest of {} solves each, taken in turns): the same task, weights and stopping rule, each with its own regularisation schedule (`task_settings`).\n\n{per_iteration}",
+        exp.config.computation.iteration_repeats
+    );
     sec.markdown = md;
     sec
+}
+
+/// One timed solve: ms per iteration, iterations, line-search trials per
+/// iteration, and ms per iteration in linearisation, backward and forward passes.
+type Timed = (f64, usize, f64, [f64; 3]);
+
+/// Time per iteration of cold solves under the default implicit step and the
+/// paper's explicit Euler step, `repeats` of each in turns, the fastest of
+/// each shown (with its phases), and the ratio of the two.
+fn iteration_rows(tr: &TaskRef, task: &Task, repeats: usize, sec: &mut Section) -> String {
+    use ofc_costs::Integrator;
+    let explicit = variant(task, |c| c.solver.integrator = Integrator::Euler);
+    let schemes = [
+        ("implicit Euler (default)", task),
+        ("explicit Euler (eq. 4)", &explicit),
+    ];
+    let mut best: [Option<Timed>; 2] = [None, None];
+    for rep in 0..repeats {
+        for (i, (label, t)) in schemes.iter().enumerate() {
+            let mut rec = ilqg::Recorder::default();
+            let r = t.solve(&mut rec);
+            let s = &r.solution;
+            let it = s.iterations.max(1) as f64;
+            let per = 1e3 * s.timings.total_s / it;
+            progress(&format!(
+                "{} {label}, timing {}/{repeats}: {} iterations, {per:.2} ms each",
+                tr.name,
+                rep + 1,
+                s.iterations
+            ));
+            if best[i].is_none_or(|b| per < b.0) {
+                let trials: usize = rec.iterations.iter().map(|x| x.line_search_trials).sum();
+                let tm = s.timings;
+                best[i] = Some((
+                    per,
+                    s.iterations,
+                    trials as f64 / it,
+                    [tm.linearize_s, tm.backward_s, tm.forward_s].map(|v| 1e3 * v / it),
+                ));
+            }
+        }
+    }
+    let mut rows = String::new();
+    for ((label, _), b) in schemes.iter().zip(&best) {
+        let Some((per, iterations, trials, [lin, back, fwd])) = *b else {
+            continue;
+        };
+        let _ = writeln!(
+            rows,
+            "| {} | {label} | {iterations} | {trials:.2} | {lin:.2} | {back:.2} | {fwd:.2} | **{per:.2}** |",
+            tr.name
+        );
+    }
+    if let [Some(imp), Some(exp)] = best {
+        let ratio = imp.0 / exp.0;
+        sec.headline
+            .insert(format!("{}.implicit_ms_per_iteration", tr.name), imp.0);
+        sec.headline
+            .insert(format!("{}.explicit_ms_per_iteration", tr.name), exp.0);
+        sec.headline.insert(
+            format!("{}.implicit_over_explicit_per_iteration", tr.name),
+            ratio,
+        );
+        let _ = writeln!(
+            rows,
+            "| {} | implicit / explicit | | | | | | **{:+.0} %** |",
+            tr.name,
+            100.0 * (ratio - 1.0)
+        );
+    }
+    rows
 }
 
 /// The cost of one linearisation and one rollout of `task` under the paper's

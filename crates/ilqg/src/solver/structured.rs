@@ -140,11 +140,15 @@ pub(super) fn structured_products(st: SecondOrderStructure, io: StructuredIo<'_>
             r[i + i * n] += cq;
             r[i + (n + i) * n] += cq * h + cv;
         }
-        gemm(
-            view_mut(zu, nu, nz),
-            false,
-            gv.submatrix(0, nx, n, nu).transpose(),
-            view(r, n, nz),
-        );
+        // zu = G_uᵀ R (nu × nz), by hand: at this size (7 × 7 × 21 on the
+        // WAM7) a general product's dispatch costs more than the arithmetic.
+        let gu = &g[nx * n..(nx + nu) * n];
+        for c in 0..nz {
+            let rc = &r[c * n..(c + 1) * n];
+            for (j, zj) in zu[c * nu..(c + 1) * nu].iter_mut().enumerate() {
+                let gj = &gu[j * n..(j + 1) * n];
+                *zj = gj.iter().zip(rc).map(|(a, b)| a * b).sum();
+            }
+        }
     }
 }
