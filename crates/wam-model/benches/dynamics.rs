@@ -92,6 +92,63 @@ fn bench(c: &mut Criterion) {
         });
     }
     g.finish();
+    // The implicit-in-friction step of the planner (dt = 2 ms) with the paper's
+    // friction (eq. 10) and the WAM's rotor inertia, near rest on the wrist
+    // (where the arctan is steep) and at speed elsewhere; beside it the
+    // explicit forward dynamics (ABA) of the same model.
+    let arm = [
+        0.205190, 0.094428, 0.094428, 0.034628, 0.001584, 0.001641, 0.000318,
+    ];
+    let frictional: Vec<(&str, Model)> = models
+        .iter()
+        .map(|(r, m)| {
+            let m = m
+                .clone()
+                .with_friction_enabled(true)
+                .with_armature(&arm[..m.nq()])
+                .unwrap();
+            (*r, m)
+        })
+        .collect();
+    let slow_wrist = |n: usize| {
+        let (q, mut qd, u) = state(n);
+        for v in qd.iter_mut().skip(4) {
+            *v *= 0.01;
+        }
+        (q, qd, u)
+    };
+    let mut g = c.benchmark_group("implicit_forward_dynamics_with_friction");
+    for (robot, m) in &frictional {
+        let n = m.nq();
+        let mut d = Data::new(m);
+        let (q, qd, u) = slow_wrist(n);
+        let mut a = vec![0.0; n];
+        g.bench_function(BenchmarkId::from_parameter(robot), |b| {
+            b.iter(|| {
+                wam_model::implicit_forward_dynamics(
+                    m,
+                    &mut d,
+                    black_box(&q),
+                    &qd,
+                    &u,
+                    0.002,
+                    &mut a,
+                )
+            })
+        });
+    }
+    g.finish();
+    let mut g = c.benchmark_group("aba_with_friction");
+    for (robot, m) in &frictional {
+        let n = m.nq();
+        let mut d = Data::new(m);
+        let (q, qd, u) = slow_wrist(n);
+        let mut a = vec![0.0; n];
+        g.bench_function(BenchmarkId::from_parameter(robot), |b| {
+            b.iter(|| wam_model::aba(m, &mut d, black_box(&q), &qd, &u, &mut a))
+        });
+    }
+    g.finish();
     let mut g = c.benchmark_group("rnea_derivatives");
     for (robot, m) in &models {
         let n = m.nq();

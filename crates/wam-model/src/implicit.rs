@@ -16,7 +16,7 @@
 //! The equation is the gradient of the strictly convex
 //! `Φ(ā) = ½ āᵀ M ā − τ'ᵀ ā + (1/h) Σ_i β_i(q̇_i + h ā_i)` with
 //! `τ' = u − C q̇ − g` and `β_i' = b_i`, so it has exactly one solution. Newton's
-//! method finds it, each step one L D Lᵀ factorisation of `W = M + h B'`
+//! method finds it, each step one Cholesky factorisation of `W = M + h B'`
 //! (positive definite), with a backtracking line search on the squared
 //! residual, for which the Newton step is always a descent direction: it
 //! converges from any start, however stiff the friction (a plain Newton step,
@@ -37,12 +37,11 @@ use crate::model::Model;
 /// 1–4).
 const MAX_NEWTON: usize = 60;
 
-/// `L D Lᵀ = A` in place: the strict lower triangle of `a` becomes the unit
-/// lower-triangular L, its diagonal D and `inv_diag` the reciprocal pivots
-/// 1/D_jj; false at a non-positive pivot. For the Newton solve: no square
-/// roots, and multiplications by the stored reciprocals replace the dependent
-/// divisions of the substitutions. Sizes up to 8 are compiled for their n
-/// (unrolled loops); the WAM's 4 and 7 joints are among them.
+/// `L Lᵀ = A` in place (lower triangle) with the reciprocal pivots 1/L_jj in
+/// `inv_diag`; false at a non-positive pivot. For the Newton solve, where
+/// multiplications by the stored reciprocals replace the dependent divisions of
+/// the substitutions. Sizes up to 8 are compiled for their n (unrolled loops,
+/// the same arithmetic); the WAM's 4 and 7 joints are among them.
 fn factor(a: &mut [f64], n: usize, inv_diag: &mut [f64]) -> bool {
     match n {
         1 => factor_n::<1>(a, inv_diag),
@@ -67,21 +66,20 @@ fn factor_any(a: &mut [f64], n: usize, inv_diag: &mut [f64]) -> bool {
     for j in 0..n {
         let mut d = a[j + j * n];
         for k in 0..j {
-            // L_jk D_kk, kept in the upper triangle (free in W's copy).
-            let v = a[j + k * n] * a[k + k * n];
-            a[k + j * n] = v;
-            d -= a[j + k * n] * v;
+            let l = a[j + k * n];
+            d -= l * l;
         }
         if !(d > 0.0 && d.is_finite()) {
             return false;
         }
+        let d = d.sqrt();
         a[j + j * n] = d;
         let inv = 1.0 / d;
         inv_diag[j] = inv;
         for i in (j + 1)..n {
             let mut s = a[i + j * n];
             for k in 0..j {
-                s -= a[i + k * n] * a[k + j * n];
+                s -= a[i + k * n] * a[j + k * n];
             }
             a[i + j * n] = s * inv;
         }
@@ -89,7 +87,7 @@ fn factor_any(a: &mut [f64], n: usize, inv_diag: &mut [f64]) -> bool {
     true
 }
 
-/// Solves `L D Lᵀ x = b` in place with [`factor`]'s output.
+/// Solves `L Lᵀ x = b` in place with [`factor`]'s reciprocal pivots.
 fn solve(l: &[f64], n: usize, inv_diag: &[f64], b: &mut [f64]) {
     match n {
         1 => solve_n::<1>(l, inv_diag, b),
@@ -116,17 +114,14 @@ fn solve_any(l: &[f64], n: usize, inv_diag: &[f64], b: &mut [f64]) {
         for k in 0..i {
             s -= l[i + k * n] * b[k];
         }
-        b[i] = s;
-    }
-    for i in 0..n {
-        b[i] *= inv_diag[i];
+        b[i] = s * inv_diag[i];
     }
     for i in (0..n).rev() {
         let mut s = b[i];
         for k in (i + 1)..n {
             s -= l[k + i * n] * b[k];
         }
-        b[i] = s;
+        b[i] = s * inv_diag[i];
     }
 }
 
@@ -279,7 +274,7 @@ fn factor_at(model: &Model, data: &mut Data, qd: &[f64], h: f64, a: &[f64]) -> b
     for j in 0..n {
         data.chol[j + j * n] += h * data.tmp2[j];
     }
-    cholesky_in_place(&mut data.chol, n).is_ok()
+    factor(&mut data.chol, n, &mut data.imp_inv_diag)
 }
 
 /// Kinematics, the ā = 0 passes (bias in `data.tmp`), CRBA, and τ' = u − C q̇ − g
