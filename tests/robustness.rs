@@ -2,7 +2,9 @@
 //! more frictional WAM, integrated accurately (RK4, 8 sub-steps per 2 ms,
 //! rotor inertia included, no sensor or torque noise). Re-planned while the
 //! arm moves (MPC), the reach ends within 3 mm of the target and closer than
-//! the fixed policy does; the push of `configs/plants/push.toml` moves the arm.
+//! the fixed policy does; so does the policy of iLQG with its stochastic terms
+//! (no re-planning) within 6 mm; the push of `configs/plants/push.toml` moves
+//! the arm.
 
 use std::path::Path;
 
@@ -80,6 +82,51 @@ fn mpc_reaches_within_3_mm_on_a_heavier_wam7() {
         "{replans} re-plans for {knots} re-plan knots"
     );
     assert!(timing.applied > 0);
+}
+
+/// The policy of iLQG with its stochastic terms (σ = 0.1 on every joint's
+/// torque, the robustness experiment's), refined from the deterministic plan:
+/// on the heavier WAM7 it ends within 6 mm of t_right, where the fixed
+/// policy ends farther off (no re-planning).
+#[test]
+fn the_stochastic_terms_policy_holds_on_a_heavier_wam7() {
+    let task = Task::from_toml_file(Path::new(ROOT).join("configs/tasks/wam7_right.toml")).unwrap();
+    let r = task.solve(&mut ());
+    let n = task.nq();
+    let noisy = task
+        .variant(|c| {
+            c.noise = Some(ofc_costs::NoiseConfig {
+                control_dependent: vec![0.1; n],
+                additive: None,
+            })
+        })
+        .unwrap();
+    let rs = noisy.solve_from(r.solution.u_nominal(), &mut ()).unwrap();
+    assert!(
+        rs.solution.status.is_converged(),
+        "{:?}",
+        rs.solution.status
+    );
+    let plant = heavy_accurate().at_period(task.dt).unwrap();
+    let end = |policy: &ilqg::AffinePolicy| {
+        let mut p = Plant::sample(&task.model, &plant, 1);
+        run_episode(
+            &task.model,
+            &mut p,
+            &mut OfcController { policy },
+            &task.q0,
+            task.steps,
+            plant.period(),
+            plant.hold_before,
+            plant.hold_after,
+        )
+        .final_error_mm(task.target_position)
+    };
+    let (fixed_mm, stochastic_mm) = (end(&r.policy), end(&rs.policy));
+    assert!(
+        stochastic_mm <= 6.0 && stochastic_mm < fixed_mm,
+        "stochastic terms {stochastic_mm:.2} mm, fixed policy {fixed_mm:.2} mm"
+    );
 }
 
 #[test]

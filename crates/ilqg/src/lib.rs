@@ -222,7 +222,9 @@ pub use observer::{Control, IterStats, Observer, Recorder, TablePrinter};
 pub use policy::{AffinePolicy, PolicyError};
 pub use problem::{ControlBounds, ControlNoise, Problem, ProblemError};
 pub use resample::{resample_controls, Interpolation};
-pub use settings::{BoundsStrategy, Regularization, Settings, SettingsError, MAX_ITERATIONS};
+pub use settings::{
+    BoundsStrategy, NoiseWeights, Regularization, Settings, SettingsError, MAX_ITERATIONS,
+};
 pub use solver::{FeedbackLaw, Solution, Solver, Status, Timings};
 pub use substeps::{Substeps, SubstepsWorkspace};
 pub use traits::{

@@ -31,6 +31,24 @@ pub enum BoundsStrategy {
     BestOfBoth,
 }
 
+/// How the noise weights of a problem with [`crate::ControlNoise`] are kept
+/// (w_kj = ½ σ_j² (f_uᵀ V'_xx f_u)_jj, from a backward pass's V'_xx).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum NoiseWeights {
+    /// Recomputed by every backward pass, the cost of each iteration measured
+    /// under its own pass's weights. The objective moves with the plan: on
+    /// the 7-DoF WAM at σ = 0.2 it drifts upward and the solve never meets
+    /// its stopping rule (docs/performance.md).
+    EveryPass,
+    /// Frozen while the solve converges on the expected cost they define (a
+    /// fixed objective, so the cost never rises within it), then recomputed
+    /// from the converged plan's V'_xx; the solve has converged when an update
+    /// changes no weight by more than `noise_weight_tol` of the largest.
+    /// Default.
+    Settled,
+}
+
 /// Settings of [`crate::Solver`]. `Settings::default()` is a sound start; check a
 /// hand-made one with [`Settings::validate`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -102,6 +120,14 @@ pub struct Settings {
     /// becomes exact to second order, but where the problem is not convex Q_uu is
     /// indefinite and μ must cover it (docs/performance.md). Default false.
     pub second_order_dynamics: bool,
+    /// How the noise weights are kept (only with [`crate::ControlNoise`]).
+    /// Default [`NoiseWeights::Settled`].
+    pub noise_weights: NoiseWeights,
+    /// [`NoiseWeights::Settled`]: the largest change of a weight at an update,
+    /// relative to the largest weight, at which the weights count as settled.
+    /// Default 1e-2: the weights model a noise whose σ is itself a rough
+    /// guess; on the WAM7 a tenth of that can take hundreds of updates.
+    pub noise_weight_tol: f64,
 }
 
 impl Default for Settings {
@@ -126,6 +152,8 @@ impl Default for Settings {
             threads: 1,
             structured_products: false,
             second_order_dynamics: false,
+            noise_weights: NoiseWeights::Settled,
+            noise_weight_tol: 1e-2,
         }
     }
 }
@@ -215,6 +243,13 @@ impl Settings {
                 "mu_decrease_from_step",
                 self.mu_decrease_from_step,
                 "must be in (0, 1] and >= mu_increase_below_step",
+            );
+        }
+        if !(self.noise_weight_tol.is_finite() && self.noise_weight_tol > 0.0) {
+            return err(
+                "noise_weight_tol",
+                self.noise_weight_tol,
+                "must be finite and > 0",
             );
         }
         if let Some(t) = self.time_limit_s {

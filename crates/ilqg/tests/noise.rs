@@ -250,3 +250,92 @@ fn noise_shrinks_the_controls_and_their_gains() {
         "{e}"
     );
 }
+
+/// The pendulum swing-up with control-dependent noise: nonlinear, so the noise
+/// weights ½σ²(f_uᵀV'_xx f_u)_jj move with the plan.
+fn noisy_swing_up(
+    sigma: f64,
+) -> Problem<ilqg::Euler<ilqg::testing::Pendulum>, ilqg::testing::SwingUp> {
+    let dt = 0.05;
+    Problem::new(
+        ilqg::Euler {
+            system: ilqg::testing::Pendulum,
+            dt,
+        },
+        ilqg::testing::SwingUp::up(dt),
+        vec![0.0, 0.0],
+        60,
+    )
+    .unwrap()
+    .with_noise(ControlNoise {
+        control_dependent: vec![sigma],
+        additive: vec![0.0],
+    })
+    .unwrap()
+}
+
+/// `NoiseWeights::Settled` (the default) ends where the weights are a fixed
+/// point of their update: the solve converges, and a solve started from its
+/// plan stops at once with the same cost. Within one set of weights the
+/// objective is fixed, so the recorded cost falls between updates; `EveryPass`
+/// re-bases it at every pass and is still available.
+#[test]
+fn settled_noise_weights_end_at_a_fixed_point() {
+    let problem = noisy_swing_up(0.3);
+    // Weights settled to 1e-8 of the largest: a fixed point to rounding.
+    let settings = Settings {
+        max_iterations: 2000,
+        noise_weight_tol: 1e-8,
+        ..Settings::default()
+    };
+    let mut solver = Solver::new(&problem, settings.clone()).unwrap();
+    let first = solver.solve(&problem, &[0.0; 60], &mut ()).unwrap().clone();
+    assert_eq!(first.status, Status::Converged, "{first:?}");
+    let plain = Problem::new(
+        ilqg::Euler {
+            system: ilqg::testing::Pendulum,
+            dt: 0.05,
+        },
+        ilqg::testing::SwingUp::up(0.05),
+        vec![0.0, 0.0],
+        60,
+    )
+    .unwrap();
+    let det = Solver::new(&plain, settings.clone())
+        .unwrap()
+        .solve(&plain, &[0.0; 60], &mut ())
+        .unwrap()
+        .clone();
+    // The noise changed the plan (its weights are not zero).
+    assert!(first.cost > det.cost, "{} vs {}", first.cost, det.cost);
+    let again = Solver::new(&problem, settings.clone())
+        .unwrap()
+        .solve(&problem, first.u_nominal(), &mut ())
+        .unwrap()
+        .clone();
+    assert_eq!(again.status, Status::Converged);
+    assert!(again.iterations <= 3, "{} iterations", again.iterations);
+    assert!(
+        (again.cost - first.cost).abs() <= 1e-6 * first.cost,
+        "{} vs {}",
+        again.cost,
+        first.cost
+    );
+    let every = Settings {
+        noise_weights: ilqg::NoiseWeights::EveryPass,
+        ..settings
+    };
+    let e = Solver::new(&problem, every)
+        .unwrap()
+        .solve(&problem, &[0.0; 60], &mut ())
+        .unwrap()
+        .clone();
+    assert!(e.cost.is_finite() && e.iterations >= 1);
+    // A weight tolerance out of range is refused by name.
+    let bad = Settings {
+        noise_weight_tol: 0.0,
+        ..Settings::default()
+    };
+    let err = Solver::new(&problem, bad).unwrap_err();
+    assert!(err.to_string().contains("noise_weight_tol"), "{err}");
+}

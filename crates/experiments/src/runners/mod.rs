@@ -161,8 +161,18 @@ fn csv_trials(name: &str, row: &str, episodes: &[Episode], task: &Task, seed: u6
 const CSV_HEADER: &str = "experiment,row,trial,seed,error_mm,energy_Nm,final_speed_rad_s,peak_torque_Nm,max_q_violation_rad,max_qd_violation_rad_s\n";
 
 fn solve(task: &Task, label: &str) -> (ReachResult, f64) {
+    solve_from(task, None, label)
+}
+
+/// [`solve`] from the controls `guess` (K·n) instead of the task's initial guess.
+fn solve_from(task: &Task, guess: Option<&[f64]>, label: &str) -> (ReachResult, f64) {
     let t = Instant::now();
-    let r = task.solve(&mut ());
+    let r = match guess {
+        None => task.solve(&mut ()),
+        Some(u) => task
+            .solve_from(u, &mut ())
+            .expect("controls of the task's own shape"),
+    };
     let s = t.elapsed().as_secs_f64();
     progress(&format!(
         "{label}: {:?} after {} iterations in {:.0} ms, plan error {:.2} mm",

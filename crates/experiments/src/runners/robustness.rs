@@ -32,7 +32,8 @@ pub(super) fn robustness(exp: &Experiment, trials: usize) -> Section {
     let _ = writeln!(
         md,
         "Error [mm] and energy [N·m] over {trials} trials per cell. Stochastic terms: σ = {} on every joint's torque \
-         (the plant's mass and friction errors as a relative torque error). MPC: re-planned {}, \
+         (the plant's mass and friction errors as a relative torque error), solved from the fixed policy's plan \
+         with the noise weights settled (`ilqg::NoiseWeights::Settled`). MPC: re-planned {}, \
          each plan applied from the tick after its measured compute time.\n",
         rc.control_noise,
         rc.mpc.describe(exp.tasks[0].1.steps, exp.tasks[0].1.dt),
@@ -55,7 +56,14 @@ pub(super) fn robustness(exp: &Experiment, trials: usize) -> Section {
                 additive: None,
             });
         });
-        let (rs, _) = solve(&noisy, &format!("{} (stochastic terms)", tr.name));
+        // From the deterministic plan: the noise terms refine it (from gravity
+        // compensation the solve ends in other near-equal optima, some of them
+        // far worse on the plant; docs/performance.md).
+        let (rs, _) = solve_from(
+            &noisy,
+            Some(r.solution.u_nominal()),
+            &format!("{} (stochastic terms, from the plan)", tr.name),
+        );
         let exp_name = &exp.config.name;
         sec.files.push(policy_file(
             exp_name,
@@ -163,8 +171,9 @@ pub(super) fn robustness(exp: &Experiment, trials: usize) -> Section {
             let other =
                 |t: &Task| variant(t, |c| c.solver.settings_mut().structured_products = true);
             let (r2, _) = solve(&other(task), &format!("{} (other rounding)", tr.name));
-            let (rs2, _) = solve(
+            let (rs2, _) = solve_from(
                 &other(&noisy),
+                Some(r2.solution.u_nominal()),
                 &format!("{} (stochastic, other rounding)", tr.name),
             );
             let mean_err = |p: &ilqg::AffinePolicy| {

@@ -121,7 +121,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             }
             // The control noise (Todorov & Li 2005): d_j = (f_uᵀ V'_xx f_u)_jj,
             // the uu diagonal of Q before the cost terms, weighs σ_j² u_j².
-            if let Some(noise) = problem.noise() {
+            if let (Some(noise), false) = (problem.noise(), self.noise_frozen) {
                 for j in 0..nu {
                     let d = self.bw.q[(nx + j) * nz + nx + j].max(0.0);
                     let sigma = noise.control_dependent[j];

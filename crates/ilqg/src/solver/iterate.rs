@@ -32,6 +32,12 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
         let mut need_linearize = true;
         let alphas_max = 1 + ((s.min_step.ln() / s.step_factor.ln()).floor() as usize);
         let abandon_trials = problem.cost.is_nonnegative() && !s.step_interpolation;
+        // NoiseWeights::Settled: the first pass sets the weights, later passes
+        // keep them; at convergence on their objective one pass recomputes
+        // them (`checking`), and the solve ends if none moved.
+        let settle = problem.noise().is_some() && s.noise_weights == NoiseWeights::Settled;
+        let mut checking = false;
+        self.noise_frozen = false;
         for iter in (self.sol.iterations + 1)..=s.max_iterations {
             if let Some(limit) = s.time_limit_s {
                 if start.elapsed().as_secs_f64() > limit {
@@ -80,6 +86,14 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             }
             stats.backward_s = t.elapsed().as_secs_f64();
             self.sol.timings.backward_s += stats.backward_s;
+            let mut settled = false;
+            if settle {
+                if checking {
+                    settled = self.noise_weights_settled(s.noise_weight_tol);
+                    checking = false;
+                }
+                self.noise_frozen = true;
+            }
             if problem.noise().is_some() {
                 // The expected cost of the current plan under this pass's noise
                 // weights: what the trials below compare with.
@@ -94,12 +108,18 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             // optimum every trial would be rejected: 11 wasted rollouts).
             let negligible_model =
                 *mu == 0.0 && stats.expected_reduction < s.tol_rel_cost * self.sol.cost.abs();
-            if stats.feedforward_norm < s.tol_step || negligible_model {
+            if settled || stats.feedforward_norm < s.tol_step || negligible_model {
                 stats.accepted = false;
                 if observer.observe(&stats) == Control::Stop {
                     return Status::StoppedByObserver;
                 }
-                return Status::Converged;
+                if settled || !settle {
+                    return Status::Converged;
+                }
+                // Converged on these weights: recompute them at this plan.
+                self.begin_noise_check();
+                checking = true;
+                continue;
             }
 
             // Forward line search.
@@ -166,7 +186,11 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
                         return Status::StoppedByObserver;
                     }
                     if actual < s.tol_rel_cost * j.abs() {
-                        return Status::Converged;
+                        if !settle {
+                            return Status::Converged;
+                        }
+                        self.begin_noise_check();
+                        checking = true;
                     }
                 }
                 None => {
@@ -181,5 +205,27 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             }
         }
         Status::IterationLimit
+    }
+
+    /// Keeps the current noise weights aside and lets the next backward pass
+    /// recompute them ([`NoiseWeights::Settled`]).
+    fn begin_noise_check(&mut self) {
+        self.noise_w_prev.copy_from_slice(&self.noise_w);
+        self.noise_frozen = false;
+    }
+
+    /// Whether the recomputed weights moved by at most `tol` of the largest.
+    fn noise_weights_settled(&self, tol: f64) -> bool {
+        let largest = self
+            .noise_w
+            .iter()
+            .chain(&self.noise_w_prev)
+            .fold(0.0f64, |m, w| m.max(w.abs()));
+        let moved = self
+            .noise_w
+            .iter()
+            .zip(&self.noise_w_prev)
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        moved <= tol * largest
     }
 }

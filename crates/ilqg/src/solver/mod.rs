@@ -24,7 +24,7 @@ use crate::linalg::{gemm, view, view_mut, CholeskyScratch};
 use crate::observer::{Control, IterStats, Observer};
 use crate::policy::AffinePolicy;
 use crate::problem::{check_finite, Problem, ProblemError};
-use crate::settings::{BoundsStrategy, Regularization, Settings};
+use crate::settings::{BoundsStrategy, NoiseWeights, Regularization, Settings};
 use crate::traits::{Cost, Dynamics, SecondOrderStructure, StageDerivatives};
 
 mod backward;
@@ -86,6 +86,10 @@ pub struct Solver<D: Dynamics, C: Cost> {
     /// With control noise: its weights ½ σ_j² d_kj from the last backward
     /// pass (K·nu), and the deterministic part of the current cost.
     noise_w: Vec<f64>,
+    /// The weights before their latest update ([`NoiseWeights::Settled`]).
+    noise_w_prev: Vec<f64>,
+    /// Whether the backward pass keeps `noise_w` instead of recomputing it.
+    noise_frozen: bool,
     cost_det: f64,
 }
 
@@ -189,6 +193,12 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             } else {
                 Vec::new()
             },
+            noise_w_prev: if problem.noise().is_some() {
+                vec![0.0; kk * nu]
+            } else {
+                Vec::new()
+            },
+            noise_frozen: false,
             cost_det: f64::NAN,
         })
     }
@@ -230,6 +240,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
         self.best.resize(h);
         if !self.noise_w.is_empty() || self.noise_w.capacity() > 0 {
             self.noise_w.resize(h * nu, 0.0);
+            self.noise_w_prev.resize(h * nu, 0.0);
         }
         Ok(())
     }
@@ -407,6 +418,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
         check_finite("u_init", u_init)?;
         if problem.noise().is_some() && self.noise_w.len() != kk * nu {
             self.noise_w.resize(kk * nu, 0.0);
+            self.noise_w_prev.resize(kk * nu, 0.0);
         }
         let s = self.settings.clone();
         self.sol.cost_history.clear();
