@@ -98,6 +98,7 @@ fn the_stochastic_terms_policy_holds_on_a_heavier_wam7() {
             c.noise = Some(ofc_costs::NoiseConfig {
                 control_dependent: vec![0.1; n],
                 additive: None,
+                start: ofc_costs::NoiseStart::Plan,
             })
         })
         .unwrap();

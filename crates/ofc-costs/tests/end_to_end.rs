@@ -186,3 +186,36 @@ fn one_euler_step_is_unstable_for_the_wrist_friction_and_three_sub_steps_or_the_
     assert!(g3 < 0.1 * g1, "{g3} vs {g1}");
     assert!(gi < 0.05, "{gi}");
 }
+
+/// `[noise]` starts from the task's plan without noise by default (a
+/// continuation): the solve counts both solves' iterations and ends at a plan
+/// of its own; `start = "initial-guess"` solves with the noise terms directly;
+/// an unknown start is refused by name.
+#[test]
+fn noise_terms_refine_the_plan_by_default() {
+    let dir = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../configs/tasks"));
+    let text = std::fs::read_to_string(dir.join("wam4_center.toml")).unwrap();
+    let with = |start: &str| {
+        Task::from_toml_str(
+            &format!("{text}\n[noise]\ncontrol_dependent = [0.1, 0.1, 0.1, 0.1]\n{start}"),
+            dir,
+        )
+    };
+    let plain = Task::from_toml_str(&text, dir).unwrap().solve(&mut ());
+    let mut rec = ilqg::Recorder::default();
+    let refined = with("").unwrap().solve(&mut rec);
+    assert_eq!(refined.solution.status, Status::Converged);
+    let second = refined.solution.iterations - plain.solution.iterations;
+    assert!(second >= 1, "{} iterations", refined.solution.iterations);
+    assert_eq!(rec.iterations.len(), refined.solution.iterations);
+    assert_eq!(
+        rec.iterations[plain.solution.iterations].iteration, 1,
+        "the refinement numbers its iterations from 1"
+    );
+    assert_ne!(refined.solution.u_nominal(), plain.solution.u_nominal());
+    let direct = with("start = \"initial-guess\"").unwrap().solve(&mut ());
+    assert_eq!(direct.solution.status, Status::Converged);
+    assert_ne!(direct.solution.u_nominal(), refined.solution.u_nominal());
+    let err = with("start = \"warm\"").unwrap_err().to_string();
+    assert!(err.contains("warm") && err.contains("start"), "{err}");
+}

@@ -54,6 +54,7 @@ pub(super) fn robustness(exp: &Experiment, trials: usize) -> Section {
             c.noise = Some(ofc_costs::NoiseConfig {
                 control_dependent: vec![rc.control_noise; n],
                 additive: None,
+                start: ofc_costs::NoiseStart::Plan,
             });
         });
         // From the deterministic plan: the noise terms refine it (from gravity

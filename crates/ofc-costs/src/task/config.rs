@@ -342,4 +342,23 @@ pub struct NoiseConfig {
     /// a_j per joint (N m); default none.
     #[serde(default)]
     pub additive: Option<Vec<f64>>,
+    /// Where the solve starts. Default `"plan"`.
+    #[serde(default)]
+    pub start: NoiseStart,
+}
+
+/// `[noise] start`: where a task with noise terms starts its solve.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum NoiseStart {
+    /// Solve the task without noise from `[solver] initial_guess`, then refine
+    /// that plan with the noise terms (a continuation; iterations and times add
+    /// up). Default: on the WAM7's Table III targets it ended at a lower
+    /// expected cost than the direct solve in every case measured (σ = 0.1 and
+    /// 0.2), where the direct solve once stopped at 338.8 against 186.4
+    /// (docs/performance.md).
+    #[default]
+    Plan,
+    /// Solve with the noise terms from `[solver] initial_guess` directly.
+    InitialGuess,
 }

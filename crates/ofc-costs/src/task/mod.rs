@@ -21,8 +21,8 @@ mod stability;
 mod validate;
 
 pub use config::{
-    task_settings, HorizonConfig, InitialGuess, LimitsConfig, LimitsMode, NoiseConfig, RobotConfig,
-    SolverConfig, StartConfig, TargetConfig, TaskConfig, Weights,
+    task_settings, HorizonConfig, InitialGuess, LimitsConfig, LimitsMode, NoiseConfig, NoiseStart,
+    RobotConfig, SolverConfig, StartConfig, TargetConfig, TaskConfig, Weights,
 };
 pub use report::{LimitKind, LimitViolation, PlanIssue, ReachResult};
 pub use validate::reach_of;
@@ -356,10 +356,35 @@ impl Task {
             .map(|b| ConstrainedProblem::new(self.problem(), b))
     }
 
-    /// Solves the task from its initial guess and reports the result.
+    /// Solves the task from its initial guess and reports the result. With
+    /// `[noise] start = "plan"` (the default for noise terms) the task is first
+    /// solved without them and the plan refined with them: the result's
+    /// iterations and timings count both solves, its cost history is the
+    /// second's (the observer hears both, numbered from 1 each).
     pub fn solve(&self, observer: &mut dyn Observer) -> ReachResult {
-        self.solve_from(&self.initial_guess(), observer)
-            .expect("validated inputs")
+        let guess = self.initial_guess();
+        let continued = match &self.config.noise {
+            Some(n) if n.start == NoiseStart::Plan => Some(
+                self.variant(|c| c.noise = None)
+                    .expect("the task without its noise is valid")
+                    .solve_from(&guess, observer)
+                    .expect("validated inputs"),
+            ),
+            _ => None,
+        };
+        let Some(plan) = continued else {
+            return self.solve_from(&guess, observer).expect("validated inputs");
+        };
+        let mut r = self
+            .solve_from(plan.solution.u_nominal(), observer)
+            .expect("validated inputs");
+        let (s, p) = (&mut r.solution, &plan.solution);
+        s.iterations += p.iterations;
+        s.timings.linearize_s += p.timings.linearize_s;
+        s.timings.backward_s += p.timings.backward_s;
+        s.timings.forward_s += p.timings.forward_s;
+        s.timings.total_s += p.timings.total_s;
+        r
     }
 
     /// Solves the task from the given initial control sequence (K·n), e.g. from an
