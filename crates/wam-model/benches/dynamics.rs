@@ -117,38 +117,25 @@ fn bench(c: &mut Criterion) {
         }
         (q, qd, u)
     };
-    let mut g = c.benchmark_group("implicit_forward_dynamics_with_friction");
-    for (robot, m) in &frictional {
-        let n = m.nq();
-        let mut d = Data::new(m);
-        let (q, qd, u) = slow_wrist(n);
-        let mut a = vec![0.0; n];
-        g.bench_function(BenchmarkId::from_parameter(robot), |b| {
-            b.iter(|| {
-                wam_model::implicit_forward_dynamics(
-                    m,
-                    &mut d,
-                    black_box(&q),
-                    &qd,
-                    &u,
-                    0.002,
-                    &mut a,
-                )
-            })
-        });
+    type Step = fn(&Model, &mut Data, &[f64], &[f64], &[f64], &mut [f64]);
+    let implicit: Step =
+        |m, d, q, qd, u, a| wam_model::implicit_forward_dynamics(m, d, q, qd, u, 0.002, a);
+    for (name, step) in [
+        ("implicit_forward_dynamics_with_friction", implicit),
+        ("aba_with_friction", wam_model::aba as Step),
+    ] {
+        let mut g = c.benchmark_group(name);
+        for (robot, m) in &frictional {
+            let n = m.nq();
+            let mut d = Data::new(m);
+            let (q, qd, u) = slow_wrist(n);
+            let mut a = vec![0.0; n];
+            g.bench_function(BenchmarkId::from_parameter(robot), |b| {
+                b.iter(|| step(m, &mut d, black_box(&q), &qd, &u, &mut a))
+            });
+        }
+        g.finish();
     }
-    g.finish();
-    let mut g = c.benchmark_group("aba_with_friction");
-    for (robot, m) in &frictional {
-        let n = m.nq();
-        let mut d = Data::new(m);
-        let (q, qd, u) = slow_wrist(n);
-        let mut a = vec![0.0; n];
-        g.bench_function(BenchmarkId::from_parameter(robot), |b| {
-            b.iter(|| wam_model::aba(m, &mut d, black_box(&q), &qd, &u, &mut a))
-        });
-    }
-    g.finish();
     let mut g = c.benchmark_group("rnea_derivatives");
     for (robot, m) in &models {
         let n = m.nq();
