@@ -73,7 +73,7 @@ fn mpc_reaches_within_3_mm_on_a_heavier_wam7() {
     let fine = s.max_knots * s.knot_spacing;
     let c = s.coarse_factor(task.steps / s.knot_spacing).unwrap();
     // Then, with the receding hold, every tick of the hold after the reach.
-    let hold_ticks = (plant.hold_after / plant.period()).round() as usize;
+    let hold_ticks = plant.hold_after_steps();
     let per_trial = (task.steps - fine) / (c * s.knot_spacing) + s.max_knots + hold_ticks;
     let replans = timing.solve_s.len();
     let knots = 2 * per_trial;
@@ -110,18 +110,8 @@ fn the_stochastic_terms_policy_holds_on_a_heavier_wam7() {
     );
     let plant = heavy_accurate().at_period(task.dt).unwrap();
     let end = |policy: &ilqg::AffinePolicy| {
-        let mut p = Plant::sample(&task.model, &plant, 1);
-        run_episode(
-            &task.model,
-            &mut p,
-            &mut OfcController { policy },
-            &task.q0,
-            task.steps,
-            plant.period(),
-            plant.hold_before,
-            plant.hold_after,
-        )
-        .final_error_mm(task.target_position)
+        experiments::run_trials(&task, &plant, 1, 1, || Box::new(OfcController { policy }))[0]
+            .final_error_mm(task.target_position)
     };
     let (fixed_mm, stochastic_mm) = (end(&r.policy), end(&rs.policy));
     assert!(

@@ -59,15 +59,17 @@ pub fn mpc_trials(
 ) -> Result<MpcTiming, ExperimentError> {
     let mut mpc = ReachMpc::new(task, offline, settings.clone())?;
     let mut timing = MpcTiming::default();
+    // The plan before the first re-plan, the hold's ticks included.
+    let hold_ticks = if settings.hold_knots > 0 {
+        plant.hold_after_steps()
+    } else {
+        0
+    };
+    let first_plan = with_hold(offline, hold_ticks);
     for i in 0..trials {
         mpc.reset();
         let mut p = Plant::sample(&task.model, plant, seed.wrapping_add(i as u64));
-        let hold_ticks = if settings.hold_knots > 0 {
-            (plant.hold_after / plant.period()).round() as usize
-        } else {
-            0
-        };
-        let c = MpcController::new(with_hold(offline, hold_ticks), task.dt, |k, x, plan| {
+        let c = MpcController::new(first_plan.clone(), task.dt, |k, x, plan| {
             mpc.replan(k, x, plan)
         });
         let mut c = if hold_ticks > 0 { c.holding() } else { c };

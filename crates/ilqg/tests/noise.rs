@@ -251,11 +251,10 @@ fn noise_shrinks_the_controls_and_their_gains() {
     );
 }
 
-/// The pendulum swing-up with control-dependent noise: nonlinear, so the noise
-/// weights ½σ²(f_uᵀV'_xx f_u)_jj move with the plan.
-fn noisy_swing_up(
-    sigma: f64,
-) -> Problem<ilqg::Euler<ilqg::testing::Pendulum>, ilqg::testing::SwingUp> {
+type SwingUpProblem = Problem<ilqg::Euler<ilqg::testing::Pendulum>, ilqg::testing::SwingUp>;
+
+/// The pendulum swing-up (K = 60, dt = 0.05 s).
+fn swing_up() -> SwingUpProblem {
     let dt = 0.05;
     Problem::new(
         ilqg::Euler {
@@ -267,18 +266,23 @@ fn noisy_swing_up(
         60,
     )
     .unwrap()
-    .with_noise(ControlNoise {
-        control_dependent: vec![sigma],
-        additive: vec![0.0],
-    })
-    .unwrap()
+}
+
+/// The swing-up with control-dependent noise: nonlinear, so the noise weights
+/// ½σ²(f_uᵀV'_xx f_u)_jj move with the plan.
+fn noisy_swing_up(sigma: f64) -> SwingUpProblem {
+    swing_up()
+        .with_noise(ControlNoise {
+            control_dependent: vec![sigma],
+            additive: vec![0.0],
+        })
+        .unwrap()
 }
 
 /// `NoiseWeights::Settled` (the default) ends where the weights are a fixed
 /// point of their update: the solve converges, and a solve started from its
-/// plan stops at once with the same cost. Within one set of weights the
-/// objective is fixed, so the recorded cost falls between updates; `EveryPass`
-/// re-bases it at every pass and is still available.
+/// plan stops at once with the same cost. `EveryPass`, which re-bases the
+/// weights at every pass, is still available and takes its own path.
 #[test]
 fn settled_noise_weights_end_at_a_fixed_point() {
     let problem = noisy_swing_up(0.3);
@@ -288,49 +292,35 @@ fn settled_noise_weights_end_at_a_fixed_point() {
         noise_weight_tol: 1e-8,
         ..Settings::default()
     };
-    let mut solver = Solver::new(&problem, settings.clone()).unwrap();
-    let first = solver.solve(&problem, &[0.0; 60], &mut ()).unwrap().clone();
+    let solve = |p: &SwingUpProblem, s: &Settings, u: &[f64]| {
+        Solver::new(p, s.clone())
+            .unwrap()
+            .solve(p, u, &mut ())
+            .unwrap()
+            .clone()
+    };
+    let near = |a: f64, b: f64, rel: f64| {
+        assert!((a - b).abs() <= rel * b, "{a} vs {b}");
+    };
+    let first = solve(&problem, &settings, &[0.0; 60]);
     assert_eq!(first.status, Status::Converged, "{first:?}");
-    let plain = Problem::new(
-        ilqg::Euler {
-            system: ilqg::testing::Pendulum,
-            dt: 0.05,
-        },
-        ilqg::testing::SwingUp::up(0.05),
-        vec![0.0, 0.0],
-        60,
-    )
-    .unwrap();
-    let det = Solver::new(&plain, settings.clone())
-        .unwrap()
-        .solve(&plain, &[0.0; 60], &mut ())
-        .unwrap()
-        .clone();
+    let det = solve(&swing_up(), &settings, &[0.0; 60]);
     // The noise changed the plan (its weights are not zero).
     assert!(first.cost > det.cost, "{} vs {}", first.cost, det.cost);
-    let again = Solver::new(&problem, settings.clone())
-        .unwrap()
-        .solve(&problem, first.u_nominal(), &mut ())
-        .unwrap()
-        .clone();
+    let again = solve(&problem, &settings, first.u_nominal());
     assert_eq!(again.status, Status::Converged);
     assert!(again.iterations <= 3, "{} iterations", again.iterations);
-    assert!(
-        (again.cost - first.cost).abs() <= 1e-6 * first.cost,
-        "{} vs {}",
-        again.cost,
-        first.cost
-    );
+    near(again.cost, first.cost, 1e-6);
     let every = Settings {
         noise_weights: ilqg::NoiseWeights::EveryPass,
         ..settings
     };
-    let e = Solver::new(&problem, every)
-        .unwrap()
-        .solve(&problem, &[0.0; 60], &mut ())
-        .unwrap()
-        .clone();
-    assert!(e.cost.is_finite() && e.iterations >= 1);
+    let e = solve(&problem, &every, &[0.0; 60]);
+    // On this small problem the every-pass weights settle too, near the same
+    // expected cost, by another path.
+    assert_eq!(e.status, Status::Converged);
+    assert_ne!(e.cost_history, first.cost_history);
+    near(e.cost, first.cost, 1e-5);
     // A weight tolerance out of range is refused by name.
     let bad = Settings {
         noise_weight_tol: 0.0,

@@ -213,11 +213,7 @@ impl Cost for ReachingCost {
             return self.dt * self.running_parts(k, q, qd, u).iter().sum::<f64>();
         };
         let p = self.running_parts(k, q, qd, &[]);
-        let energy = self.energy.weight
-            * u.iter()
-                .zip(&h.u_ref)
-                .map(|(a, b)| (a - b) * (a - b))
-                .sum::<f64>();
+        let energy = self.energy.value_about(u, &h.u_ref);
         wam_model::forward_kinematics(&self.model, &mut ws.data, q);
         let position = h.position.value(ws.data.tool_position());
         self.dt * (energy + p[1] + p[2] + p[3] + position)
@@ -249,22 +245,16 @@ impl Cost for ReachingCost {
         let mut v = match &self.hold {
             None => self.energy.add_derivatives(u, lu, luu.rb_mut()),
             Some(h) => {
-                let w2 = 2.0 * self.energy.weight;
-                let mut e = 0.0;
-                for i in 0..n {
-                    let d = u[i] - h.u_ref[i];
-                    lu[i] += w2 * d;
-                    luu[(i, i)] += w2;
-                    e += d * d;
-                }
+                let e = self
+                    .energy
+                    .add_derivatives_about(u, &h.u_ref, lu, luu.rb_mut());
                 wam_model::tool_jacobian(&self.model, &mut ws.data, q, &mut ws.jac);
-                self.energy.weight * e
-                    + h.position.add_derivatives(
-                        ws.data.tool_position(),
-                        &ws.jac,
-                        lq,
-                        lxx.rb_mut().submatrix_mut(0, 0, n, n),
-                    )
+                e + h.position.add_derivatives(
+                    ws.data.tool_position(),
+                    &ws.jac,
+                    lq,
+                    lxx.rb_mut().submatrix_mut(0, 0, n, n),
+                )
             }
         };
         v += self

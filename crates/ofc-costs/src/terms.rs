@@ -161,6 +161,25 @@ impl SquaredNorm {
         }
         scale * self.value(v)
     }
+    /// `w |v − r|²` (the same as [`Self::value`] at r = 0).
+    pub fn value_about(&self, v: &[f64], r: &[f64]) -> f64 {
+        self.weight * v.iter().zip(r).map(|(a, b)| (a - b) * (a - b)).sum::<f64>()
+    }
+    /// Adds `2 w (v − r)` to `g` and `2 w I` to `h`; returns `w |v − r|²`.
+    pub fn add_derivatives_about(
+        &self,
+        v: &[f64],
+        r: &[f64],
+        g: &mut [f64],
+        mut h: MatMut<'_, f64>,
+    ) -> f64 {
+        let w2 = 2.0 * self.weight;
+        for i in 0..v.len() {
+            g[i] += w2 * (v[i] - r[i]);
+            h[(i, i)] += w2;
+        }
+        self.value_about(v, r)
+    }
 }
 
 /// The joint-limit barrier of eq. 13 (positions) and eq. 14 (velocities):

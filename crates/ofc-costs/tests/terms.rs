@@ -114,15 +114,13 @@ struct RunningDerivatives {
     lux: Mat<f64>,
 }
 
-/// The running cost's derivatives at (x, u, k): the value they return is the
-/// cost's, and the gradient matches central differences with step `h`.
-fn checked_running_gradient(
+/// The running cost's derivatives at (x, u, k) and the value they return.
+fn running_derivatives(
     cost: &ReachingCost,
     x: &[f64],
     u: &[f64],
     k: usize,
-    h: f64,
-) -> Result<RunningDerivatives, TestCaseError> {
+) -> (RunningDerivatives, f64) {
     let mut ws = cost.workspace();
     let mut d = RunningDerivatives {
         lx: vec![0.0; 14],
@@ -144,6 +142,40 @@ fn checked_running_gradient(
             lux: d.lux.as_mut(),
         },
     );
+    (d, v)
+}
+
+/// The central-difference Jacobian (R × 7) of `f` at the joint angles
+/// `q[..7]`, step `h`.
+fn joint_jacobian<const R: usize>(
+    q: &[f64],
+    h: f64,
+    f: impl Fn(&[f64]) -> [f64; R],
+) -> [[f64; 7]; R] {
+    let mut jac = [[0.0; 7]; R];
+    for j in 0..7 {
+        let (mut qp, mut qm) = (q[..7].to_vec(), q[..7].to_vec());
+        qp[j] += h;
+        qm[j] -= h;
+        let (fp, fm) = (f(&qp), f(&qm));
+        for r in 0..R {
+            jac[r][j] = (fp[r] - fm[r]) / (2.0 * h);
+        }
+    }
+    jac
+}
+
+/// The running cost's derivatives at (x, u, k): the value they return is the
+/// cost's, and the gradient matches central differences with step `h`.
+fn checked_running_gradient(
+    cost: &ReachingCost,
+    x: &[f64],
+    u: &[f64],
+    k: usize,
+    h: f64,
+) -> Result<RunningDerivatives, TestCaseError> {
+    let mut ws = cost.workspace();
+    let (d, v) = running_derivatives(cost, x, u, k);
     prop_assert!((v - cost.running(&mut ws, k, x, u)).abs() < 1e-12 * (1.0 + v.abs()));
     for j in 0..21 {
         let (mut xp, mut up, mut xm, mut um) = (x.to_vec(), u.to_vec(), x.to_vec(), u.to_vec());
@@ -202,16 +234,7 @@ proptest! {
             wam_model::forward_kinematics(model, &mut d, q);
             d.tool_position()
         };
-        let mut jp = [[0.0; 7]; 3];
-        for j in 0..7 {
-            let (mut qp, mut qm) = (x[..7].to_vec(), x[..7].to_vec());
-            qp[j] += h;
-            qm[j] -= h;
-            let (pp, pm) = (tool(&qp), tool(&qm));
-            for r in 0..3 {
-                jp[r][j] = (pp[r] - pm[r]) / (2.0 * h);
-            }
-        }
+        let jp = joint_jacobian(&x, h, tool);
         for i in 0..7 {
             for j in 0..7 {
                 let gn = 2.0 * w * cost.dt * (0..3).map(|r| jp[r][i] * jp[r][j]).sum::<f64>();
@@ -231,11 +254,9 @@ proptest! {
         // Hessian against differences of the gradient.
         let d = checked_running_gradient(&cost, &x, &u, k, h)?;
         let grad = |xx: &[f64], uu: &[f64]| {
-            let mut ws = cost.workspace();
-            let (mut gx, mut gu) = (vec![0.0; 14], vec![0.0; 7]);
-            let (mut a, mut b, mut c) = (Mat::<f64>::zeros(14, 14), Mat::<f64>::zeros(7, 7), Mat::<f64>::zeros(7, 14));
-            cost.running_derivatives(&mut ws, k, xx, uu, StageDerivatives { lx: &mut gx, lu: &mut gu, lxx: a.as_mut(), luu: b.as_mut(), lux: c.as_mut() });
-            gx.extend(gu);
+            let (g, _) = running_derivatives(&cost, xx, uu, k);
+            let mut gx = g.lx;
+            gx.extend(g.lu);
             gx
         };
         for j in 0..21 {
@@ -271,16 +292,7 @@ proptest! {
             let e = cost.target_orientation.as_ref().unwrap().error(&d.tool_rotation());
             [p[0] - t.target[0], p[1] - t.target[1], p[2] - t.target[2], e[0], e[1], e[2]]
         };
-        let mut jr = [[0.0; 7]; 6];
-        for j in 0..7 {
-            let (mut qp, mut qm) = (x[..7].to_vec(), x[..7].to_vec());
-            qp[j] += h;
-            qm[j] -= h;
-            let (rp, rm) = (residual(&qp), residual(&qm));
-            for r in 0..6 {
-                jr[r][j] = (rp[r] - rm[r]) / (2.0 * h);
-            }
-        }
+        let jr = joint_jacobian(&x, h, residual);
         let (wp, wo) = (cost.target_position.as_ref().unwrap().weight, cost.target_orientation.as_ref().unwrap().weight);
         for i in 0..7 {
             for j in 0..7 {

@@ -180,6 +180,12 @@ impl PlantConfig {
         self.dt.unwrap_or(0.002)
     }
 
+    /// Control periods of the hold after the reach, as
+    /// [`crate::run_episode`] counts them.
+    pub fn hold_after_steps(&self) -> usize {
+        crate::episode::steps_in(self.hold_after, self.period())
+    }
+
     /// This plant at the control period `dt` of a plan; an error if the
     /// plant sets another one.
     pub fn at_period(&self, dt: f64) -> Result<PlantConfig, PlantError> {

@@ -31,6 +31,12 @@ pub struct Episode {
     pub penetration: Vec<f64>,
 }
 
+/// Control periods of `dt` s in `seconds`, rounded: the steps of
+/// [`run_episode`]'s holds.
+pub fn steps_in(seconds: f64, dt: f64) -> usize {
+    (seconds / dt).round() as usize
+}
+
 /// Runs hold (u = g_model(q0)) – reach (the controller, `reach_steps` periods) –
 /// hold (u = g_model at the measured final posture, or the controller's steps
 /// `reach_steps..` if it [`Controller::holds`]) on `plant`, starting at rest at
@@ -46,8 +52,7 @@ pub fn run_episode(
     hold_after: f64,
 ) -> Episode {
     let n = planning.nq();
-    let nb = (hold_before / dt).round() as usize;
-    let na = (hold_after / dt).round() as usize;
+    let (nb, na) = (steps_in(hold_before, dt), steps_in(hold_after, dt));
     let total = nb + reach_steps + na;
     let mut data = Data::new(planning);
     let mut g0 = vec![0.0; n];

@@ -46,7 +46,7 @@ pub use controllers::{
     largest_velocity_gain, max_diagonal_gains, Controller, MinJerkPd, OfcController,
     OpenLoopController,
 };
-pub use episode::{run_episode, Episode};
+pub use episode::{run_episode, steps_in, Episode};
 pub use intervention::{intervention_split, InterventionSplit};
 pub use minjerk::MinJerk;
 pub use mpc::{quantile, MpcController, MpcStats};

@@ -231,7 +231,7 @@ pub(super) fn robustness(exp: &Experiment, trials: usize) -> Section {
             "\nAfter the {hold_s} s hold that follows the reach (mean error at its end): MPC keeps \
              re-planning a {} s window to the target (the receding hold, `[mpc] hold_knots`), the \
              fixed policy hands over to the model's gravity compensation: {}.",
-            exp.tasks[0].1.dt * (rc.mpc.hold_knots * rc.mpc.knot_spacing) as f64,
+            rc.mpc.hold_window_s(exp.tasks[0].1.dt),
             hold_lines.join("; ")
         );
     }

@@ -130,6 +130,12 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
         let nz = nx + nu;
         let settings_max_iterations = settings.max_iterations;
         let n2 = nx / 2;
+        // The noise weights, with control noise only.
+        let noise_len = if problem.noise().is_some() {
+            kk * nu
+        } else {
+            0
+        };
         Ok(Self {
             nx,
             nu,
@@ -188,16 +194,8 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             u_start: vec![0.0; kk * nu],
             x_start: vec![0.0; (kk + 1) * nx],
             pool: Vec::new(),
-            noise_w: if problem.noise().is_some() {
-                vec![0.0; kk * nu]
-            } else {
-                Vec::new()
-            },
-            noise_w_prev: if problem.noise().is_some() {
-                vec![0.0; kk * nu]
-            } else {
-                Vec::new()
-            },
+            noise_w: vec![0.0; noise_len],
+            noise_w_prev: vec![0.0; noise_len],
             noise_frozen: false,
             cost_det: f64::NAN,
         })

@@ -46,3 +46,13 @@ pub struct Timings {
     /// Whole solve.
     pub total_s: f64,
 }
+
+/// Phase by phase: the time of two solves one after the other.
+impl std::ops::AddAssign for Timings {
+    fn add_assign(&mut self, o: Timings) {
+        self.linearize_s += o.linearize_s;
+        self.backward_s += o.backward_s;
+        self.forward_s += o.forward_s;
+        self.total_s += o.total_s;
+    }
+}

@@ -130,6 +130,12 @@ impl MpcSettings {
         })
     }
 
+    /// The receding hold's window (s) for control periods of `dt` s: its
+    /// `hold_knots` knots of `knot_spacing` ticks (0 without a hold).
+    pub fn hold_window_s(&self, dt: f64) -> f64 {
+        dt * (self.hold_knots * self.knot_spacing) as f64
+    }
+
     /// The re-plan schedule in words, for a task of `steps` control periods of
     /// `dt` seconds: "on 2 ms knots for the last 80 (0.16 s), 20 ms knots
     /// before; 1 iteration and 1 step length per re-plan; after the reach a
@@ -151,7 +157,7 @@ impl MpcSettings {
         let hold = if self.hold_knots > 0 {
             format!(
                 "; after the reach a receding hold, a {} s window re-planned every tick",
-                (dt * (self.hold_knots * m) as f64 * 1e3).round() / 1e3
+                (self.hold_window_s(dt) * 1e3).round() / 1e3
             )
         } else {
             "; after the reach gravity compensation".to_string()

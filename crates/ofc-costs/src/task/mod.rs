@@ -378,12 +378,8 @@ impl Task {
         let mut r = self
             .solve_from(plan.solution.u_nominal(), observer)
             .expect("validated inputs");
-        let (s, p) = (&mut r.solution, &plan.solution);
-        s.iterations += p.iterations;
-        s.timings.linearize_s += p.timings.linearize_s;
-        s.timings.backward_s += p.timings.backward_s;
-        s.timings.forward_s += p.timings.forward_s;
-        s.timings.total_s += p.timings.total_s;
+        r.solution.iterations += plan.solution.iterations;
+        r.solution.timings += plan.solution.timings;
         r
     }
 

@@ -170,7 +170,7 @@ pub fn run(a: Args) -> Result<(), ExperimentError> {
             if settings.hold_knots > 0 {
                 format!(
                     "re-planned to the target over a {} s window",
-                    num(t.dt * (settings.hold_knots * settings.knot_spacing) as f64, 2)
+                    num(settings.hold_window_s(t.dt), 2)
                 )
             } else {
                 "gravity compensation, --hold-knots 0".to_string()
