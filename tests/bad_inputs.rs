@@ -855,6 +855,42 @@ fn cases() -> Vec<Case> {
             code: 1,
             says: &["trials", "100000"],
         },
+        Case {
+            name: "an experiment with a zero start perturbation",
+            setup: |d| {
+                write_experiment(d, "e.toml", "small");
+                let t = std::fs::read_to_string(d.join("e.toml")).unwrap();
+                write(
+                    d,
+                    "e.toml",
+                    &t.replace(
+                        "trials = 1\n",
+                        "trials = 1\n[reaching]\nperturbed_starts = 2\nperturbation = 0.0\n",
+                    ),
+                );
+            },
+            args: &["run", "e.toml", "--out", "out"],
+            code: 1,
+            says: &["reaching.perturbation", "0", "(0, 1e-3]"],
+        },
+        Case {
+            name: "an experiment with too many perturbed starts",
+            setup: |d| {
+                write_experiment(d, "e.toml", "small");
+                let t = std::fs::read_to_string(d.join("e.toml")).unwrap();
+                write(
+                    d,
+                    "e.toml",
+                    &t.replace(
+                        "trials = 1\n",
+                        "trials = 1\n[reaching]\nperturbed_starts = 21\n",
+                    ),
+                );
+            },
+            args: &["run", "e.toml", "--out", "out"],
+            code: 1,
+            says: &["reaching.perturbed_starts", "21"],
+        },
         // Usage.
         Case {
             name: "an unknown command",

@@ -105,6 +105,31 @@ impl Default for ComplianceConfig {
     }
 }
 
+/// `[reaching]`: Tables II–III's spread of a row under starts that differ at
+/// rounding level.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ReachingConfig {
+    /// Solves of each row from its initial guess with every control multiplied
+    /// by 1 + ε·ξ (ξ uniform in [−1, 1), a fixed seed per start), each run on
+    /// the plant like the row: how much of a row's iterations, cost and plant
+    /// error is the problem's and how much the draw of rounding. 0 (default):
+    /// none; at most 20.
+    pub perturbed_starts: usize,
+    /// ε, relative. Default 1e-12 (a few thousand units in the last place:
+    /// what another but equally accurate arithmetic changes). In (0, 1e-3].
+    pub perturbation: f64,
+}
+
+impl Default for ReachingConfig {
+    fn default() -> Self {
+        Self {
+            perturbed_starts: 0,
+            perturbation: 1e-12,
+        }
+    }
+}
+
 /// `[computation]`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -186,6 +211,9 @@ pub struct ExperimentConfig {
     /// Fig. 7 settings.
     #[serde(default)]
     pub compliance: ComplianceConfig,
+    /// Tables II–III settings.
+    #[serde(default)]
+    pub reaching: ReachingConfig,
     /// Sec. IV-C settings.
     #[serde(default)]
     pub computation: ComputationConfig,
@@ -309,6 +337,19 @@ impl Experiment {
             return Err(bad(
                 "computation.iteration_repeats",
                 format!("{} must be between 1 and 20", cc.iteration_repeats),
+            ));
+        }
+        let rc = &config.reaching;
+        if rc.perturbed_starts > 20 {
+            return Err(bad(
+                "reaching.perturbed_starts",
+                format!("{} must be between 0 and 20", rc.perturbed_starts),
+            ));
+        }
+        if !(rc.perturbation > 0.0 && rc.perturbation <= 1e-3) {
+            return Err(bad(
+                "reaching.perturbation",
+                format!("{} must be in (0, 1e-3]", rc.perturbation),
             ));
         }
         let mut rows = std::collections::BTreeMap::new();

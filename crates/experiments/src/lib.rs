@@ -31,7 +31,8 @@ pub use bench::{
 };
 pub use config::{
     check_trials, read_plant, ComplianceConfig, ComputationConfig, Experiment, ExperimentConfig,
-    Kind, MinJerkConfig, PlantRef, RobustnessConfig, SteepnessConfig, TaskRef, MAX_TRIALS,
+    Kind, MinJerkConfig, PlantRef, ReachingConfig, RobustnessConfig, SteepnessConfig, TaskRef,
+    MAX_TRIALS,
 };
 pub use error::{ExperimentError, EXIT_BROKEN_PIPE, EXIT_ERROR, EXIT_UNFIT};
 pub use ofc_policy::{PolicyFile, FORMAT as POLICY_FORMAT};
