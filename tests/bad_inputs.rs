@@ -86,6 +86,13 @@ fn write_experiment(dir: &Path, file: &str, name: &str) {
     );
 }
 
+/// The small experiment of [`write_experiment`] with `from` replaced by `to`.
+fn write_experiment_with(dir: &Path, from: &str, to: &str) {
+    write_experiment(dir, "e.toml", "small");
+    let t = std::fs::read_to_string(dir.join("e.toml")).unwrap();
+    write(dir, "e.toml", &t.replacen(from, to, 1));
+}
+
 /// A URDF whose link b has two parent joints: a closed loop, neither a chain
 /// nor a tree (a tree loads: branches off the chain are frozen).
 const LOOP_URDF: &str = r#"<robot name="loop">
@@ -835,22 +842,14 @@ fn cases() -> Vec<Case> {
         },
         Case {
             name: "an experiment with an unknown key",
-            setup: |d| {
-                write_experiment(d, "e.toml", "small");
-                let t = std::fs::read_to_string(d.join("e.toml")).unwrap();
-                write(d, "e.toml", &format!("colour = 1\n{t}"));
-            },
+            setup: |d| write_experiment_with(d, "name = ", "colour = 1\nname = "),
             args: &["run", "e.toml", "--out", "out"],
             code: 1,
             says: &["colour", "e.toml"],
         },
         Case {
             name: "an experiment with a million trials",
-            setup: |d| {
-                write_experiment(d, "e.toml", "small");
-                let t = std::fs::read_to_string(d.join("e.toml")).unwrap();
-                write(d, "e.toml", &t.replace("trials = 1", "trials = 1000000"));
-            },
+            setup: |d| write_experiment_with(d, "trials = 1", "trials = 1000000"),
             args: &["run", "e.toml", "--out", "out"],
             code: 1,
             says: &["trials", "100000"],
@@ -858,16 +857,11 @@ fn cases() -> Vec<Case> {
         Case {
             name: "an experiment with a zero start perturbation",
             setup: |d| {
-                write_experiment(d, "e.toml", "small");
-                let t = std::fs::read_to_string(d.join("e.toml")).unwrap();
-                write(
+                write_experiment_with(
                     d,
-                    "e.toml",
-                    &t.replace(
-                        "trials = 1\n",
-                        "trials = 1\n[reaching]\nperturbed_starts = 2\nperturbation = 0.0\n",
-                    ),
-                );
+                    "trials = 1\n",
+                    "trials = 1\n[reaching]\nperturbed_starts = 2\nperturbation = 0.0\n",
+                )
             },
             args: &["run", "e.toml", "--out", "out"],
             code: 1,
@@ -876,16 +870,11 @@ fn cases() -> Vec<Case> {
         Case {
             name: "an experiment with too many perturbed starts",
             setup: |d| {
-                write_experiment(d, "e.toml", "small");
-                let t = std::fs::read_to_string(d.join("e.toml")).unwrap();
-                write(
+                write_experiment_with(
                     d,
-                    "e.toml",
-                    &t.replace(
-                        "trials = 1\n",
-                        "trials = 1\n[reaching]\nperturbed_starts = 21\n",
-                    ),
-                );
+                    "trials = 1\n",
+                    "trials = 1\n[reaching]\nperturbed_starts = 21\n",
+                )
             },
             args: &["run", "e.toml", "--out", "out"],
             code: 1,
