@@ -152,24 +152,22 @@ fn reduced_pipeline_writes_a_complete_sane_report() {
         hard >= 2 * (3 + 2 + 3),
         "hard-limit rows of Tables III, IV and Fig. 4: {hard}"
     );
-    // Table III's spread over perturbed starts includes each row's own solve.
+    // Tables III and IV's spread over perturbed starts includes each row's own solve.
     assert!(table3.contains("The same rows from 5 starts"), "{table3}");
-    for t in ["t_center", "t_left", "t_right", "t_right, hard limits"] {
-        let it = h("table3", &format!("{t}.iterations"));
-        let (lo, hi) = (
-            h("table3", &format!("{t}.spread.iterations_min")),
-            h("table3", &format!("{t}.spread.iterations_max")),
-        );
-        assert!(
-            lo <= it && it <= hi,
-            "{t}: {it} iterations outside {lo}–{hi}"
-        );
-        let e = h("table3", &format!("{t}.error_mm"));
-        let (lo, hi) = (
-            h("table3", &format!("{t}.spread.plant_error_mm_min")),
-            h("table3", &format!("{t}.spread.plant_error_mm_max")),
-        );
-        assert!(lo <= e && e <= hi, "{t}: {e} mm outside {lo}–{hi}");
+    for (sec, t) in [
+        ("table3", "t_center"),
+        ("table3", "t_left"),
+        ("table3", "t_right"),
+        ("table3", "t_right, hard limits"),
+        ("table4", "t_down"),
+        ("table4", "t_front, explicit Euler"),
+    ] {
+        for (own, range) in [("iterations", "iterations"), ("error_mm", "plant_error_mm")] {
+            let v = h(sec, &format!("{t}.{own}"));
+            let lo = h(sec, &format!("{t}.spread.{range}_min"));
+            let hi = h(sec, &format!("{t}.spread.{range}_max"));
+            assert!(lo <= v && v <= hi, "{sec} {t}: {own} {v} outside {lo}–{hi}");
+        }
     }
     // Re-planning holds the 7-DoF reach on the heavier robot where the fixed
     // policy drifts (issue #14; 10-trial figures in docs/results).

@@ -105,8 +105,8 @@ impl Default for ComplianceConfig {
     }
 }
 
-/// `[reaching]`: Tables II–III's spread of a row under starts that differ at
-/// rounding level.
+/// `[reaching]`: the spread of a row of Tables II–IV under starts that differ
+/// at rounding level.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ReachingConfig {
@@ -211,7 +211,7 @@ pub struct ExperimentConfig {
     /// Fig. 7 settings.
     #[serde(default)]
     pub compliance: ComplianceConfig,
-    /// Tables II–III settings.
+    /// Tables II–IV settings.
     #[serde(default)]
     pub reaching: ReachingConfig,
     /// Sec. IV-C settings.

@@ -25,6 +25,7 @@ mod min_jerk;
 mod orientation;
 mod reaching;
 mod robustness;
+mod spread;
 mod steepness;
 
 /// One experiment's part of the report.

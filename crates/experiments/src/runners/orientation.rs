@@ -8,6 +8,7 @@ pub(super) fn orientation(exp: &Experiment, trials: usize) -> Section {
     let mut md = String::new();
     let mut csv =
         String::from("experiment,row,trial,seed,error_mm,energy_Nm,yaw_rad,pitch_rad,roll_rad\n");
+    let mut spreads = vec![];
     for (tr, task) in &exp.tasks {
         let (r, solve_s) = solve(task, &tr.name);
         let plant = check_rate(task, &exp.plant);
@@ -119,8 +120,22 @@ pub(super) fn orientation(exp: &Experiment, trials: usize) -> Section {
         sec.headline
             .insert(format!("{}.energy", tr.name), mean_std(&en).0);
         sec.files.push(policy_file(name, &tr.name, task, &r));
+        if exp.config.reaching.perturbed_starts > 0 {
+            let first = spread::Draw {
+                iterations: r.solution.iterations,
+                cost: r.solution.cost,
+                plan_error_mm: r.error_mm,
+                plant_error_mm: mean_std(&err).0,
+                excursion,
+            };
+            spreads.push(spread::measure(
+                exp, &tr.name, task, &plant, trials, first, &mut sec,
+            ));
+        }
     }
     sec.files.push((csv_name(name), csv));
+    md.push_str(&spread::table(exp, trials, &spreads));
+    md.push('\n');
     let _ = writeln!(md, "Raw trials: [`{name}.csv`]({name}.csv).");
     sec.markdown = md;
     sec

@@ -1,0 +1,124 @@
+//! Tables III–IV's spread: each row solved again from starts that differ from
+//! its own at rounding level (`[reaching] perturbed_starts`), each run on the
+//! plant, and the range of its figures.
+
+use super::*;
+
+/// One solve of a row and its plant trials.
+pub(super) struct Draw {
+    pub iterations: usize,
+    pub cost: f64,
+    pub plan_error_mm: f64,
+    pub plant_error_mm: f64,
+    pub excursion: f64,
+}
+
+/// The smallest and largest of each figure over a row's starts.
+pub(super) struct Spread {
+    row: String,
+    iterations: (usize, usize),
+    cost: (f64, f64),
+    plan_error_mm: (f64, f64),
+    plant_error_mm: (f64, f64),
+    excursion: (f64, f64),
+}
+
+/// `[reaching] perturbed_starts` more solves of a row, from its initial guess
+/// with each control multiplied by 1 + ε·ξ, with `first` (the row's own
+/// solve); the ranges go into the headline as `<row>.spread.*`.
+pub(super) fn measure(
+    exp: &Experiment,
+    row: &str,
+    task: &Task,
+    plant: &PlantConfig,
+    trials: usize,
+    first: Draw,
+    sec: &mut Section,
+) -> Spread {
+    let rc = &exp.config.reaching;
+    let guess = task.initial_guess();
+    let mut draws = vec![first];
+    for d in 1..=rc.perturbed_starts {
+        let mut rng = plant_sim::Rng::new(d as u64);
+        let u: Vec<f64> = guess
+            .iter()
+            .map(|v| v * (1.0 + rc.perturbation * (2.0 * rng.uniform() - 1.0)))
+            .collect();
+        let (r, _) = solve_from(task, Some(&u), &format!("{row}, perturbed start {d}"));
+        let eps = run_trials(task, plant, trials, exp.config.seed, || {
+            Box::new(OfcController { policy: &r.policy })
+        });
+        let err: Vec<f64> = eps
+            .iter()
+            .map(|e| e.final_error_mm(task.target_position))
+            .collect();
+        draws.push(Draw {
+            iterations: r.solution.iterations,
+            cost: r.solution.cost,
+            plan_error_mm: r.error_mm,
+            plant_error_mm: mean_std(&err).0,
+            excursion: largest_excursion(task, &r, &eps).0,
+        });
+    }
+    let range = |f: &dyn Fn(&Draw) -> f64| {
+        draws
+            .iter()
+            .map(f)
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+                (lo.min(v), hi.max(v))
+            })
+    };
+    let (lo, hi) = range(&|d| d.iterations as f64);
+    let s = Spread {
+        row: row.to_string(),
+        iterations: (lo as usize, hi as usize),
+        cost: range(&|d| d.cost),
+        plan_error_mm: range(&|d| d.plan_error_mm),
+        plant_error_mm: range(&|d| d.plant_error_mm),
+        excursion: range(&|d| d.excursion),
+    };
+    for (key, v) in [
+        ("iterations_min", lo),
+        ("iterations_max", hi),
+        ("plant_error_mm_min", s.plant_error_mm.0),
+        ("plant_error_mm_max", s.plant_error_mm.1),
+    ] {
+        sec.headline.insert(format!("{row}.spread.{key}"), v);
+    }
+    s
+}
+
+/// The spread table (empty without perturbed starts).
+pub(super) fn table(exp: &Experiment, trials: usize, spreads: &[Spread]) -> String {
+    let mut md = String::new();
+    if !spreads.is_empty() {
+        let rc = &exp.config.reaching;
+        let _ = writeln!(
+            md,
+            "\nThe same rows from {} starts: the initial guess, and {} copies with every control multiplied by 1 + ε·ξ (ε = {:e}, ξ uniform in [−1, 1), one seed per start), each run on the plant for {trials} trials like the row. What varies here is rounding, not the problem:\n",
+            rc.perturbed_starts + 1,
+            rc.perturbed_starts,
+            rc.perturbation
+        );
+        let _ = writeln!(md, "| target | ILQG iterations | cost: largest − smallest | plan error [mm] | error on the plant [mm], mean of the trials | largest \\|q − q̄\\| on the plant [rad] |");
+        let _ = writeln!(md, "|---|---|---|---|---|---|");
+        for s in spreads {
+            let _ = writeln!(
+                md,
+                "| {} | {} – {} | {:.4} ({:.1e} of it) | {:.2} – {:.2} | {:.2} – {:.2} | {:.3} – {:.3} |",
+                s.row,
+                s.iterations.0,
+                s.iterations.1,
+                s.cost.1 - s.cost.0,
+                (s.cost.1 - s.cost.0) / s.cost.0,
+                s.plan_error_mm.0,
+                s.plan_error_mm.1,
+                s.plant_error_mm.0,
+                s.plant_error_mm.1,
+                s.excursion.0,
+                s.excursion.1
+            );
+        }
+    }
+    md
+}
