@@ -110,8 +110,7 @@ fn the_stochastic_terms_policy_holds_on_a_heavier_wam7() {
     );
     let plant = heavy_accurate().at_period(task.dt).unwrap();
     let end = |policy: &ilqg::AffinePolicy| {
-        experiments::run_trials(&task, &plant, 1, 1, || Box::new(OfcController { policy }))[0]
-            .final_error_mm(task.target_position)
+        experiments::run_policy(&task, &plant, 1, 1, policy)[0].final_error_mm(task.target_position)
     };
     let (fixed_mm, stochastic_mm) = (end(&r.policy), end(&rs.policy));
     assert!(

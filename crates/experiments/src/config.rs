@@ -110,14 +110,15 @@ impl Default for ComplianceConfig {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ReachingConfig {
-    /// Solves of each row from its initial guess with every control multiplied
-    /// by 1 + ε·ξ (ξ uniform in [−1, 1), a fixed seed per start), each run on
-    /// the plant like the row: how much of a row's iterations, cost and plant
-    /// error is the problem's and how much the draw of rounding. 0 (default):
-    /// none; at most 20.
+    /// Solves of each row from its initial guess with every control moved by
+    /// ε·s·ξ (s the largest |control| of the guess, ξ uniform in [−1, 1), a
+    /// fixed seed per start), each run on the plant like the row: how much of
+    /// a row's iterations, cost and plant error is the problem's and how much
+    /// the draw of rounding. 0 (default): none; at most 20.
     pub perturbed_starts: usize,
-    /// ε, relative. Default 1e-12 (a few thousand units in the last place:
-    /// what another but equally accurate arithmetic changes). In (0, 1e-3].
+    /// ε, relative to the largest control. Default 1e-12 (a few thousand
+    /// units in the last place: what another but equally accurate arithmetic
+    /// changes). In (0, 1e-3].
     pub perturbation: f64,
 }
 

@@ -39,7 +39,7 @@ pub use ofc_policy::{PolicyFile, FORMAT as POLICY_FORMAT};
 pub use output::{refuse_existing, write_new, Outputs};
 pub use policy_file::{check_against, planning_model, policy_file};
 pub use report::{experiment_files, run_all};
-pub use runners::{mean_std, output_files, run, run_trials, Section};
+pub use runners::{mean_std, output_files, run, run_policy, run_trials, Section};
 
 use std::fmt::Write;
 use std::path::Path;

@@ -37,23 +37,30 @@ use crate::model::Model;
 /// 1–4).
 const MAX_NEWTON: usize = 60;
 
+/// `f::<N>(args)` for the sizes N ≤ 8 compiled for their n, else `any`.
+macro_rules! by_size {
+    ($n:expr, $f:ident($($arg:expr),*), $any:expr) => {
+        match $n {
+            1 => $f::<1>($($arg),*),
+            2 => $f::<2>($($arg),*),
+            3 => $f::<3>($($arg),*),
+            4 => $f::<4>($($arg),*),
+            5 => $f::<5>($($arg),*),
+            6 => $f::<6>($($arg),*),
+            7 => $f::<7>($($arg),*),
+            8 => $f::<8>($($arg),*),
+            _ => $any,
+        }
+    };
+}
+
 /// `L Lᵀ = A` in place (lower triangle) with the reciprocal pivots 1/L_jj in
 /// `inv_diag`; false at a non-positive pivot. For the Newton solve, where
 /// multiplications by the stored reciprocals replace the dependent divisions of
 /// the substitutions. Sizes up to 8 are compiled for their n (unrolled loops,
 /// the same arithmetic); the WAM's 4 and 7 joints are among them.
 fn factor(a: &mut [f64], n: usize, inv_diag: &mut [f64]) -> bool {
-    match n {
-        1 => factor_n::<1>(a, inv_diag),
-        2 => factor_n::<2>(a, inv_diag),
-        3 => factor_n::<3>(a, inv_diag),
-        4 => factor_n::<4>(a, inv_diag),
-        5 => factor_n::<5>(a, inv_diag),
-        6 => factor_n::<6>(a, inv_diag),
-        7 => factor_n::<7>(a, inv_diag),
-        8 => factor_n::<8>(a, inv_diag),
-        _ => factor_any(a, n, inv_diag),
-    }
+    by_size!(n, factor_n(a, inv_diag), factor_any(a, n, inv_diag))
 }
 
 #[inline(always)]
@@ -89,17 +96,7 @@ fn factor_any(a: &mut [f64], n: usize, inv_diag: &mut [f64]) -> bool {
 
 /// Solves `L Lᵀ x = b` in place with [`factor`]'s reciprocal pivots.
 fn solve(l: &[f64], n: usize, inv_diag: &[f64], b: &mut [f64]) {
-    match n {
-        1 => solve_n::<1>(l, inv_diag, b),
-        2 => solve_n::<2>(l, inv_diag, b),
-        3 => solve_n::<3>(l, inv_diag, b),
-        4 => solve_n::<4>(l, inv_diag, b),
-        5 => solve_n::<5>(l, inv_diag, b),
-        6 => solve_n::<6>(l, inv_diag, b),
-        7 => solve_n::<7>(l, inv_diag, b),
-        8 => solve_n::<8>(l, inv_diag, b),
-        _ => solve_any(l, n, inv_diag, b),
-    }
+    by_size!(n, solve_n(l, inv_diag, b), solve_any(l, n, inv_diag, b))
 }
 
 #[inline(always)]

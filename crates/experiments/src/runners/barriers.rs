@@ -42,9 +42,7 @@ pub(super) fn barriers(exp: &Experiment, trials: usize) -> Section {
         let plant = check_rate(task, &exp.plant);
         for (vi, (label, t)) in variants.iter().enumerate() {
             let (r, _) = solve(t, &format!("{} / {label}", tr.name));
-            let eps = run_trials(t, &plant, trials, exp.config.seed, || {
-                Box::new(OfcController { policy: &r.policy })
-            });
+            let eps = run_policy(t, &plant, trials, exp.config.seed, &r.policy);
             let exec: f64 = eps
                 .iter()
                 .map(|e| {

@@ -77,10 +77,7 @@ pub(super) fn compliance(exp: &Experiment, trials: usize) -> Section {
         );
         let f: Vec<f64> = eps.iter().map(|e| e.peak_contact().0).collect();
         let p: Vec<f64> = eps.iter().map(|e| 1e3 * e.peak_contact().1).collect();
-        let err: Vec<f64> = eps
-            .iter()
-            .map(|e| e.final_error_mm(task.target_position))
-            .collect();
+        let err: Vec<f64> = final_errors_mm(task, &eps);
         let _ = writeln!(
             md,
             "| {label} | {} | {} | {} |",

@@ -8,9 +8,7 @@ pub(super) fn gains(exp: &Experiment, trials: usize) -> Section {
     let (tr, task) = first_task(exp);
     let (r, _) = solve(task, &tr.name);
     let plant = check_rate(task, &exp.plant);
-    let eps = run_trials(task, &plant, trials, exp.config.seed, || {
-        Box::new(OfcController { policy: &r.policy })
-    });
+    let eps = run_policy(task, &plant, trials, exp.config.seed, &r.policy);
     let n = task.nq();
     let kk = task.steps;
     let l = &r.policy.feedback_gains;

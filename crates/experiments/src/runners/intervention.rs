@@ -15,9 +15,7 @@ pub(super) fn intervention(exp: &Experiment, trials: usize) -> Section {
         let runs: Vec<(&str, Vec<Episode>)> = vec![
             (
                 "ILQG",
-                run_trials(task, &plant, trials, exp.config.seed, || {
-                    Box::new(OfcController { policy: &r.policy })
-                }),
+                run_policy(task, &plant, trials, exp.config.seed, &r.policy),
             ),
             (
                 "FF+PD (2000, 40)",

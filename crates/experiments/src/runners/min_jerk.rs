@@ -54,9 +54,7 @@ pub(super) fn min_jerk(exp: &Experiment, trials: usize) -> Section {
     let mut energies = BTreeMap::new();
     for (i, (label, cond)) in conds.iter().enumerate() {
         let eps = match cond {
-            None => run_trials(task, &plant, trials, exp.config.seed, || {
-                Box::new(OfcController { policy: &r.policy })
-            }),
+            None => run_policy(task, &plant, trials, exp.config.seed, &r.policy),
             Some((p, d, ff)) => run_trials(task, &plant, trials, exp.config.seed, || {
                 let (pp, dd) = (vec![*p; n], vec![*d; n]);
                 if *ff {
@@ -72,10 +70,7 @@ pub(super) fn min_jerk(exp: &Experiment, trials: usize) -> Section {
                 }
             }),
         };
-        let err: Vec<f64> = eps
-            .iter()
-            .map(|e| e.final_error_mm(task.target_position))
-            .collect();
+        let err: Vec<f64> = final_errors_mm(task, &eps);
         let en: Vec<f64> = eps.iter().map(Episode::energy).collect();
         let pk: Vec<f64> = eps.iter().map(Episode::peak_torque).collect();
         let _ = writeln!(

@@ -104,6 +104,26 @@ pub fn run_trials<'a>(
         .collect()
 }
 
+/// [`run_trials`] under the feedback law u = ū + L(x − x̄) of `policy` (eq. 7–8).
+pub fn run_policy(
+    task: &Task,
+    plant: &PlantConfig,
+    trials: usize,
+    seed: u64,
+    policy: &ilqg::AffinePolicy,
+) -> Vec<Episode> {
+    run_trials(task, plant, trials, seed, || {
+        Box::new(OfcController { policy })
+    })
+}
+
+/// Each episode's final tool error |r(q_K) − r_tar| (mm).
+fn final_errors_mm(task: &Task, eps: &[Episode]) -> Vec<f64> {
+    eps.iter()
+        .map(|e| e.final_error_mm(task.target_position))
+        .collect()
+}
+
 /// Fig. 6's (c*) for `task`: the minimum-jerk reference from q0 to the final
 /// posture of the plan `r` over the task's duration, with the planning
 /// model's inverse-dynamics feedforward and the sampled-stable PD gains of

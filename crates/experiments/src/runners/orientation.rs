@@ -12,9 +12,7 @@ pub(super) fn orientation(exp: &Experiment, trials: usize) -> Section {
     for (tr, task) in &exp.tasks {
         let (r, solve_s) = solve(task, &tr.name);
         let plant = check_rate(task, &exp.plant);
-        let eps = run_trials(task, &plant, trials, exp.config.seed, || {
-            Box::new(OfcController { policy: &r.policy })
-        });
+        let eps = run_policy(task, &plant, trials, exp.config.seed, &r.policy);
         let n = task.nq();
         let rot_t = task
             .target_rotation
@@ -121,13 +119,7 @@ pub(super) fn orientation(exp: &Experiment, trials: usize) -> Section {
             .insert(format!("{}.energy", tr.name), mean_std(&en).0);
         sec.files.push(policy_file(name, &tr.name, task, &r));
         if exp.config.reaching.perturbed_starts > 0 {
-            let first = spread::Draw {
-                iterations: r.solution.iterations,
-                cost: r.solution.cost,
-                plan_error_mm: r.error_mm,
-                plant_error_mm: mean_std(&err).0,
-                excursion,
-            };
+            let first = spread::Draw::of(&r, &err, excursion);
             spreads.push(spread::measure(
                 exp, &tr.name, task, &plant, trials, first, &mut sec,
             ));

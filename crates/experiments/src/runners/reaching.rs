@@ -15,13 +15,8 @@ pub(super) fn reaching(exp: &Experiment, trials: usize) -> Section {
         let (r, solve_s) = solve(task, &tr.name);
         limits.push(format!("{}: {}", tr.name, plan_limits(task, &r)));
         let plant = check_rate(task, &exp.plant);
-        let eps = run_trials(task, &plant, trials, exp.config.seed, || {
-            Box::new(OfcController { policy: &r.policy })
-        });
-        let err: Vec<f64> = eps
-            .iter()
-            .map(|e| e.final_error_mm(task.target_position))
-            .collect();
+        let eps = run_policy(task, &plant, trials, exp.config.seed, &r.policy);
+        let err: Vec<f64> = final_errors_mm(task, &eps);
         let en: Vec<f64> = eps.iter().map(Episode::energy).collect();
         let (excursion, ej) = largest_excursion(task, &r, &eps);
         let (gain, gj) = largest_velocity_gain(&r.policy);
@@ -69,13 +64,7 @@ pub(super) fn reaching(exp: &Experiment, trials: usize) -> Section {
         );
         sec.files.push(policy_file(name, &tr.name, task, &r));
         if exp.config.reaching.perturbed_starts > 0 {
-            let first = spread::Draw {
-                iterations: r.solution.iterations,
-                cost: r.solution.cost,
-                plan_error_mm: r.error_mm,
-                plant_error_mm: me,
-                excursion,
-            };
+            let first = spread::Draw::of(&r, &err, excursion);
             spreads.push(spread::measure(
                 exp, &tr.name, task, &plant, trials, first, &mut sec,
             ));

@@ -15,10 +15,7 @@ struct Cell {
 impl Cell {
     fn of(task: &Task, eps: &[Episode]) -> Self {
         Self {
-            err: eps
-                .iter()
-                .map(|e| e.final_error_mm(task.target_position))
-                .collect(),
+            err: final_errors_mm(task, eps),
             energy: eps.iter().map(Episode::energy).collect(),
         }
     }
@@ -88,12 +85,8 @@ pub(super) fn robustness(exp: &Experiment, trials: usize) -> Section {
         let mut mpc_timing = crate::mpc::MpcTiming::default();
         for (label, cfg) in &exp.plants {
             let plant = cfg.at_period(task.dt).expect("checked when loaded");
-            let fixed = run_trials(task, &plant, trials, seed, || {
-                Box::new(OfcController { policy: &r.policy })
-            });
-            let stoch = run_trials(task, &plant, trials, seed, || {
-                Box::new(OfcController { policy: &rs.policy })
-            });
+            let fixed = run_policy(task, &plant, trials, seed, &r.policy);
+            let stoch = run_policy(task, &plant, trials, seed, &rs.policy);
             let mut mpc_eps = vec![];
             let mut mpc_hold = vec![];
             let timing = crate::mpc::mpc_trials(
@@ -178,16 +171,7 @@ pub(super) fn robustness(exp: &Experiment, trials: usize) -> Section {
                 &format!("{} (stochastic, other rounding)", tr.name),
             );
             let mean_err = |p: &ilqg::AffinePolicy| {
-                mean_std(
-                    &Cell::of(
-                        task,
-                        &run_trials(task, &plant, trials, seed, || {
-                            Box::new(OfcController { policy: p })
-                        }),
-                    )
-                    .err,
-                )
-                .0
+                mean_std(&Cell::of(task, &run_policy(task, &plant, trials, seed, p)).err).0
             };
             let mpc_err = |p: &ilqg::AffinePolicy| {
                 let mut e = vec![];

@@ -6,11 +6,38 @@ use super::*;
 
 /// One solve of a row and its plant trials.
 pub(super) struct Draw {
-    pub iterations: usize,
-    pub cost: f64,
-    pub plan_error_mm: f64,
-    pub plant_error_mm: f64,
-    pub excursion: f64,
+    iterations: usize,
+    cost: f64,
+    plan_error_mm: f64,
+    plant_error_mm: f64,
+    excursion: f64,
+}
+
+impl Draw {
+    /// The solve `r`, its trials' final errors (mm) and the largest
+    /// |q − q̄| of its trials.
+    pub(super) fn of(r: &ReachResult, errors_mm: &[f64], excursion: f64) -> Self {
+        Self {
+            iterations: r.solution.iterations,
+            cost: r.solution.cost,
+            plan_error_mm: r.error_mm,
+            plant_error_mm: mean_std(errors_mm).0,
+            excursion,
+        }
+    }
+}
+
+/// The controls `guess` moved by ε·s·ξ each, ξ uniform in [−1, 1) from
+/// `seed`, s the largest |control| of the guess (1 N m for a guess of zeros):
+/// at rounding level for every control, including those the guess sets to 0.
+fn perturbed(guess: &[f64], eps: f64, seed: u64) -> Vec<f64> {
+    let largest = guess.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let scale = eps * if largest > 0.0 { largest } else { 1.0 };
+    let mut rng = plant_sim::Rng::new(seed);
+    guess
+        .iter()
+        .map(|v| v + scale * (2.0 * rng.uniform() - 1.0))
+        .collect()
 }
 
 /// The smallest and largest of each figure over a row's starts.
@@ -24,8 +51,8 @@ pub(super) struct Spread {
 }
 
 /// `[reaching] perturbed_starts` more solves of a row, from its initial guess
-/// with each control multiplied by 1 + ε·ξ, with `first` (the row's own
-/// solve); the ranges go into the headline as `<row>.spread.*`.
+/// [`perturbed`] by ε, with `first` (the row's own solve); the ranges go into
+/// the headline as `<row>.spread.*`.
 pub(super) fn measure(
     exp: &Experiment,
     row: &str,
@@ -39,26 +66,11 @@ pub(super) fn measure(
     let guess = task.initial_guess();
     let mut draws = vec![first];
     for d in 1..=rc.perturbed_starts {
-        let mut rng = plant_sim::Rng::new(d as u64);
-        let u: Vec<f64> = guess
-            .iter()
-            .map(|v| v * (1.0 + rc.perturbation * (2.0 * rng.uniform() - 1.0)))
-            .collect();
+        let u = perturbed(&guess, rc.perturbation, d as u64);
         let (r, _) = solve_from(task, Some(&u), &format!("{row}, perturbed start {d}"));
-        let eps = run_trials(task, plant, trials, exp.config.seed, || {
-            Box::new(OfcController { policy: &r.policy })
-        });
-        let err: Vec<f64> = eps
-            .iter()
-            .map(|e| e.final_error_mm(task.target_position))
-            .collect();
-        draws.push(Draw {
-            iterations: r.solution.iterations,
-            cost: r.solution.cost,
-            plan_error_mm: r.error_mm,
-            plant_error_mm: mean_std(&err).0,
-            excursion: largest_excursion(task, &r, &eps).0,
-        });
+        let eps = run_policy(task, plant, trials, exp.config.seed, &r.policy);
+        let excursion = largest_excursion(task, &r, &eps).0;
+        draws.push(Draw::of(&r, &final_errors_mm(task, &eps), excursion));
     }
     let range = |f: &dyn Fn(&Draw) -> f64| {
         draws
@@ -95,7 +107,7 @@ pub(super) fn table(exp: &Experiment, trials: usize, spreads: &[Spread]) -> Stri
         let rc = &exp.config.reaching;
         let _ = writeln!(
             md,
-            "\nThe same rows from {} starts: the initial guess, and {} copies with every control multiplied by 1 + ε·ξ (ε = {:e}, ξ uniform in [−1, 1), one seed per start), each run on the plant for {trials} trials like the row. What varies here is rounding, not the problem:\n",
+            "\nThe same rows from {} starts: the initial guess, and {} copies with every control moved by ε·s·ξ (ε = {:e}, s the largest control of the guess, ξ uniform in [−1, 1), one seed per start), each run on the plant for {trials} trials like the row. What varies here is rounding, not the problem:\n",
             rc.perturbed_starts + 1,
             rc.perturbed_starts,
             rc.perturbation
@@ -121,4 +133,23 @@ pub(super) fn table(exp: &Experiment, trials: usize, spreads: &[Spread]) -> Stri
         }
     }
     md
+}
+
+#[cfg(test)]
+mod tests {
+    use super::perturbed;
+
+    #[test]
+    fn every_control_moves_at_rounding_level_even_where_the_guess_is_zero() {
+        let guess = [0.0, 10.0, -2.0, 0.0];
+        let u = perturbed(&guess, 1e-12, 3);
+        for (a, b) in u.iter().zip(&guess) {
+            assert!(a != b, "{a} unchanged");
+            assert!((a - b).abs() <= 1e-12 * 10.0, "{a} vs {b}");
+        }
+        assert_eq!(u, perturbed(&guess, 1e-12, 3), "one seed, one start");
+        assert_ne!(u, perturbed(&guess, 1e-12, 4));
+        let zeros = perturbed(&[0.0; 3], 1e-12, 1);
+        assert!(zeros.iter().all(|v| *v != 0.0 && v.abs() <= 1e-12));
+    }
 }

@@ -35,13 +35,8 @@ pub(super) fn steepness(exp: &Experiment, trials: usize) -> Section {
                 ));
                 let (gain, gj) = largest_velocity_gain(&r.policy);
                 let plant = check_rate(&t, &exp.plant);
-                let eps = run_trials(&t, &plant, trials, exp.config.seed, || {
-                    Box::new(OfcController { policy: &r.policy })
-                });
-                let err: Vec<f64> = eps
-                    .iter()
-                    .map(|e| e.final_error_mm(t.target_position))
-                    .collect();
+                let eps = run_policy(&t, &plant, trials, exp.config.seed, &r.policy);
+                let err: Vec<f64> = final_errors_mm(&t, &eps);
                 let outcome = match status {
                     Status::Converged => "converged".to_string(),
                     Status::NonFinite => "diverged (NaN or ∞)".to_string(),

@@ -356,6 +356,15 @@ impl Task {
             .map(|b| ConstrainedProblem::new(self.problem(), b))
     }
 
+    /// Whether [`Self::solve`] solves without the noise terms first and then
+    /// refines that plan with them (`[noise] start = "plan"`).
+    pub fn solves_in_two_stages(&self) -> bool {
+        self.config
+            .noise
+            .as_ref()
+            .is_some_and(|n| n.start == NoiseStart::Plan)
+    }
+
     /// Solves the task from its initial guess and reports the result. With
     /// `[noise] start = "plan"` (the default for noise terms) the task is first
     /// solved without them and the plan refined with them: the result's
@@ -363,18 +372,14 @@ impl Task {
     /// second's (the observer hears both, numbered from 1 each).
     pub fn solve(&self, observer: &mut dyn Observer) -> ReachResult {
         let guess = self.initial_guess();
-        let continued = match &self.config.noise {
-            Some(n) if n.start == NoiseStart::Plan => Some(
-                self.variant(|c| c.noise = None)
-                    .expect("the task without its noise is valid")
-                    .solve_from(&guess, observer)
-                    .expect("validated inputs"),
-            ),
-            _ => None,
-        };
-        let Some(plan) = continued else {
+        if !self.solves_in_two_stages() {
             return self.solve_from(&guess, observer).expect("validated inputs");
-        };
+        }
+        let plan = self
+            .variant(|c| c.noise = None)
+            .expect("the task without its noise is valid")
+            .solve_from(&guess, observer)
+            .expect("validated inputs");
         let mut r = self
             .solve_from(plan.solution.u_nominal(), observer)
             .expect("validated inputs");

@@ -6,7 +6,6 @@ use std::path::PathBuf;
 use experiments::console::{note, num, warn};
 use experiments::{ExperimentError, Outputs};
 use ofc_costs::Task;
-use plant_sim::OfcController;
 
 use crate::say;
 
@@ -136,9 +135,7 @@ pub fn run(a: Args) -> Result<(), ExperimentError> {
             }
         },
     )?;
-    let fixed = experiments::run_trials(&t, &plant, a.trials, a.seed, || {
-        Box::new(OfcController { policy: &r.policy })
-    });
+    let fixed = experiments::run_policy(&t, &plant, a.trials, a.seed, &r.policy);
     for (tr, ep) in trials.iter_mut().zip(&fixed) {
         tr.fixed_policy_error_mm = ep.final_error_mm(t.target_position);
         tr.fixed_policy_after_hold_error_mm = ep.end_error_mm(t.target_position);

@@ -67,11 +67,7 @@ pub fn solve(a: Args) -> Result<(), ExperimentError> {
     let r = if a.quiet {
         t.solve(&mut ())
     } else {
-        if t.config
-            .noise
-            .as_ref()
-            .is_some_and(|n| n.start == ofc_costs::NoiseStart::Plan)
-        {
+        if t.solves_in_two_stages() {
             experiments::console::note(format_args!(
                 "[noise] start = \"plan\": the task is solved without its noise terms, then the plan refined with them (the table numbers the refinement from 1 again)"
             ));
