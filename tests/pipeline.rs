@@ -1,184 +1,171 @@
-//! The whole pipeline on the shipped configs, reduced to 2 trials per row: the
-//! report's structure, sane figures, and golden headline numbers with tolerances.
+//! The whole pipeline on a reduced copy of the shipped configs: every
+//! experiment's code path and the report's structure, in under a minute.
+//!
+//! The reduced copy keeps every experiment and each kind of row (default,
+//! explicit Euler, hard limits, a start spread), with 2 trials per row and
+//! K = 200 knots instead of 800 (dt = 8 ms, the plants' period with it). Its
+//! numbers are not the report's: the golden numbers and the paper's claims of
+//! the full report are checked in release by `cargo xtask reproduce-tables
+//! --check` (`.ci/run`), through the same `experiments::check` as here.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+use toml::{Table, Value};
 
 fn root() -> &'static Path {
     Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
 }
 
+/// Knots of the reduced tasks (the shipped ones have 800 over 1.6 s).
+const STEPS: i64 = 200;
+
+/// The rows each reduced experiment keeps (`None`: all of them).
+fn kept_rows(experiment: &str) -> Option<&'static [&'static str]> {
+    Some(match experiment {
+        "table2" => &["t_center"],
+        "table3" => &[
+            "t_center",
+            "t_center, explicit Euler",
+            "t_center, hard limits",
+        ],
+        "table4" => &["t_down", "t_front, explicit Euler", "t_down, hard limits"],
+        "computation" => &["wam4_center"],
+        "robustness" => &["wam4 t_center", "wam7 t_right"],
+        _ => return None,
+    })
+}
+
+fn read_table(path: &Path) -> Table {
+    std::fs::read_to_string(path).unwrap().parse().unwrap()
+}
+
+fn write_table(path: &Path, t: &Table) {
+    std::fs::write(path, toml::to_string(t).unwrap()).unwrap();
+}
+
+fn set(t: &mut Table, section: &str, key: &str, v: Value) {
+    let s = t.get_mut(section).and_then(Value::as_table_mut).unwrap();
+    assert!(
+        s.contains_key(key),
+        "[{section}] {key} is in the shipped file"
+    );
+    s.insert(key.into(), v);
+}
+
+/// A copy of `configs/` in `dir`, reduced (module docs).
+fn reduced_configs(dir: &Path) -> PathBuf {
+    let configs = dir.join("configs");
+    copy_dir(&root().join("configs"), &configs);
+    for sub in ["tasks", "bench", "examples"] {
+        for f in toml_files(&configs.join(sub)) {
+            let mut t = read_table(&f);
+            if t.contains_key("horizon") {
+                set(&mut t, "horizon", "steps", Value::Integer(STEPS));
+            }
+            write_table(&f, &t);
+        }
+    }
+    let dt = 1.6 / STEPS as f64;
+    for f in toml_files(&configs.join("plants")) {
+        let mut t = read_table(&f);
+        if t.contains_key("dt") {
+            t.insert("dt".into(), Value::Float(dt));
+        }
+        write_table(&f, &t);
+    }
+    for f in toml_files(&configs.join("experiments")) {
+        let mut t = read_table(&f);
+        let name = t["name"].as_str().unwrap().to_string();
+        t.insert("trials".into(), Value::Integer(2));
+        if let Some(keep) = kept_rows(&name) {
+            let rows = t.get_mut("tasks").and_then(Value::as_array_mut).unwrap();
+            rows.retain(|r| keep.contains(&r["name"].as_str().unwrap()));
+            assert_eq!(rows.len(), keep.len(), "{name}: every kept row exists");
+        }
+        match name.as_str() {
+            // The spread's code path on one experiment, with one extra start.
+            "table3" => set(&mut t, "reaching", "perturbed_starts", Value::Integer(1)),
+            "table4" => set(&mut t, "reaching", "perturbed_starts", Value::Integer(0)),
+            "fig3" => set(
+                &mut t,
+                "steepness",
+                "values",
+                Value::Array(vec![Value::Float(20.0), Value::Float(200.0)]),
+            ),
+            "computation" => {
+                set(&mut t, "computation", "coarse_steps", Value::Integer(40));
+                set(
+                    &mut t,
+                    "computation",
+                    "fd_max_iterations",
+                    Value::Integer(3),
+                );
+                set(
+                    &mut t,
+                    "computation",
+                    "iteration_repeats",
+                    Value::Integer(1),
+                );
+            }
+            _ => {}
+        }
+        write_table(&f, &t);
+    }
+    configs
+}
+
+fn toml_files(dir: &Path) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    v.sort();
+    v
+}
+
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let e = e.unwrap();
+        let target = to.join(e.file_name());
+        if e.file_type().unwrap().is_dir() {
+            copy_dir(&e.path(), &target);
+        } else {
+            std::fs::copy(e.path(), &target).unwrap();
+        }
+    }
+}
+
 #[test]
 fn reduced_pipeline_writes_a_complete_sane_report() {
-    let out = std::env::temp_dir().join(format!("ofc-pipeline-{}", std::process::id()));
-    let files = experiments::experiment_files(&root().join("configs/experiments")).unwrap();
+    let tmp = std::env::temp_dir().join(format!("ofc-pipeline-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&tmp);
+    let configs = reduced_configs(&tmp);
+    let out = tmp.join("report");
+    let files = experiments::experiment_files(&configs.join("experiments")).unwrap();
     assert_eq!(
         files.len(),
         11,
         "one experiment file per table/figure, and robustness"
     );
-    let sections = experiments::run_all(&files, &out, Some(2), true).unwrap();
-    let md = std::fs::read_to_string(out.join("results.md")).unwrap();
-    for title in [
-        "Table II",
-        "Table III",
-        "Table IV",
-        "Fig. 6",
-        "Fig. 5",
-        "Fig. 4",
-        "Fig. 7",
-        "Sec. IV-C",
-        "Minimum intervention",
-        "Fig. 3",
-        "Robustness beyond the paper",
-    ] {
-        assert!(
-            md.contains(&format!("## {title}")),
-            "missing section {title}"
-        );
-    }
-    assert!(md.contains("machine:") && md.contains("commit:"));
-    // The paper's barrier weight lets the 7-DoF elbow past its limit; the report
-    // says so from the plans (Table III), not from a typed note.
-    let table3 = &md[md.find("## Table III").unwrap()..md.find("## Table IV").unwrap()];
+    experiments::run_all(&files, &out, None, false).unwrap();
+    let report = experiments::check::Report::load(&out).unwrap();
+    // Hard rows kept: Table III 1, Table IV 1, Fig. 4's hard plans 3; angle and speed each.
+    let findings = experiments::check::structure(&report, 2 * (1 + 1 + 3));
+    let failed: Vec<_> = findings.iter().filter(|f| !f.passed).collect();
+    assert!(failed.is_empty(), "{failed:#?}");
     assert!(
-        table3
-            .contains("Joint limits along the plans (soft barriers, eq. 14, except the rows 'hard limits'): t_center: `j4_elbow`"),
-        "{table3}"
+        findings
+            .iter()
+            .any(|f| f.check.contains("inside its start spread")),
+        "the spread's code path ran"
     );
-    for f in [
-        "table2.csv",
-        "table3.csv",
-        "table4.csv",
-        "fig6.csv",
-        "fig6_error.svg",
-        "fig6_energy.svg",
-        "fig5_gains.svg",
-        "fig5_trajectories.svg",
-        "fig4_barriers.svg",
-        "fig7_contact.svg",
-        "fig3_steepness.svg",
-        "headline.json",
-        "policies/table2-t_center.json",
-        "policies/table4-t_down.json",
-    ] {
-        let p = out.join(f);
-        assert!(p.exists(), "missing {f}");
-        assert!(
-            std::fs::metadata(&p).unwrap().len() > 100,
-            "{f} is nearly empty"
-        );
-    }
-    let svg = std::fs::read_to_string(out.join("fig5_gains.svg")).unwrap();
-    assert!(svg.starts_with("<svg") && svg.contains("<polyline"));
-    // Every headline figure is finite.
-    for s in &sections {
-        for (k, v) in &s.headline {
-            assert!(v.is_finite(), "{}.{k} = {v}", s.name);
-        }
-    }
-    let h = |sec: &str, key: &str| -> f64 {
-        let s = sections.iter().find(|s| s.name == sec).unwrap();
-        *s.headline
-            .get(key)
-            .unwrap_or_else(|| panic!("{sec}.{key} missing; has {:?}", s.headline.keys()))
-    };
-    // Sane bounds.
-    for t in ["t_center", "t_left", "t_right"] {
-        let e = h("table2", &format!("{t}.error_mm"));
-        assert!(e > 0.0 && e < 15.0, "table2 {t}: {e} mm");
-        let en = h("table2", &format!("{t}.energy"));
-        assert!(en > 2000.0 && en < 20000.0, "table2 {t}: energy {en}");
-        assert!(h("table3", &format!("{t}.error_mm")) < 50.0);
-    }
-    // Golden headline numbers (this commit's values; tolerances for platform
-    // rounding and small algorithm changes — a real regression moves them more).
-    let golden = [
-        ("table2", "t_center.error_mm", 2.57, 0.25),
-        ("table2", "t_center.energy", 5012.0, 0.05),
-        ("table2", "t_left.energy", 6736.0, 0.05),
-        ("table3", "t_center.energy", 8543.0, 0.05),
-        ("fig6", "energy_ratio_c_stable", 1.46, 0.10),
-        ("fig7", "pd_over_ilqg_force", 1.5, 0.15),
-    ];
-    for (sec, key, value, tol) in golden {
-        let v = h(sec, key);
-        assert!(
-            (v - value).abs() <= tol * value,
-            "{sec}.{key} = {v}, golden {value} ± {:.0} %",
-            100.0 * tol
-        );
-    }
-    // The paper's qualitative claims, as measured here.
-    assert!(
-        h("fig5", "max_position_gain") < 2000.0,
-        "gains below the factory P"
-    );
-    assert!(
-        h("fig5", "late_over_early") > 2.0,
-        "gains rise towards the end"
-    );
-    assert!(h("fig5", "diagonal_dominance") > 1.0);
-    assert!(
-        h("fig7", "pd_over_ilqg_force") > 1.2,
-        "high-gain PD pushes harder"
-    );
-    assert!(
-        h("fig4", "wam4_center_no_friction.1.plan_violation")
-            < 0.5 * h("fig4", "wam4_center_no_friction.0.plan_violation")
-    );
-    assert_eq!(h("fig4", "wam4_center_no_friction.2.plan_violation"), 0.0);
-    // Every plan with hard limits stays inside them: angles to 1e-4 rad,
-    // velocities to 1e-3 rad/s (issue #13).
-    let mut hard = 0;
-    for s in &sections {
-        for (k, v) in &s.headline {
-            let is_hard = k.contains("hard limits") || (s.name == "fig4" && k.contains(".3."));
-            if !is_hard {
-                continue;
-            }
-            if k.ends_with("plan_position_violation_rad") || k.ends_with(".plan_violation") {
-                assert!(*v <= 1e-4, "{}.{k} = {v} rad", s.name);
-                hard += 1;
-            }
-            if k.ends_with("plan_velocity_violation_rad_s")
-                || k.ends_with(".plan_velocity_violation")
-            {
-                assert!(*v <= 1e-3, "{}.{k} = {v} rad/s", s.name);
-                hard += 1;
-            }
-        }
-    }
-    assert!(
-        hard >= 2 * (3 + 2 + 3),
-        "hard-limit rows of Tables III, IV and Fig. 4: {hard}"
-    );
-    // Tables III and IV's spread over perturbed starts includes each row's own solve.
-    assert!(table3.contains("The same rows from 5 starts"), "{table3}");
-    for (sec, t) in [
-        ("table3", "t_center"),
-        ("table3", "t_left"),
-        ("table3", "t_right"),
-        ("table3", "t_right, hard limits"),
-        ("table4", "t_down"),
-        ("table4", "t_front, explicit Euler"),
-    ] {
-        for (own, range) in [("iterations", "iterations"), ("error_mm", "plant_error_mm")] {
-            let v = h(sec, &format!("{t}.{own}"));
-            let lo = h(sec, &format!("{t}.spread.{range}_min"));
-            let hi = h(sec, &format!("{t}.spread.{range}_max"));
-            assert!(lo <= v && v <= hi, "{sec} {t}: {own} {v} outside {lo}–{hi}");
-        }
-    }
-    // Re-planning holds the 7-DoF reach on the heavier robot where the fixed
-    // policy drifts (issue #14; 10-trial figures in docs/results).
-    let mpc = h("robustness", "wam7 t_right.mpc.heavy.error_mm");
-    let fixed = h("robustness", "wam7 t_right.ofc-fixed-policy.heavy.error_mm");
-    assert!(mpc < 4.0 && mpc < fixed, "MPC {mpc} mm, fixed {fixed} mm");
-    // A written policy reads back and validates.
-    let p = experiments::PolicyFile::read(&out.join("policies/table2-t_center.json")).unwrap();
-    assert_eq!(p.format, "ofc-policy/2");
-    assert_eq!(p.x_nominal.len(), 801);
-    assert_eq!(p.feedback_gains[0].len(), 4);
-    assert_eq!(p.feedback_gains[0][0].len(), 8);
-    let _ = std::fs::remove_dir_all(&out);
+    // A check that cannot fail is no check: a broken report is caught.
+    std::fs::remove_file(out.join("fig7_contact.svg")).unwrap();
+    let findings = experiments::check::structure(&report, 2 * (1 + 1 + 3));
+    assert!(findings
+        .iter()
+        .any(|f| !f.passed && f.check == "file fig7_contact.svg"));
+    let _ = std::fs::remove_dir_all(&tmp);
 }

@@ -1,6 +1,7 @@
 //! The random-target suite (issue #13) on a short subset: every hard-limit
-//! solve converges inside the limits, within 1 % of the best plan inside them
-//! found by either bounds strategy. The whole suite is `ofc suite`
+//! solve (the primal-dual solver) converges inside the limits, within 1 % of
+//! the best plan inside them found by it or by the augmented-Lagrangian
+//! outer loop. The whole suite is `ofc suite`
 //! (docs/performance.md, "Random targets"). Also: each target is reached by
 //! its witness posture under our kinematics, as under Pinocchio's.
 
@@ -61,7 +62,7 @@ fn hard_limit_solves_converge_inside_the_limits_near_the_best_plan() {
         &[],
         &[0, 1],
         200,
-        &[Variant::Hard, Variant::HardBoxQp],
+        &[Variant::Hard, Variant::OuterLoop],
         &mut |_| {},
     )
     .unwrap();

@@ -6,6 +6,13 @@
 //!   `docs/results/`, is this command's own report and is rewritten every run; a
 //!   DIR of your own that already holds a report is overwritten only with `--force`.
 //!
+//! - `cargo xtask reproduce-tables --check`: the same run into
+//!   `target/reproduce-check/` (never `docs/results/`), then `ofc check-report`:
+//!   the report's structure, the paper's claims as measured, and every headline
+//!   number against the committed `docs/results/headline.json` within the
+//!   tolerances of `configs/check.toml`. It names each difference and fails if
+//!   there is one (`.ci/run` calls it after the test suite).
+//!
 //! - `cargo xtask bench [--json FILE] [--crocoddyl SUMMARY.json] [--force]`: solve
 //!   times of the WAM problems, and with Crocoddyl's summary when our cost reached
 //!   FDDP's (see docs/performance.md). An existing FILE is overwritten only with
@@ -35,10 +42,14 @@ fn say(line: &str) -> Result<(), String> {
     }
 }
 
-const USAGE: &str = "usage: cargo xtask reproduce-tables [--out DIR] [--trials N] [--force]\n       cargo xtask bench [--json FILE] [--crocoddyl SUMMARY.json] [--force]";
+const USAGE: &str = "usage: cargo xtask reproduce-tables [--out DIR] [--trials N] [--force]\n       cargo xtask reproduce-tables --check\n       cargo xtask bench [--json FILE] [--crocoddyl SUMMARY.json] [--force]";
 
 /// Where `reproduce-tables` writes by default: its own, committed report.
 const DEFAULT_OUT: &str = "docs/results";
+
+/// Where `reproduce-tables --check` writes the report it checks (rewritten by
+/// every check; inside the build directory, never committed).
+const CHECK_OUT: &str = "target/reproduce-check";
 
 /// The workspace root: the nearest directory at or above `start` whose
 /// `Cargo.toml` declares `[workspace]` (cargo's own rule for finding it).
@@ -122,6 +133,28 @@ fn reproduce_tables(
     Ok(())
 }
 
+/// `reproduce-tables --check`: the full run into [`CHECK_OUT`], then the
+/// report checked against the committed one.
+fn check_tables(root: &Path) -> Result<(), String> {
+    let out = root.join(CHECK_OUT).display().to_string();
+    reproduce_tables(root, &out, None, true)?;
+    say("")?;
+    say(&format!(
+        "== {out} against {DEFAULT_OUT}/headline.json (tolerances: configs/check.toml)"
+    ))?;
+    ofc(
+        root,
+        &[
+            "check-report",
+            &out,
+            "--committed",
+            &format!("{DEFAULT_OUT}/headline.json"),
+            "--tolerances",
+            "configs/check.toml",
+        ],
+    )
+}
+
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let result = std::env::current_dir()
@@ -142,6 +175,7 @@ fn dispatch(args: &[String], cwd: &Path, root: &Path) -> Result<(), String> {
     match args.first().map(String::as_str) {
         Some("reproduce-tables") => {
             let (mut out, mut trials, mut force, mut bad) = (None, None, false, None);
+            let mut check = false;
             let mut rest = args[1..].iter();
             while let Some(a) = rest.next() {
                 match a.as_str() {
@@ -158,8 +192,21 @@ fn dispatch(args: &[String], cwd: &Path, root: &Path) -> Result<(), String> {
                         }
                     },
                     "--force" => force = true,
+                    "--check" => check = true,
                     other => bad = Some(format!("unknown argument {other:?}")),
                 }
+            }
+            if check && (out.is_some() || trials.is_some() || force) {
+                bad = Some(
+                    "--check runs the shipped configs as committed: it takes no --out, --trials or --force"
+                        .to_string(),
+                );
+            }
+            if check {
+                return match bad {
+                    Some(b) => Err(format!("{b}\n{USAGE}")),
+                    None => check_tables(root),
+                };
             }
             // The default directory holds this command's own report: rewriting
             // it is the job. A directory the user names is theirs.

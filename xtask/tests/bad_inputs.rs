@@ -63,6 +63,14 @@ fn bad_arguments_are_named_and_run_nothing() {
             &["reproduce-tables", "--trials", "1e3"],
             &["--trials", "\"1e3\""],
         ),
+        (
+            &["reproduce-tables", "--check", "--out", "x"],
+            &["--check runs the shipped configs"],
+        ),
+        (
+            &["reproduce-tables", "--trials", "2", "--check"],
+            &["--check runs the shipped configs"],
+        ),
         (&["bench", "--json"], &["--json needs a file"]),
         (&["bench", "--crocoddyl"], &["--crocoddyl needs a file"]),
         (&["bench", "--quick"], &["\"--quick\""]),

@@ -172,7 +172,7 @@ pub fn run_bench(
                     // Finite differences (the paper's derivatives), capped.
                     let fd = task.variant(|c| {
                         c.solver.derivatives = ofc_costs::Derivatives::FiniteDifference;
-                        c.solver.settings_mut().max_iterations = 20;
+                        c.settings_mut().max_iterations = 20;
                     })?;
                     rows.push(row(
                         robot,
@@ -274,7 +274,7 @@ pub fn dense_library(root: &Path, robot: &str) -> Result<Vec<BenchRow>, Experime
     let task_at = |p: [f64; 3], budget: Option<f64>| {
         base.variant(|c| {
             c.target.position = Some(p);
-            c.solver.settings_mut().time_limit_s = budget;
+            c.settings_mut().time_limit_s = budget;
         })
     };
     let h = DENSE_LIBRARY_SPACING;
@@ -425,7 +425,7 @@ pub fn warm_iteration(
         c.horizon.steps = 160;
         if trust_region {
             let d = ilqg::Settings::default();
-            let s = c.solver.settings_mut();
+            let s = c.settings_mut();
             s.mu_factor = d.mu_factor;
             s.mu_increase_below_step = d.mu_increase_below_step;
             s.mu_decrease_from_step = d.mu_decrease_from_step;
@@ -433,9 +433,9 @@ pub fn warm_iteration(
     })?;
     let solved = task.solve(&mut ());
     let one = task.variant(|c| {
-        c.solver.settings_mut().max_iterations = 1;
+        c.settings_mut().max_iterations = 1;
         if trust_region {
-            c.solver.settings_mut().mu_init = solved.solution.mu;
+            c.settings_mut().mu_init = solved.solution.mu;
         }
     })?;
     let mut problem = one.problem();

@@ -13,6 +13,7 @@
 //! ```
 
 mod bench;
+pub mod check;
 mod config;
 pub mod console;
 mod error;

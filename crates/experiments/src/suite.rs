@@ -11,7 +11,6 @@ use std::fmt::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-use ilqg::BoundsStrategy;
 use ofc_costs::{ReachResult, Task};
 use serde::{Deserialize, Serialize};
 
@@ -72,33 +71,29 @@ pub fn load_suite(root: &Path) -> Result<Suite, ExperimentError> {
 }
 
 /// How a suite target is solved.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+#[value(rename_all = "kebab-case")]
 pub enum Variant {
-    /// Hard limits with the task's defaults: the first inner problem screened
-    /// with both bounds strategies, then unconstrained-first.
+    /// Hard limits with the task's defaults: ilqg's primal-dual solver,
+    /// stopped on the KKT conditions.
     Hard,
-    /// Hard limits, the box QP throughout (no screening).
-    HardBoxQp,
-    /// Hard limits, unconstrained-first throughout (no screening).
-    HardUnconstrainedFirst,
+    /// Hard limits with the augmented-Lagrangian outer loop, each inner
+    /// problem to its cost-change rule, the first screened with both bounds
+    /// strategies: the hard solve before the primal-dual one.
+    OuterLoop,
     /// The paper's soft barriers (eq. 13–14), default settings.
     Paper,
 }
 
 impl Variant {
     /// Every variant, in table order.
-    pub const ALL: [Variant; 4] = [
-        Variant::Hard,
-        Variant::HardBoxQp,
-        Variant::HardUnconstrainedFirst,
-        Variant::Paper,
-    ];
+    pub const ALL: [Variant; 3] = [Variant::Hard, Variant::OuterLoop, Variant::Paper];
 
     fn label(self) -> &'static str {
         match self {
             Variant::Hard => "hard",
-            Variant::HardBoxQp => "hard, box-qp",
-            Variant::HardUnconstrainedFirst => "hard, unconstrained-first",
+            Variant::OuterLoop => "hard, outer loop",
             Variant::Paper => "paper barriers",
         }
     }
@@ -136,15 +131,11 @@ pub fn suite_task(
         suite.duration,
     );
     let task = Task::from_toml_str(&text, root)?;
-    let single = |strategy| {
-        task.variant(|c| {
-            c.solver.settings_mut().bounds_strategy = strategy;
-            c.solver.constraints.first_bounds_strategy = None;
-        })
-    };
     Ok(match variant {
-        Variant::HardBoxQp => single(BoundsStrategy::BoxQp)?,
-        Variant::HardUnconstrainedFirst => single(BoundsStrategy::UnconstrainedFirst)?,
+        Variant::OuterLoop => task.variant(|c| {
+            c.solver.constrained = ofc_costs::ConstrainedSolverKind::OuterLoop;
+            c.settings_mut().stopping = ilqg::Stopping::CostChange;
+        })?,
         _ => task,
     })
 }
@@ -335,9 +326,9 @@ pub fn suite_table(rows: &[SuiteRow], croc: &[CrocoddylRow]) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "| robot | target | hard: iterations (outer) | time [s] | J | J, box-qp only | J, unconstrained-first only | paper barriers: J, angle / velocity excursion [rad, rad/s] | Crocoddyl FDDP: J, excursion | hard vs best inside limits |"
+        "| robot | target | hard: iterations (updates) | time [s] | J | outer loop: iterations, time [s], J | paper barriers: J, angle / velocity excursion [rad, rad/s] | Crocoddyl FDDP: J, excursion | hard vs best inside limits |"
     );
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
     let verdict = verdicts(rows, croc);
     for v in &verdict {
         let get = |variant| {
@@ -345,25 +336,21 @@ pub fn suite_table(rows: &[SuiteRow], croc: &[CrocoddylRow]) -> String {
                 .find(|r| r.robot == v.robot && r.target == v.target && r.variant == variant)
         };
         let hard = get(Variant::Hard).expect("verdicts come from hard rows");
-        let single = |variant| {
-            get(variant)
-                .map(|r| {
-                    format!(
-                        "{}{}",
-                        num(r.objective, 3),
-                        if r.converged && r.inside_limits() {
-                            ""
-                        } else {
-                            " (not inside)"
-                        }
-                    )
-                })
-                .unwrap_or_else(|| "–".into())
-        };
-        let (boxqp, uf) = (
-            single(Variant::HardBoxQp),
-            single(Variant::HardUnconstrainedFirst),
-        );
+        let outer = get(Variant::OuterLoop)
+            .map(|r| {
+                format!(
+                    "{}, {}, {}{}",
+                    r.iterations,
+                    num(r.time_s, 2),
+                    num(r.objective, 3),
+                    if r.converged && r.inside_limits() {
+                        ""
+                    } else {
+                        " (not inside)"
+                    }
+                )
+            })
+            .unwrap_or_else(|| "–".into());
         let paper = get(Variant::Paper)
             .map(|r| {
                 format!(
@@ -388,7 +375,7 @@ pub fn suite_table(rows: &[SuiteRow], croc: &[CrocoddylRow]) -> String {
             .unwrap_or_else(|| "–".into());
         let _ = writeln!(
             s,
-            "| {} | {} | {}{} ({}) | {} | {} | {} | {} | {} | {} | {} ({}) |",
+            "| {} | {} | {}{} ({}) | {} | {} | {} | {} | {} | {} ({}) |",
             v.robot,
             v.target,
             if hard.converged {
@@ -400,8 +387,7 @@ pub fn suite_table(rows: &[SuiteRow], croc: &[CrocoddylRow]) -> String {
             hard.outer_iterations,
             num(hard.time_s, 2),
             num(hard.objective, 3),
-            boxqp,
-            uf,
+            outer,
             paper,
             fddp,
             if v.gap.abs() < 5e-5 {

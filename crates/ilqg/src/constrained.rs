@@ -28,7 +28,7 @@ use serde::{Deserialize, Serialize};
 use crate::constraints::{AugmentedCost, Constraints};
 use crate::observer::Observer;
 use crate::problem::{Problem, ProblemError};
-use crate::settings::{BoundsStrategy, Settings};
+use crate::settings::{BoundsStrategy, ConstraintSettingsError, Settings};
 use crate::solver::{Solution, Solver, Status};
 use crate::traits::{Cost, Dynamics};
 
@@ -89,26 +89,49 @@ impl Default for AlSettings {
 
 impl AlSettings {
     /// Checks the ranges.
-    pub fn validate(&self) -> Result<(), ProblemError> {
-        let bad = |what: &str, v: f64| {
-            Err(ProblemError::Policy(format!(
-                "augmented-Lagrangian setting {what} = {v} is out of range"
-            )))
+    pub fn validate(&self) -> Result<(), ConstraintSettingsError> {
+        let bad = |field: &'static str, value: f64, requirement: &'static str| {
+            Err(ConstraintSettingsError {
+                solver: "augmented-Lagrangian",
+                field,
+                value,
+                requirement,
+            })
         };
         if !(self.constraint_tolerance.is_finite() && self.constraint_tolerance > 0.0) {
-            return bad("constraint_tolerance", self.constraint_tolerance);
+            return bad(
+                "constraint_tolerance",
+                self.constraint_tolerance,
+                "must be finite and > 0",
+            );
         }
         if !(self.penalty_initial.is_finite() && self.penalty_initial > 0.0) {
-            return bad("penalty_initial", self.penalty_initial);
+            return bad(
+                "penalty_initial",
+                self.penalty_initial,
+                "must be finite and > 0",
+            );
         }
         if !(self.penalty_factor.is_finite() && self.penalty_factor > 1.0) {
-            return bad("penalty_factor", self.penalty_factor);
+            return bad(
+                "penalty_factor",
+                self.penalty_factor,
+                "must be finite and > 1",
+            );
         }
         if !(self.penalty_max.is_finite() && self.penalty_max >= self.penalty_initial) {
-            return bad("penalty_max", self.penalty_max);
+            return bad(
+                "penalty_max",
+                self.penalty_max,
+                "must be finite and >= penalty_initial",
+            );
         }
         if !(1..=10_000).contains(&self.max_outer_iterations) {
-            return bad("max_outer_iterations", self.max_outer_iterations as f64);
+            return bad(
+                "max_outer_iterations",
+                self.max_outer_iterations as f64,
+                "must be between 1 and 10000",
+            );
         }
         Ok(())
     }
@@ -119,10 +142,10 @@ impl AlSettings {
 /// penalties between solves (so a re-plan warm-starts them too).
 #[derive(Debug)]
 pub struct ConstrainedProblem<D, C, G> {
-    inner: Problem<D, AugmentedCost<C, G>>,
+    pub(crate) inner: Problem<D, AugmentedCost<C, G>>,
     /// Multipliers and penalties not set by a solve yet: the next solve
     /// starts from λ = 0 and its settings' initial penalty.
-    cold: bool,
+    pub(crate) cold: bool,
 }
 
 impl<D: Dynamics, C: Cost, G: Constraints> ConstrainedProblem<D, C, G> {
@@ -193,6 +216,17 @@ impl<D: Dynamics, C: Cost, G: Constraints> ConstrainedProblem<D, C, G> {
     /// The penalties μ at knot k, as the last solve left them.
     pub fn penalties(&self, k: usize) -> &[f64] {
         self.inner.cost.penalties(k)
+    }
+
+    /// The largest penalty of the problem's window (the primal-dual
+    /// solver's schedule runs on it).
+    pub(crate) fn penalty_scale(&self) -> f64 {
+        let c = &self.inner.cost;
+        let kk = self.inner.horizon();
+        let (first, last) = (c.slot(0), c.slot(kk) + c.constraints.len(kk));
+        c.penalties[first..last.min(c.penalties.len())]
+            .iter()
+            .fold(0.0f64, |m, &v| m.max(v))
     }
 
     /// Forgets the multipliers and penalties: the next solve starts cold.

@@ -201,6 +201,7 @@ mod integrators;
 mod linalg;
 mod observer;
 mod policy;
+mod primal_dual;
 mod problem;
 mod resample;
 mod settings;
@@ -218,12 +219,14 @@ pub use finite_diff_cost::{CostValue, FiniteDiffCost, FiniteDiffCostWorkspace};
 pub use integrators::{
     Discretized, Euler, ImplicitEuler, IntegratorWorkspace, Rk4, Scheme, SemiImplicitEuler,
 };
-pub use observer::{Control, IterStats, Observer, Recorder, TablePrinter};
+pub use observer::{Control, IterStats, KktResiduals, Observer, Recorder, TablePrinter};
 pub use policy::{AffinePolicy, PolicyError};
+pub use primal_dual::{PrimalDualSettings, PrimalDualSolver};
 pub use problem::{ControlBounds, ControlNoise, Problem, ProblemError};
 pub use resample::{resample_controls, Interpolation};
 pub use settings::{
-    BoundsStrategy, NoiseWeights, Regularization, Settings, SettingsError, MAX_ITERATIONS,
+    BoundsStrategy, ConstraintSettingsError, NoiseWeights, Regularization, Settings, SettingsError,
+    Stopping, MAX_ITERATIONS,
 };
 pub use solver::{FeedbackLaw, Solution, Solver, Status, Timings};
 pub use substeps::{Substeps, SubstepsWorkspace};

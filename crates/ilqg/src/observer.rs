@@ -32,6 +32,28 @@ pub struct IterStats {
     pub backward_s: f64,
     /// Seconds in the forward passes.
     pub forward_s: f64,
+    /// The first-order optimality residuals of the nominal this iteration
+    /// started from (`None` where they were not computed).
+    pub kkt: Option<KktResiduals>,
+}
+
+/// The first-order optimality (KKT) residuals of a nominal trajectory.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct KktResiduals {
+    /// Stationarity: max_k ‖u_k − clamp(u_k − ∇_{u_k} L)‖∞, the projected
+    /// gradient of the Lagrangian (the objective without constraints) with
+    /// respect to the controls, in the cost's units per control unit.
+    pub stationarity: f64,
+    /// The size of the gradient terms that cancel at stationarity,
+    /// max_k max(‖ℓ_u,k‖∞, ‖f_u,kᵀ p_{k+1}‖∞): `stationarity / scale` is the
+    /// relative residual the default stopping rule tests.
+    pub scale: f64,
+    /// Primal feasibility: the largest constraint violation max(0, c), in the
+    /// constraints' units (0 without constraints).
+    pub feasibility: f64,
+    /// Complementarity: max_i |min(λ_i, −c_i)| over the constraints (0
+    /// without constraints).
+    pub complementarity: f64,
 }
 
 /// An observer's verdict.
@@ -94,7 +116,8 @@ impl<W: Write> TablePrinter<W> {
     pub const LEGEND: &'static str = "# iter: iteration; cost: J after it; expected / actual: the cost reduction the local \
 model predicted for the step taken / that it achieved; step: the line search's α (0: rejected); ls: its \
 trials; mu: the regularisation; |k|: the feedforward step, mean over knots of max |k|/(1 + max |u|); \
-ms: the iteration's time";
+ms: the iteration's time; stat: the nominal's stationarity residual relative to its scale \
+(KktResiduals); viol: its largest constraint violation";
 
     /// A printer to `out`.
     pub fn new(out: W) -> Self {
@@ -111,14 +134,31 @@ impl<W: Write> Observer for TablePrinter<W> {
             let _ = writeln!(self.out, "{}", TablePrinter::<W>::LEGEND);
             let _ = writeln!(
                 self.out,
-                "{:>5} {:>16} {:>11} {:>11} {:>8} {:>3} {:>9} {:>10} {:>8}",
-                "iter", "cost", "expected", "actual", "step", "ls", "mu", "|k|", "ms"
+                "{:>5} {:>16} {:>11} {:>11} {:>8} {:>3} {:>9} {:>10} {:>8} {:>9} {:>9}",
+                "iter",
+                "cost",
+                "expected",
+                "actual",
+                "step",
+                "ls",
+                "mu",
+                "|k|",
+                "ms",
+                "stat",
+                "viol"
             );
             self.header_done = true;
         }
+        let (stat, viol) = match s.kkt {
+            Some(r) => (
+                format!("{:.2e}", r.stationarity / r.scale.max(f64::MIN_POSITIVE)),
+                format!("{:.2e}", r.feasibility),
+            ),
+            None => ("–".into(), "–".into()),
+        };
         let _ = writeln!(
             self.out,
-            "{:>5} {:>16.10e} {:>11.3e} {:>11.3e} {:>8.4} {:>3} {:>9.2e} {:>10.3e} {:>8.2}",
+            "{:>5} {:>16.10e} {:>11.3e} {:>11.3e} {:>8.4} {:>3} {:>9.2e} {:>10.3e} {:>8.2} {:>9} {:>9}",
             s.iteration,
             s.cost,
             s.expected_reduction,
@@ -127,7 +167,9 @@ impl<W: Write> Observer for TablePrinter<W> {
             s.line_search_trials,
             s.mu,
             s.feedforward_norm,
-            1e3 * (s.linearize_s + s.backward_s + s.forward_s)
+            1e3 * (s.linearize_s + s.backward_s + s.forward_s),
+            stat,
+            viol
         );
         Control::Continue
     }

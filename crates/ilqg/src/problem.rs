@@ -77,6 +77,9 @@ pub enum ProblemError {
     /// Invalid solver settings.
     #[error(transparent)]
     Settings(#[from] crate::SettingsError),
+    /// Invalid settings of a constrained solver.
+    #[error(transparent)]
+    ConstraintSettings(#[from] crate::ConstraintSettingsError),
     /// A setting this problem's dynamics cannot honour.
     #[error("setting {setting} = true needs {needs}")]
     Unsupported {

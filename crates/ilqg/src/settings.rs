@@ -49,6 +49,29 @@ pub enum NoiseWeights {
     Settled,
 }
 
+/// How a solve decides that it has converged.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Stopping {
+    /// On the cost's progress: an accepted step that lowers the cost by less
+    /// than `tol_rel_cost` of it, a feedforward step below `tol_step`, or an
+    /// unregularised model that predicts less than `tol_rel_cost`. The rule the
+    /// paper's reproduction keeps (the paper: "the cost v cannot be
+    /// significantly decreased anymore").
+    CostChange,
+    /// On first-order optimality: the decrease the local model predicts for
+    /// its full step, −Σ_k k_kᵀ Q_u,k = Σ_k Q_u,kᵀ Q̃_uu,k⁻¹ Q_u,k (the Q_u
+    /// residual measured in the model's own metric, the Newton decrement), at
+    /// most `tol_stationarity` · (1 + |J|); for a constrained solve also the
+    /// largest violation and the complementarity within their tolerances
+    /// ([`crate::PrimalDualSettings`]). The raw residual max ‖Q_u‖∞ is
+    /// reported ([`crate::KktResiduals`]) but not tested: on a stiff problem
+    /// it is set by the stiffest direction, where a large gradient meets a
+    /// larger curvature and moves nothing (the project's docs/performance.md).
+    /// Default.
+    Kkt,
+}
+
 /// Settings of [`crate::Solver`]. `Settings::default()` is a sound start; check a
 /// hand-made one with [`Settings::validate`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -63,6 +86,11 @@ pub struct Settings {
     /// Stop when the feedforward step is this small relative to the controls:
     /// mean_k max_i |k_ki| / (1 + max_i |u_ki|). Default 1e-7.
     pub tol_step: f64,
+    /// Which stopping rule decides convergence. Default [`Stopping::Kkt`].
+    pub stopping: Stopping,
+    /// [`Stopping::Kkt`]: the largest model decrease, relative to 1 + |J|, at
+    /// which the nominal counts as stationary (at least 1e-13). Default 1e-6.
+    pub tol_stationarity: f64,
     /// Initial Levenberg–Marquardt regularisation μ added to Q_uu. Default 0.
     pub mu_init: f64,
     /// Smallest non-zero μ (below it μ is set to 0). Default 1e-9.
@@ -136,6 +164,8 @@ impl Default for Settings {
             max_iterations: 500,
             tol_rel_cost: 1e-9,
             tol_step: 1e-7,
+            stopping: Stopping::Kkt,
+            tol_stationarity: 1e-6,
             mu_init: 0.0,
             mu_min: 1e-9,
             mu_max: 1e10,
@@ -165,6 +195,20 @@ pub const MAX_ITERATIONS: usize = 1_000_000;
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("solver setting {field} = {value}: {requirement}")]
 pub struct SettingsError {
+    /// The field.
+    pub field: &'static str,
+    /// Its value.
+    pub value: f64,
+    /// What it must satisfy.
+    pub requirement: &'static str,
+}
+
+/// A setting of a constrained solver out of its range.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{solver} setting {field} = {value}: {requirement}")]
+pub struct ConstraintSettingsError {
+    /// Which solver's settings: "primal-dual" or "augmented-Lagrangian".
+    pub solver: &'static str,
     /// The field.
     pub field: &'static str,
     /// Its value.
@@ -206,6 +250,13 @@ impl Settings {
         }
         if !fin_nonneg(self.tol_step) {
             return err("tol_step", self.tol_step, "must be finite and >= 0");
+        }
+        if !(self.tol_stationarity.is_finite() && self.tol_stationarity >= 1e-13) {
+            return err(
+                "tol_stationarity",
+                self.tol_stationarity,
+                "must be finite and >= 1e-13 (below it a line search cannot tell a decrease from rounding)",
+            );
         }
         if !fin_nonneg(self.mu_init) {
             return err("mu_init", self.mu_init, "must be finite and >= 0");

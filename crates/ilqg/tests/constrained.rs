@@ -1,4 +1,6 @@
-//! The augmented-Lagrangian solver against answers found without it:
+//! Both constrained solvers, the primal-dual one (`PrimalDualSolver`, the
+//! default) and the augmented-Lagrangian outer loop (`ConstrainedSolver`),
+//! against answers found without them:
 //! - an LQ problem with an active state box (and control bounds) has the
 //!   solution of the condensed QP, solved here by an interior-point method
 //!   written for the test;
@@ -12,8 +14,8 @@
 mod common;
 use common::*;
 use ilqg::{
-    AlSettings, ConstrainedProblem, ConstrainedSolver, Constraints, Problem, Settings, Solver,
-    StateBox, Status,
+    AlSettings, ConstrainedProblem, ConstrainedSolver, Constraints, PrimalDualSettings,
+    PrimalDualSolver, Problem, Settings, Solution, Solver, StateBox, Status, Stopping,
 };
 use proptest::prelude::*;
 
@@ -193,18 +195,79 @@ fn interior_point(qp: &Qp) -> Vec<f64> {
 /// Tight tolerances: violations of 1e-9 need inner solves that still take
 /// the steps that small a violation asks for (a cost change of μ c² ≈ 1e-9 of
 /// J at μ = 1e9, a control change of 1e-8).
-fn tight() -> (Settings, AlSettings) {
-    (
-        Settings {
-            tol_rel_cost: 1e-14,
-            tol_step: 1e-14,
-            ..Settings::default()
-        },
-        AlSettings {
-            constraint_tolerance: 1e-9,
-            ..AlSettings::default()
-        },
-    )
+/// The two constrained solvers.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Which {
+    PrimalDual,
+    OuterLoop,
+}
+
+/// The augmented-Lagrangian outer loop's inner settings: the cost-change rule
+/// it was built with.
+fn outer_loop_settings() -> Settings {
+    Settings {
+        stopping: Stopping::CostChange,
+        ..Settings::default()
+    }
+}
+
+/// Either solver with tight tolerances (violations to 1e-9).
+fn tight_solve(
+    which: Which,
+    cp: &mut ConstrainedProblem<Affine, Quadratic, StateBox>,
+    kk: usize,
+) -> Solution {
+    match which {
+        Which::OuterLoop => {
+            let settings = Settings {
+                tol_rel_cost: 1e-14,
+                tol_step: 1e-14,
+                ..outer_loop_settings()
+            };
+            let al = AlSettings {
+                constraint_tolerance: 1e-9,
+                ..AlSettings::default()
+            };
+            let mut solver = ConstrainedSolver::new(cp, settings, al).unwrap();
+            solver.solve(cp, &vec![0.0; kk], &mut ()).unwrap().clone()
+        }
+        Which::PrimalDual => {
+            let settings = Settings {
+                tol_stationarity: 1e-13,
+                ..Settings::default()
+            };
+            // An active constraint that ends 1e-10 inside its bound with a
+            // positive multiplier is complementary to rounding.
+            let pd = PrimalDualSettings {
+                tol_feasibility: 1e-10,
+                tol_complementarity: 1e-10,
+                ..PrimalDualSettings::default()
+            };
+            let mut solver = PrimalDualSolver::new(cp, settings, pd).unwrap();
+            solver.solve(cp, &vec![0.0; kk], &mut ()).unwrap().clone()
+        }
+    }
+}
+
+/// Either solver with its default settings.
+fn default_solve(
+    which: Which,
+    cp: &mut ConstrainedProblem<Affine, Quadratic, StateBox>,
+    u: &[f64],
+) -> Solution {
+    match which {
+        Which::OuterLoop => {
+            let mut solver =
+                ConstrainedSolver::new(cp, outer_loop_settings(), AlSettings::default()).unwrap();
+            solver.solve(cp, u, &mut ()).unwrap().clone()
+        }
+        Which::PrimalDual => {
+            let mut solver =
+                PrimalDualSolver::new(cp, Settings::default(), PrimalDualSettings::default())
+                    .unwrap();
+            solver.solve(cp, u, &mut ()).unwrap().clone()
+        }
+    }
 }
 
 struct Solved {
@@ -216,7 +279,7 @@ struct Solved {
     constraints: Vec<Vec<f64>>,
 }
 
-fn solve_constrained(kk: usize, p_max: f64, v_max: f64, u_max: f64) -> Solved {
+fn solve_constrained(which: Which, kk: usize, p_max: f64, v_max: f64, u_max: f64) -> Solved {
     let (dynamics, cost) = double_integrator(DT);
     let problem = Problem::new(dynamics, cost, vec![0.0, 0.0], kk)
         .unwrap()
@@ -224,12 +287,7 @@ fn solve_constrained(kk: usize, p_max: f64, v_max: f64, u_max: f64) -> Solved {
         .unwrap();
     let bounds = StateBox::new(2, &[0, 1], &[f64::NEG_INFINITY; 2], &[p_max, v_max]).unwrap();
     let mut cp = ConstrainedProblem::new(problem, bounds);
-    let (settings, al) = tight();
-    let mut solver = ConstrainedSolver::new(&cp, settings, al).unwrap();
-    let sol = solver
-        .solve(&mut cp, &vec![0.0; kk], &mut ())
-        .unwrap()
-        .clone();
+    let sol = tight_solve(which, &mut cp, kk);
     let mut c = [0.0; 2];
     let constraints = (0..=kk)
         .map(|k| {
@@ -249,9 +307,15 @@ fn solve_constrained(kk: usize, p_max: f64, v_max: f64, u_max: f64) -> Solved {
     }
 }
 
-fn check_against_qp(kk: usize, p_max: f64, v_max: f64, u_max: f64) -> Result<(), TestCaseError> {
-    let s = solve_constrained(kk, p_max, v_max, u_max);
-    prop_assert_eq!(s.status, Status::Converged);
+fn check_against_qp(
+    which: Which,
+    kk: usize,
+    p_max: f64,
+    v_max: f64,
+    u_max: f64,
+) -> Result<(), TestCaseError> {
+    let s = solve_constrained(which, kk, p_max, v_max, u_max);
+    prop_assert_eq!(s.status, Status::Converged, "{:?}", which);
     prop_assert!(s.violation <= 1e-9, "violation {}", s.violation);
     let (dynamics, cost) = double_integrator(DT);
     let qp = condensed(&dynamics, &cost, kk, p_max, v_max, u_max);
@@ -265,8 +329,19 @@ fn check_against_qp(kk: usize, p_max: f64, v_max: f64, u_max: f64) -> Result<(),
     // multipliers up to ~50) allows; the QP is flat along some directions
     // (r = 0.01), where the controls agree less closely.
     let (j, j_qp) = (qp.objective(&s.u), qp.objective(&reference));
-    prop_assert!((j - j_qp).abs() <= 1e-6, "J = {j}, J_qp = {j_qp}");
-    prop_assert!(diff < 1e-5, "|U − U_qp| = {diff:e}");
+    // The primal-dual solver's KKT rule (violation 1e-10, complementarity
+    // 1e-10) pins the optimum to 1e-8 in cost, and the controls to 1e-5
+    // along the QP's flat directions.
+    let (tol_j, tol_u) = match which {
+        Which::PrimalDual => (1e-8, 1e-5),
+        Which::OuterLoop => (1e-6, 1e-5),
+    };
+    prop_assert!(
+        (j - j_qp).abs() <= tol_j,
+        "{:?}: J = {j}, J_qp = {j_qp}",
+        which
+    );
+    prop_assert!(diff < tol_u, "{:?}: |U − U_qp| = {diff:e}", which);
     // KKT: λ ≥ 0, λ c = 0.
     for (k, (lam, c)) in s.multipliers.iter().zip(&s.constraints).enumerate() {
         for (l, ci) in lam.iter().zip(c) {
@@ -279,17 +354,22 @@ fn check_against_qp(kk: usize, p_max: f64, v_max: f64, u_max: f64) -> Result<(),
 
 #[test]
 fn an_active_velocity_limit_gives_the_qp_solution() {
-    let kk = 30;
-    // Unconstrained, the integrator peaks near 0.5 (m/s): the limit binds.
-    let s = solve_constrained(kk, 10.0, 0.4, 10.0);
-    let v_peak = (1..=kk).map(|k| s.x[2 * k + 1]).fold(f64::MIN, f64::max);
-    assert!((v_peak - 0.4).abs() < 1e-8, "the limit is active: {v_peak}");
-    let active_multipliers = s.multipliers.iter().flatten().filter(|l| **l > 0.0).count();
-    assert!(active_multipliers > 0);
-    check_against_qp(kk, 10.0, 0.4, 10.0).unwrap();
-    // With control bounds active too (the box QP) and a position limit that
-    // the terminal cost pushes against.
-    check_against_qp(kk, 0.9, 0.45, 0.3).unwrap();
+    for which in [Which::PrimalDual, Which::OuterLoop] {
+        let kk = 30;
+        // Unconstrained, the integrator peaks near 0.5 (m/s): the limit binds.
+        let s = solve_constrained(which, kk, 10.0, 0.4, 10.0);
+        let v_peak = (1..=kk).map(|k| s.x[2 * k + 1]).fold(f64::MIN, f64::max);
+        assert!(
+            (v_peak - 0.4).abs() < 1e-8,
+            "{which:?}: the limit is active: {v_peak}"
+        );
+        let active_multipliers = s.multipliers.iter().flatten().filter(|l| **l > 0.0).count();
+        assert!(active_multipliers > 0, "{which:?}");
+        check_against_qp(which, kk, 10.0, 0.4, 10.0).unwrap();
+        // With control bounds active too (the box QP) and a position limit that
+        // the terminal cost pushes against.
+        check_against_qp(which, kk, 0.9, 0.45, 0.3).unwrap();
+    }
 }
 
 proptest! {
@@ -302,83 +382,103 @@ proptest! {
         v_max in 0.2..1.0f64,
         u_max in 0.3..3.0f64,
     ) {
-        check_against_qp(kk, p_max, v_max, u_max)?;
+        check_against_qp(Which::PrimalDual, kk, p_max, v_max, u_max)?;
+        check_against_qp(Which::OuterLoop, kk, p_max, v_max, u_max)?;
     }
 }
 
 #[test]
 fn inactive_constraints_leave_the_plan_unchanged() {
-    let kk = 25;
-    let (dynamics, cost) = double_integrator(DT);
-    let problem = Problem::new(dynamics, cost, vec![0.0, 0.0], kk)
-        .unwrap()
-        .with_control_bounds(vec![-2.0], vec![2.0])
-        .unwrap();
-    let mut plain = Solver::new(&problem, Settings::default()).unwrap();
-    let reference = plain
-        .solve(&problem, &vec![0.0; kk], &mut ())
-        .unwrap()
-        .clone();
-    let far = StateBox::new(2, &[0, 1], &[-1e3, -1e3], &[1e3, 1e3]).unwrap();
-    let mut cp = ConstrainedProblem::new(problem, far);
-    let mut solver =
-        ConstrainedSolver::new(&cp, Settings::default(), AlSettings::default()).unwrap();
-    let sol = solver.solve(&mut cp, &vec![0.0; kk], &mut ()).unwrap();
-    assert_eq!(sol.status, Status::Converged);
-    assert_eq!(sol.outer_iterations, 1);
-    assert_eq!(sol.u_nominal(), reference.u_nominal());
-    assert_eq!(sol.x_nominal(), reference.x_nominal());
-    for k in 0..kk {
-        assert_eq!(sol.feedback_gain(k), reference.feedback_gain(k));
+    for which in [Which::PrimalDual, Which::OuterLoop] {
+        let kk = 25;
+        let (dynamics, cost) = double_integrator(DT);
+        let problem = Problem::new(dynamics, cost, vec![0.0, 0.0], kk)
+            .unwrap()
+            .with_control_bounds(vec![-2.0], vec![2.0])
+            .unwrap();
+        let settings = match which {
+            Which::OuterLoop => outer_loop_settings(),
+            Which::PrimalDual => Settings::default(),
+        };
+        let mut plain = Solver::new(&problem, settings).unwrap();
+        let reference = plain
+            .solve(&problem, &vec![0.0; kk], &mut ())
+            .unwrap()
+            .clone();
+        let far = StateBox::new(2, &[0, 1], &[-1e3, -1e3], &[1e3, 1e3]).unwrap();
+        let mut cp = ConstrainedProblem::new(problem, far);
+        let sol = default_solve(which, &mut cp, &vec![0.0; kk]);
+        assert_eq!(sol.status, Status::Converged, "{which:?}");
+        if which == Which::OuterLoop {
+            assert_eq!(sol.outer_iterations, 1);
+        }
+        assert_eq!(sol.u_nominal(), reference.u_nominal(), "{which:?}");
+        assert_eq!(sol.x_nominal(), reference.x_nominal(), "{which:?}");
+        for k in 0..kk {
+            assert_eq!(
+                sol.feedback_gain(k),
+                reference.feedback_gain(k),
+                "{which:?}"
+            );
+        }
+        assert_eq!(sol.cost, reference.cost, "{which:?}");
+        if which == Which::PrimalDual {
+            assert_eq!(sol.iterations, reference.iterations);
+        }
+        assert!((0..=kk).all(|k| cp.multipliers(k).iter().all(|l| *l == 0.0)));
     }
-    assert_eq!(sol.cost, reference.cost);
-    assert!((0..=kk).all(|k| cp.multipliers(k).iter().all(|l| *l == 0.0)));
 }
 
 #[test]
 fn an_infeasible_box_is_never_converged() {
-    // From rest at 0 with |u| ≤ 0.1, the position cannot be ≥ 0.5 at knot 1.
-    let kk = 10;
-    let (dynamics, cost) = double_integrator(DT);
-    let problem = Problem::new(dynamics, cost, vec![0.0, 0.0], kk)
-        .unwrap()
-        .with_control_bounds(vec![-0.1], vec![0.1])
-        .unwrap();
-    let bounds = StateBox::new(2, &[0], &[0.5], &[f64::INFINITY]).unwrap();
-    let mut cp = ConstrainedProblem::new(problem, bounds);
-    let mut solver =
-        ConstrainedSolver::new(&cp, Settings::default(), AlSettings::default()).unwrap();
-    let sol = solver.solve(&mut cp, &vec![0.0; kk], &mut ()).unwrap();
-    assert_eq!(sol.status, Status::ConstraintViolation);
-    // Knot 1 is at most ½·0.1·dt² = 5e-4 from 0.
-    assert!(
-        sol.constraint_violation > 0.49,
-        "{}",
-        sol.constraint_violation
-    );
+    for which in [Which::PrimalDual, Which::OuterLoop] {
+        // From rest at 0 with |u| ≤ 0.1, the position cannot be ≥ 0.5 at knot 1.
+        let kk = 10;
+        let (dynamics, cost) = double_integrator(DT);
+        let problem = Problem::new(dynamics, cost, vec![0.0, 0.0], kk)
+            .unwrap()
+            .with_control_bounds(vec![-0.1], vec![0.1])
+            .unwrap();
+        let bounds = StateBox::new(2, &[0], &[0.5], &[f64::INFINITY]).unwrap();
+        let mut cp = ConstrainedProblem::new(problem, bounds);
+        let sol = default_solve(which, &mut cp, &vec![0.0; kk]);
+        assert_eq!(sol.status, Status::ConstraintViolation, "{which:?}");
+        // Knot 1 is at most ½·0.1·dt² = 5e-4 from 0.
+        assert!(
+            sol.constraint_violation > 0.49,
+            "{which:?}: {}",
+            sol.constraint_violation
+        );
+    }
 }
 
 #[test]
 fn a_warm_start_from_the_solution_is_done_at_once() {
-    let kk = 30;
-    let (dynamics, cost) = double_integrator(DT);
-    let problem = Problem::new(dynamics, cost, vec![0.0, 0.0], kk).unwrap();
-    let bounds = StateBox::new(2, &[1], &[f64::NEG_INFINITY], &[0.4]).unwrap();
-    let mut cp = ConstrainedProblem::new(problem, bounds);
-    let mut solver =
-        ConstrainedSolver::new(&cp, Settings::default(), AlSettings::default()).unwrap();
-    let first = solver
-        .solve(&mut cp, &vec![0.0; kk], &mut ())
-        .unwrap()
-        .clone();
-    assert_eq!(first.status, Status::Converged);
-    assert!(first.outer_iterations > 1);
-    // The multipliers stay in the problem: from the solution, one outer
-    // iteration suffices.
-    let again = solver.solve(&mut cp, first.u_nominal(), &mut ()).unwrap();
-    assert_eq!(again.status, Status::Converged);
-    assert_eq!(again.outer_iterations, 1);
-    cp.reset_multipliers();
-    let cold = solver.solve(&mut cp, first.u_nominal(), &mut ()).unwrap();
-    assert!(cold.outer_iterations > 1);
+    for which in [Which::PrimalDual, Which::OuterLoop] {
+        let kk = 30;
+        let (dynamics, cost) = double_integrator(DT);
+        let problem = Problem::new(dynamics, cost, vec![0.0, 0.0], kk).unwrap();
+        let bounds = StateBox::new(2, &[1], &[f64::NEG_INFINITY], &[0.4]).unwrap();
+        let mut cp = ConstrainedProblem::new(problem, bounds);
+        let first = default_solve(which, &mut cp, &vec![0.0; kk]);
+        assert_eq!(first.status, Status::Converged, "{which:?}");
+        assert!(first.outer_iterations > 1, "{which:?}");
+        // The multipliers stay in the problem: from the solution (primal and
+        // dual), the solve is done at once.
+        let again = default_solve(which, &mut cp, first.u_nominal());
+        assert_eq!(again.status, Status::Converged, "{which:?}");
+        match which {
+            Which::OuterLoop => assert_eq!(again.outer_iterations, 1),
+            Which::PrimalDual => assert!(
+                again.iterations <= 5 && 2 * again.iterations < first.iterations,
+                "{} iterations ({} updates) against {} cold",
+                again.iterations,
+                again.outer_iterations,
+                first.iterations
+            ),
+        }
+        cp.reset_multipliers();
+        let cold = default_solve(which, &mut cp, first.u_nominal());
+        assert!(cold.outer_iterations > 1, "{which:?}");
+    }
 }

@@ -495,7 +495,12 @@ fn coarse_controls_resampled_warm_start_a_stable_reach() {
         &mut guess,
     );
     let fine = reach(0.01, 150);
-    let mut s2 = Solver::new(&fine, Settings::default()).unwrap();
+    // Both solves to a model decrease of 1e-10: their costs then agree to 1e-6.
+    let tight = Settings {
+        tol_stationarity: 1e-10,
+        ..Settings::default()
+    };
+    let mut s2 = Solver::new(&fine, tight).unwrap();
     let cold = s2.solve(&fine, &vec![0.0; 150], &mut ()).unwrap();
     assert!(cold.status.is_converged());
     let (cold_iters, cold_cost) = (cold.iterations, cold.cost);

@@ -39,8 +39,9 @@ pub use cost::{CostBreakdown, HoldTerms, ReachingCost, ReachingCostWorkspace};
 pub use library::{InitLibrary, LibraryEntry};
 pub use mpc::{MpcSettings, ReachMpc, MAX_LINE_SEARCH_STEPS};
 pub use task::{
-    parse_toml, reach_of, read_toml, task_settings, HorizonConfig, InitialGuess, LimitKind,
-    LimitViolation, Limits, LimitsConfig, LimitsMode, NoiseConfig, NoiseStart, PlanIssue,
-    ReachResult, RobotConfig, SolverConfig, StartConfig, TargetConfig, Task, TaskConfig, TaskError,
-    Weights, DEFAULT_VELOCITY_CAP, DT_RANGE, MAX_CONFIG_BYTES, MAX_STEPS, MAX_SUBSTEPS, MAX_WEIGHT,
+    parse_toml, reach_of, read_toml, task_settings, ConstrainedSolverKind, HorizonConfig,
+    InitialGuess, LimitKind, LimitViolation, Limits, LimitsConfig, LimitsMode, NoiseConfig,
+    NoiseStart, PlanIssue, ReachResult, RobotConfig, SolverConfig, StartConfig, TargetConfig, Task,
+    TaskConfig, TaskError, Weights, DEFAULT_VELOCITY_CAP, DT_RANGE, MAX_CONFIG_BYTES, MAX_STEPS,
+    MAX_SUBSTEPS, MAX_WEIGHT,
 };

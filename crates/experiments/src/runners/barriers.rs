@@ -31,7 +31,7 @@ pub(super) fn barriers(exp: &Experiment, trials: usize) -> Section {
                     // With the stiff barrier the unbounded first phase of
                     // unconstrained-first wanders into a poor local minimum on the
                     // friction model (docs/ofc-costs.md); the box QP from the start does not.
-                    c.solver.settings_mut().bounds_strategy = ilqg::BoundsStrategy::BoxQp;
+                    c.settings_mut().bounds_strategy = ilqg::BoundsStrategy::BoxQp;
                 }),
             ),
             (

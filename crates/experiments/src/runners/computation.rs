@@ -110,7 +110,7 @@ pub(super) fn computation(exp: &Experiment) -> Section {
         let capped = |d: ofc_costs::Derivatives| {
             variant(task, |c| {
                 c.solver.derivatives = d;
-                c.solver.settings_mut().max_iterations = cc.fd_max_iterations;
+                c.settings_mut().max_iterations = cc.fd_max_iterations;
             })
         };
         let an_task = capped(ofc_costs::Derivatives::Analytic);

@@ -162,8 +162,7 @@ pub(super) fn robustness(exp: &Experiment, trials: usize) -> Section {
         if n >= 7 && exp.plants.len() >= 2 {
             let (label, cfg) = &exp.plants[1];
             let plant = cfg.at_period(task.dt).expect("checked when loaded");
-            let other =
-                |t: &Task| variant(t, |c| c.solver.settings_mut().structured_products = true);
+            let other = |t: &Task| variant(t, |c| c.settings_mut().structured_products = true);
             let (r2, _) = solve(&other(task), &format!("{} (other rounding)", tr.name));
             let (rs2, _) = solve_from(
                 &other(&noisy),

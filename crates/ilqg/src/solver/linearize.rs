@@ -62,6 +62,68 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
         finite
     }
 
+    /// The cost's derivatives along the nominal again, the dynamics' kept
+    /// (the cost changed, the trajectory did not: new multipliers or
+    /// penalties of an augmented Lagrangian); false if a value is not
+    /// finite.
+    pub(crate) fn relinearize_cost(&mut self, problem: &Problem<D, C>) -> bool {
+        let (nx, nu, kk) = (self.nx, self.nu, self.horizon);
+        let t = Instant::now();
+        let mut finite = true;
+        for k in 0..kk {
+            let d = StageDerivatives {
+                lx: &mut self.lin.lx[k * nx..(k + 1) * nx],
+                lu: &mut self.lin.lu[k * nu..(k + 1) * nu],
+                lxx: view_mut(&mut self.lin.lxx[k * nx * nx..(k + 1) * nx * nx], nx, nx),
+                luu: view_mut(&mut self.lin.luu[k * nu * nu..(k + 1) * nu * nu], nu, nu),
+                lux: view_mut(&mut self.lin.lux[k * nu * nx..(k + 1) * nu * nx], nu, nx),
+            };
+            let xk = &self.sol.x[k * nx..(k + 1) * nx];
+            let uk = &self.sol.u[k * nu..(k + 1) * nu];
+            let l = problem
+                .cost
+                .running_derivatives(&mut self.cost_ws, k, xk, uk, d);
+            finite &= l.is_finite()
+                && all_finite(&self.lin.lx[k * nx..(k + 1) * nx])
+                && all_finite(&self.lin.lu[k * nu..(k + 1) * nu])
+                && all_finite(&self.lin.lxx[k * nx * nx..(k + 1) * nx * nx])
+                && all_finite(&self.lin.luu[k * nu * nu..(k + 1) * nu * nu])
+                && all_finite(&self.lin.lux[k * nu * nx..(k + 1) * nu * nx]);
+        }
+        let l = problem.cost.terminal_derivatives(
+            &mut self.cost_ws,
+            &self.sol.x[kk * nx..],
+            &mut self.lin.lx[kk * nx..],
+            view_mut(&mut self.lin.lxx[kk * nx * nx..], nx, nx),
+        );
+        finite &= l.is_finite()
+            && all_finite(&self.lin.lx[kk * nx..])
+            && all_finite(&self.lin.lxx[kk * nx * nx..]);
+        self.sol.timings.linearize_s += t.elapsed().as_secs_f64();
+        finite
+    }
+
+    /// The cost of the nominal trajectory again (the cost changed, the
+    /// trajectory did not); it becomes the solution's cost.
+    pub(crate) fn reevaluate_cost(&mut self, problem: &Problem<D, C>) -> f64 {
+        let (nx, nu, kk) = (self.nx, self.nu, self.horizon);
+        let mut j = 0.0;
+        for k in 0..kk {
+            j += problem.cost.running(
+                &mut self.cost_ws,
+                k,
+                &self.sol.x[k * nx..(k + 1) * nx],
+                &self.sol.u[k * nu..(k + 1) * nu],
+            );
+        }
+        j += problem
+            .cost
+            .terminal(&mut self.cost_ws, &self.sol.x[kk * nx..]);
+        self.sol.cost = j;
+        self.cost_det = j;
+        j
+    }
+
     /// The knots in `threads` contiguous blocks, linearised in parallel
     /// (rayon), each with its own workspaces; false if a value is not finite.
     #[cfg(feature = "parallel")]

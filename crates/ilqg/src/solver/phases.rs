@@ -25,6 +25,29 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
         self.forward(problem, alpha, f64::INFINITY)
     }
 
+    /// The first-order optimality residuals of the current nominal from its
+    /// linearisation (call [`Self::linearize_nominal`] first): the projected
+    /// gradient of the objective with respect to the controls, by the adjoint
+    /// recursion (`feasibility` and `complementarity` are 0: the
+    /// unconstrained solver has no constraints).
+    pub fn kkt_residuals(&mut self, problem: &Problem<D, C>) -> KktResiduals {
+        let r = self.stationarity(problem);
+        KktResiduals {
+            stationarity: r.residual,
+            scale: r.scale,
+            feasibility: 0.0,
+            complementarity: 0.0,
+        }
+    }
+
+    /// The exact gradient of the objective with respect to the controls of
+    /// the current nominal (K·nu, knot-major), from its linearisation (call
+    /// [`Self::linearize_nominal`] first): the adjoint recursion of
+    /// [`Self::kkt_residuals`] without the projection on the bounds.
+    pub fn control_gradient(&mut self, problem: &Problem<D, C>, out: &mut [f64]) {
+        self.gradient_into(problem, out);
+    }
+
     /// The expected-change coefficients (dv₁, dv₂) of the last backward pass:
     /// ΔJ(α) ≈ α dv₁ + α² dv₂.
     pub fn expected_change(&self) -> [f64; 2] {

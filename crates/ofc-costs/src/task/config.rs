@@ -230,39 +230,69 @@ pub struct SolverConfig {
     pub initial_guess: InitialGuess,
     /// Add the k = K state terms of the running sum to the terminal cost. Default false.
     pub final_knot_in_running_sum: bool,
-    /// The augmented-Lagrangian outer loop of `[limits] mode = "hard"`
-    /// (`[solver.constraints]`; ilqg's defaults: violations to 1e-5).
+    /// Which solver imposes `[limits] mode = "hard"`. Default `primal-dual`.
+    pub constrained: ConstrainedSolverKind,
+    /// The primal-dual solver's constraint settings (`[solver.primal_dual]`;
+    /// ilqg's defaults: violations to 1e-5, complementarity to 1e-4).
+    pub primal_dual: ilqg::PrimalDualSettings,
+    /// The augmented-Lagrangian outer loop's settings, with `constrained =
+    /// "outer-loop"` (`[solver.constraints]`; ilqg's defaults: violations to
+    /// 1e-5).
     pub constraints: ilqg::AlSettings,
     /// ilqg's settings (`[solver.settings]`). Without the table:
-    /// [`task_settings`] for the integrator. A table starts from ilqg's own
-    /// defaults (`ilqg::Settings::default()`), with the keys it gives.
+    /// [`task_settings`] for the integrator and the limit mode. A table
+    /// starts from ilqg's own defaults (`ilqg::Settings::default()`, whose
+    /// stopping rule is the KKT rule), with the keys it gives.
     pub settings: Option<Settings>,
 }
 
-impl SolverConfig {
+/// Which constrained solver imposes `[limits] mode = "hard"` (`[solver]
+/// constrained`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ConstrainedSolverKind {
+    /// ilqg's primal-dual augmented-Lagrangian solver: one iLQG loop whose
+    /// multipliers move while it iterates, stopped on the KKT conditions
+    /// (`[solver.primal_dual]`). Default.
+    #[default]
+    PrimalDual,
+    /// ilqg's augmented-Lagrangian outer loop, each inner problem solved to
+    /// convergence (`[solver.constraints]`): the solver before the
+    /// primal-dual one, kept for comparison.
+    OuterLoop,
+}
+
+impl TaskConfig {
     /// The solver settings in force: the `[solver.settings]` table, or
-    /// [`task_settings`] for the integrator.
+    /// [`task_settings`] for the integrator and the limit mode.
     pub fn settings(&self) -> Settings {
-        self.settings
+        self.solver
+            .settings
             .clone()
-            .unwrap_or_else(|| task_settings(self.integrator))
+            .unwrap_or_else(|| task_settings(self.solver.integrator, self.limits.mode))
     }
 
     /// The settings to edit (a variant of a task): the table, created from
     /// [`task_settings`] if there was none.
     pub fn settings_mut(&mut self) -> &mut Settings {
-        let default = task_settings(self.integrator);
-        self.settings.get_or_insert(default)
+        let default = task_settings(self.solver.integrator, self.limits.mode);
+        self.solver.settings.get_or_insert(default)
     }
 }
 
-/// The solver settings a task starts from: ilqg's defaults with a relative
-/// cost tolerance of 1e-7 ("the cost cannot be significantly decreased anymore",
-/// paper Sec. II-A), up to 1000 iterations, and torque bounds handled
-/// unconstrained-first (the WAM's torque limits are inactive at its optima; the
-/// paper: "control constraints are rarely violated"). With the arctan friction the last
-/// digits of the cost come in steps of 1e-7 relative over hundreds of iterations
-/// that change the trajectory by micrometres (docs/ofc-costs.md).
+/// The solver settings a task starts from: ilqg's defaults with up to 1000
+/// iterations, torque bounds handled unconstrained-first (the WAM's torque
+/// limits are inactive at its optima; the paper: "control constraints are
+/// rarely violated"), and the stopping rule of the limit mode:
+///
+/// - `[limits] mode = "hard"`: the KKT rule ([`ilqg::Stopping::Kkt`], the
+///   model decrease within 1e-5 of the cost, violations within 1e-5 and
+///   complementarity within 1e-4, the primal-dual solver's defaults);
+/// - `mode = "paper"`: the paper's rule, kept for the reproduction ("the
+///   cost cannot be significantly decreased anymore", Sec. II-A): a relative
+///   cost change of 1e-7. With the arctan friction the last digits of the
+///   cost come in steps of 1e-7 relative over hundreds of iterations that
+///   change the trajectory by micrometres (docs/ofc-costs.md).
 ///
 /// The regularisation follows ilqg's trust-region schedule, except under the
 /// paper's explicit Euler step, where it is the plain schedule of Tassa et al.
@@ -270,11 +300,19 @@ impl SolverConfig {
 /// there (128/123/162 vs 396/173/108 on the 7-DoF targets). Under the implicit
 /// step the trust region needs fewer (811 vs 905 iterations over the eight WAM
 /// tasks, docs/performance.md).
-pub fn task_settings(integrator: Integrator) -> Settings {
+pub fn task_settings(integrator: Integrator, mode: LimitsMode) -> Settings {
     let settings = Settings {
         tol_rel_cost: 1e-7,
         max_iterations: 1000,
         bounds_strategy: ilqg::BoundsStrategy::UnconstrainedFirst,
+        stopping: match mode {
+            LimitsMode::Hard => ilqg::Stopping::Kkt,
+            LimitsMode::Paper => ilqg::Stopping::CostChange,
+        },
+        // Measured on the suite's WAM7, Panda and UR5 targets: at 1e-6 the
+        // slow tail of these problems takes 75–889 iterations for a cost
+        // lower by at most 0.4 %; at 1e-5, 36–280 (docs/performance.md).
+        tol_stationarity: 1e-5,
         ..Settings::default()
     };
     match integrator {
@@ -296,6 +334,8 @@ impl Default for SolverConfig {
             derivatives: Derivatives::Analytic,
             initial_guess: InitialGuess::Gravity,
             final_knot_in_running_sum: false,
+            constrained: ConstrainedSolverKind::PrimalDual,
+            primal_dual: ilqg::PrimalDualSettings::default(),
             constraints: ilqg::AlSettings::default(),
             settings: None,
         }

@@ -7,7 +7,10 @@
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use ilqg::{ConstrainedProblem, ConstrainedSolver, Observer, Problem, Settings, Solver, StateBox};
+use ilqg::{
+    ConstrainedProblem, ConstrainedSolver, Observer, PrimalDualSolver, Problem, Settings, Solver,
+    StateBox,
+};
 use serde::{Deserialize, Serialize};
 use wam_model::{Data, Model, ModelError};
 
@@ -21,8 +24,9 @@ mod stability;
 mod validate;
 
 pub use config::{
-    task_settings, HorizonConfig, InitialGuess, LimitsConfig, LimitsMode, NoiseConfig, NoiseStart,
-    RobotConfig, SolverConfig, StartConfig, TargetConfig, TaskConfig, Weights,
+    task_settings, ConstrainedSolverKind, HorizonConfig, InitialGuess, LimitsConfig, LimitsMode,
+    NoiseConfig, NoiseStart, RobotConfig, SolverConfig, StartConfig, TargetConfig, TaskConfig,
+    Weights,
 };
 pub use report::{LimitKind, LimitViolation, PlanIssue, ReachResult};
 pub use validate::reach_of;
@@ -403,14 +407,24 @@ impl Task {
                 let mut solver = Solver::new(&problem, self.settings.clone())?;
                 solver.solve(&problem, guess, observer)?.clone()
             }
-            Some(mut cp) => {
-                let mut solver = ConstrainedSolver::new(
-                    &cp,
-                    self.settings.clone(),
-                    self.config.solver.constraints.clone(),
-                )?;
-                solver.solve(&mut cp, guess, observer)?.clone()
-            }
+            Some(mut cp) => match self.config.solver.constrained {
+                ConstrainedSolverKind::PrimalDual => {
+                    let mut solver = PrimalDualSolver::new(
+                        &cp,
+                        self.settings.clone(),
+                        self.config.solver.primal_dual.clone(),
+                    )?;
+                    solver.solve(&mut cp, guess, observer)?.clone()
+                }
+                ConstrainedSolverKind::OuterLoop => {
+                    let mut solver = ConstrainedSolver::new(
+                        &cp,
+                        self.settings.clone(),
+                        self.config.solver.constraints.clone(),
+                    )?;
+                    solver.solve(&mut cp, guess, observer)?.clone()
+                }
+            },
         };
         Ok(self.report(&problem, sol))
     }

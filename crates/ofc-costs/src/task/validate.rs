@@ -339,10 +339,24 @@ impl Task {
                 format!("must be between 1 and {MAX_SUBSTEPS}"),
             ));
         }
-        let settings = config.solver.settings();
+        let settings = config.settings();
         settings.validate().map_err(|e| {
             invalid(
                 &format!("solver.settings.{}", e.field),
+                e.value,
+                e.requirement,
+            )
+        })?;
+        config.solver.primal_dual.validate().map_err(|e| {
+            invalid(
+                &format!("solver.primal_dual.{}", e.field),
+                e.value,
+                e.requirement,
+            )
+        })?;
+        config.solver.constraints.validate().map_err(|e| {
+            invalid(
+                &format!("solver.constraints.{}", e.field),
                 e.value,
                 e.requirement,
             )

@@ -9,6 +9,7 @@
 //! ofc bench [--json FILE] [--crocoddyl SUMMARY.json] [--force]
 //! ofc suite [--robots wam7,panda,ur5] [--targets 0,1] [--steps K] [--crocoddyl FILE] [--json FILE] [--force]
 //! ofc check-model ROBOT.urdf [--tip LINK] [--q0 ...] [--target name=x,y,z]
+//! ofc check-report DIR [--committed HEADLINE.json --tolerances RULES.toml]
 //! ```
 //!
 //! Exit status: 0 success; 1 an error (bad input, a file that may not be
@@ -103,6 +104,19 @@ enum Command {
     /// Solve the random-target suite (WAM7, Panda, UR5) with hard limits and
     /// print how each plan compares with the best inside the limits.
     Suite(suite::Args),
+    /// Check a report folder of the shipped experiments: its structure, the
+    /// paper's claims as measured, and (with --committed) its headline numbers
+    /// against a committed report within the tolerances of a rules file.
+    CheckReport {
+        /// The report folder (from `ofc run-all`).
+        dir: PathBuf,
+        /// The committed report's headline.json to compare with.
+        #[arg(long, requires = "tolerances")]
+        committed: Option<PathBuf>,
+        /// The tolerance rules (configs/check.toml).
+        #[arg(long, requires = "committed")]
+        tolerances: Option<PathBuf>,
+    },
     /// Load a URDF arm and print joints, limits, mass, tool position, g(q0) and diag M(q0).
     CheckModel {
         /// The robot's URDF file.
@@ -160,6 +174,11 @@ fn run(cli: Cli) -> Result<(), ExperimentError> {
             force,
             crocoddyl,
         } => other::bench(json, force, crocoddyl),
+        Command::CheckReport {
+            dir,
+            committed,
+            tolerances,
+        } => other::check_report(&dir, committed.as_deref().zip(tolerances.as_deref())),
         Command::CheckModel {
             urdf,
             tip,

@@ -1,4 +1,4 @@
-//! `ofc bench` and `ofc check-model`.
+//! `ofc bench`, `ofc check-model` and `ofc check-report`.
 
 use std::path::{Path, PathBuf};
 
@@ -82,4 +82,36 @@ pub fn check_model(
         }
     })?;
     experiments::console::say_text(&report)
+}
+
+/// `ofc check-report`: every finding that failed in full, then a count.
+pub fn check_report(dir: &Path, against: Option<(&Path, &Path)>) -> Result<(), ExperimentError> {
+    use experiments::check;
+    let report = check::Report::load(dir)?;
+    // Tables III–IV's hard rows (3 + 2) and Fig. 4's hard plans (3), angle and speed each.
+    let mut findings = check::structure(&report, 2 * (3 + 2 + 3));
+    findings.extend(check::claims(&report));
+    if let Some((committed, rules)) = against {
+        let committed = check::read_headline(committed)?;
+        let rules = check::Tolerances::read(rules)?;
+        findings.extend(check::against(&report.headline, &committed, &rules));
+    }
+    let failed: Vec<&check::Finding> = findings.iter().filter(|f| !f.passed).collect();
+    for f in &failed {
+        say!("FAILED {}: {}", f.check, f.detail);
+    }
+    say!(
+        "{}: {} of {} checks passed",
+        dir.display(),
+        findings.len() - failed.len(),
+        findings.len()
+    );
+    if failed.is_empty() {
+        Ok(())
+    } else {
+        Err(ExperimentError::Invalid {
+            what: dir.display().to_string(),
+            message: format!("{} check(s) failed (listed above)", failed.len()),
+        })
+    }
 }

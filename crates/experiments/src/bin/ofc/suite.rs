@@ -18,6 +18,9 @@ pub struct Args {
     /// Only these target indices (comma-separated, from 0).
     #[arg(long, value_delimiter = ',')]
     targets: Vec<usize>,
+    /// Only these ways of solving (comma-separated: hard, outer-loop, paper).
+    #[arg(long, value_delimiter = ',')]
+    variants: Vec<Variant>,
     /// Knots over the 1.6 s reach (800: 500 Hz).
     #[arg(long, default_value_t = 800)]
     steps: usize,
@@ -77,7 +80,11 @@ pub fn run(a: Args) -> Result<(), ExperimentError> {
             &robots,
             &a.targets,
             a.steps,
-            &Variant::ALL,
+            if a.variants.is_empty() {
+                &Variant::ALL
+            } else {
+                &a.variants
+            },
             &mut |r| {
                 done += 1;
                 note(format_args!(

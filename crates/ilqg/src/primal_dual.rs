@@ -1,0 +1,614 @@
+//! Primal-dual augmented-Lagrangian iLQG: inequality constraints
+//! `c_k(x_k, u_k) ≤ 0` in **one** iLQG loop whose multipliers move while it
+//! iterates (after ProxDDP, Jallet et al., IROS 2022 / T-RO 2025, with the
+//! bound-constrained Lagrangian schedule of Conn, Gould & Toint, in Nocedal &
+//! Wright, *Numerical Optimization*, Alg. 17.4), stopped on the KKT
+//! conditions.
+//!
+//! Every iteration linearises the augmented Lagrangian
+//! `L_A = J + Σ_{k,i} max(0, λ_e,ki + ρ c_ki)² / (2ρ)` ([`AugmentedCost`]) at
+//! the nominal, where λ_e are the multiplier estimates and ρ the penalty; the
+//! duals of the nominal are λ = max(0, λ_e + ρ c), so they move with every
+//! step the primal takes, and the backward pass's Newton step on L_A is the
+//! primal part of the primal-dual Newton step on the KKT system (for
+//! constraints linear in (x, u), as boxes are, the two coincide). The line
+//! search is on L_A. After each backward pass:
+//!
+//! 1. **KKT test** (converged): the model decrease of the full step within
+//!    `Settings::tol_stationarity` (1 + |L_A|) (the stationarity of the
+//!    Lagrangian at λ, [`crate::Stopping::Kkt`]), the largest violation within
+//!    [`PrimalDualSettings::tol_feasibility`] and the complementarity
+//!    max min(λ_i, −c_i) within [`PrimalDualSettings::tol_complementarity`].
+//! 2. **Multiplier and penalty update** once the subproblem is solved to its
+//!    current tolerance ω (the model decrease within ω): if the violation is
+//!    within the current target η, the estimates take the duals, λ_e ← λ,
+//!    and ω and η tighten by their factors; otherwise the penalty ρ grows by
+//!    `penalty_factor`. The cost's derivatives are then recomputed (the
+//!    dynamics' are kept) and the backward pass repeated, in the same
+//!    iteration: no inner solve restarts, the regularisation and the
+//!    iteration count carry on.
+//!
+//! The returned feedback gains are the last backward pass's: those of L_A at
+//! the final multipliers and penalty. On an active constraint the term
+//! ρ ∇c ∇cᵀ stiffens V_xx along its normal, so the plan's feedback holds the
+//! plant against that limit with a gain that grows with ρ; on an inactive one
+//! (λ = 0) it changes nothing. Control bounds stay in the box QP.
+//!
+//! A problem whose violation no longer halves while ρ is at its maximum ends
+//! with [`Status::ConstraintViolation`] and the violation in
+//! [`Solution::constraint_violation`]; it is never reported converged.
+
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+
+use crate::constraints::{AugmentedCost, Constraints};
+use crate::observer::{Control, KktResiduals, Observer};
+use crate::problem::ProblemError;
+use crate::settings::ConstraintSettingsError;
+use crate::settings::{Settings, Stopping};
+use crate::solver::{Solution, Solver, Status};
+use crate::traits::{Cost, Dynamics};
+use crate::ConstrainedProblem;
+
+/// A model decrease (relative to 1 + |L_A|) at or below this is rounding: no
+/// line search can tell it from zero.
+const ROUNDING: f64 = 1e-14;
+
+/// Iterations in a row at [`ROUNDING`] (each moving the multipliers or the
+/// penalty) after which the solve stops: the tolerances ask for more than
+/// the arithmetic resolves.
+const MAX_STALLED: usize = 10;
+
+/// Settings of the primal-dual solver's constraint handling (the
+/// stationarity tolerance is `Settings::tol_stationarity`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PrimalDualSettings {
+    /// The largest violation max(0, c) accepted at convergence, in the
+    /// constraints' units. Default 1e-5.
+    pub tol_feasibility: f64,
+    /// The largest complementarity residual max_i min(λ_i, −c_i) over the
+    /// constraints with λ_i > 0 accepted at convergence. Default 1e-4.
+    pub tol_complementarity: f64,
+    /// The penalty ρ every constraint starts with (a cold start). Default 100
+    /// (on the random-target suite, 1 and 10 need more iterations and end in
+    /// worse minima on some targets; docs/performance.md).
+    pub penalty_initial: f64,
+    /// The factor ρ grows by when a solved subproblem leaves the violation
+    /// above its target η. Default 10.
+    pub penalty_factor: f64,
+    /// The largest penalty. Default 1e8.
+    pub penalty_max: f64,
+    /// The first subproblem's tolerance ω on the model decrease, relative to
+    /// 1 + |L_A|. Default 1e-3.
+    pub subproblem_tolerance: f64,
+    /// The first violation target η, in the constraints' units. Default 1e-2.
+    pub feasibility_target: f64,
+    /// The factor ω and η shrink by after each multiplier update (down to
+    /// the final tolerances). Default 0.1.
+    pub tighten_factor: f64,
+}
+
+impl Default for PrimalDualSettings {
+    fn default() -> Self {
+        Self {
+            tol_feasibility: 1e-5,
+            tol_complementarity: 1e-4,
+            penalty_initial: 100.0,
+            penalty_factor: 10.0,
+            penalty_max: 1e8,
+            subproblem_tolerance: 1e-3,
+            feasibility_target: 1e-2,
+            tighten_factor: 0.1,
+        }
+    }
+}
+
+impl PrimalDualSettings {
+    /// Checks every field's range.
+    pub fn validate(&self) -> Result<(), ConstraintSettingsError> {
+        let err = |field, value, requirement| {
+            Err(ConstraintSettingsError {
+                solver: "primal-dual",
+                field,
+                value,
+                requirement,
+            })
+        };
+        let positive = |v: f64| v.is_finite() && v > 0.0;
+        if !positive(self.tol_feasibility) {
+            return err(
+                "tol_feasibility",
+                self.tol_feasibility,
+                "must be finite and > 0",
+            );
+        }
+        if !positive(self.tol_complementarity) {
+            return err(
+                "tol_complementarity",
+                self.tol_complementarity,
+                "must be finite and > 0",
+            );
+        }
+        if !positive(self.penalty_initial) {
+            return err(
+                "penalty_initial",
+                self.penalty_initial,
+                "must be finite and > 0",
+            );
+        }
+        if !(self.penalty_factor.is_finite() && self.penalty_factor > 1.0) {
+            return err(
+                "penalty_factor",
+                self.penalty_factor,
+                "must be finite and > 1",
+            );
+        }
+        if !(self.penalty_max.is_finite() && self.penalty_max >= self.penalty_initial) {
+            return err(
+                "penalty_max",
+                self.penalty_max,
+                "must be finite and >= penalty_initial",
+            );
+        }
+        if !positive(self.subproblem_tolerance) {
+            return err(
+                "subproblem_tolerance",
+                self.subproblem_tolerance,
+                "must be finite and > 0",
+            );
+        }
+        if !positive(self.feasibility_target) {
+            return err(
+                "feasibility_target",
+                self.feasibility_target,
+                "must be finite and > 0",
+            );
+        }
+        if !(self.tighten_factor > 0.0 && self.tighten_factor < 1.0) {
+            return err("tighten_factor", self.tighten_factor, "must be in (0, 1)");
+        }
+        Ok(())
+    }
+}
+
+/// The primal-dual solver (module docs): an iLQG [`Solver`] on the augmented
+/// Lagrangian and the buffers of its multiplier updates.
+pub struct PrimalDualSolver<D: Dynamics, C: Cost, G: Constraints> {
+    inner: Solver<D, AugmentedCost<C, G>>,
+    pd: PrimalDualSettings,
+    sol: Solution,
+    c: Vec<f64>,
+    cost_ws: C::Workspace,
+    constraint_ws: G::Workspace,
+}
+
+impl<D: Dynamics, C: Cost, G: Constraints> std::fmt::Debug for PrimalDualSolver<D, C, G> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("PrimalDualSolver")
+            .field("inner", &self.inner)
+            .field("pd", &self.pd)
+            .finish_non_exhaustive()
+    }
+}
+
+/// The constraint state of a nominal: its violation, complementarity, and
+/// whether the subproblem's penalties are at their maximum.
+#[derive(Clone, Copy, Debug)]
+struct Residuals {
+    feasibility: f64,
+    complementarity: f64,
+}
+
+impl<D: Dynamics, C: Cost, G: Constraints> PrimalDualSolver<D, C, G> {
+    /// A solver sized for `problem`. `settings` are the iLQG settings (its
+    /// `stopping` is taken as [`Stopping::Kkt`] whatever it says: the
+    /// multiplier schedule runs on the model decrease).
+    pub fn new(
+        problem: &ConstrainedProblem<D, C, G>,
+        settings: Settings,
+        pd: PrimalDualSettings,
+    ) -> Result<Self, ProblemError> {
+        pd.validate()?;
+        let settings = Settings {
+            stopping: Stopping::Kkt,
+            ..settings
+        };
+        let inner = Solver::new(problem.inner(), settings)?;
+        let sol = inner.solution().clone();
+        Ok(Self {
+            inner,
+            pd,
+            sol,
+            c: vec![0.0; problem.constraints().max_len()],
+            cost_ws: problem.cost().workspace(),
+            constraint_ws: problem.constraints().workspace(),
+        })
+    }
+
+    /// The constraint settings.
+    pub fn primal_dual_settings(&self) -> &PrimalDualSettings {
+        &self.pd
+    }
+
+    /// The iLQG settings.
+    pub fn settings(&self) -> &Settings {
+        self.inner.settings()
+    }
+
+    /// The latest solution: trajectory and gains of the last iterate; `cost`
+    /// is the objective J alone (without the augmented terms),
+    /// `cost_history` that of L_A after every accepted step (it jumps where
+    /// the multipliers or the penalty changed), `outer_iterations` the number
+    /// of multiplier and penalty updates.
+    pub fn solution(&self) -> &Solution {
+        &self.sol
+    }
+
+    /// Solves from the controls `u_init` (K·nu) and the multipliers and
+    /// penalties `problem` holds (λ_e = 0 and `penalty_initial` for a new
+    /// problem; a previous solve's for a warm start: a re-plan passes them
+    /// on), leaving the final ones in `problem`.
+    pub fn solve(
+        &mut self,
+        problem: &mut ConstrainedProblem<D, C, G>,
+        u_init: &[f64],
+        observer: &mut dyn Observer,
+    ) -> Result<&Solution, ProblemError> {
+        let start = Instant::now();
+        if problem.cold {
+            problem.inner.cost.multipliers.fill(0.0);
+            problem.inner.cost.penalties.fill(self.pd.penalty_initial);
+            problem.cold = false;
+        }
+        if problem.inner.horizon() != self.inner.solution().horizon() {
+            self.inner.set_horizon(problem.inner.horizon())?;
+        }
+        let sol = self.inner.solution();
+        if problem.inner.nx() != sol.nx() || problem.inner.nu() != sol.nu() {
+            return Err(ProblemError::Dimension {
+                what: "problem (nx, nu) differs from the solver's",
+                expected: sol.nx() * 1000 + sol.nu(),
+                got: problem.inner.nx() * 1000 + problem.inner.nu(),
+            });
+        }
+        let j0 = self
+            .inner
+            .start_nominal(&problem.inner, u_init, None, start)?;
+        let status = if j0.is_finite() {
+            self.iterate(problem, observer, start)
+        } else {
+            Status::NonFinite
+        };
+        if status != Status::NonFinite {
+            // The problem keeps the duals of the final iterate, λ = max(0,
+            // λ_e + ρ c): the multipliers of the solution, and the next
+            // solve's warm start.
+            self.update_multipliers(problem);
+        }
+        self.finish(problem, status, start);
+        Ok(&self.sol)
+    }
+
+    /// The iteration loop (module docs).
+    fn iterate(
+        &mut self,
+        problem: &mut ConstrainedProblem<D, C, G>,
+        observer: &mut dyn Observer,
+        start: Instant,
+    ) -> Status {
+        let s = self.inner.settings().clone();
+        let mut st = self.inner.loop_state(&problem.inner, s.mu_init);
+        // The bound-constrained Lagrangian schedule (Nocedal & Wright, Alg.
+        // 17.4) in the normalised penalty r = ρ / ρ_ref: ω = ω₀ / r and
+        // η = η₀ / r^0.1 after a penalty increase; ω ← ω / r, η ← η / r^0.9
+        // after a multiplier update.
+        let rho_ref = self.pd.penalty_initial / self.pd.penalty_factor;
+        let floor_s = s.tol_stationarity;
+        let floor_p = self.pd.tol_feasibility;
+        let (omega0, eta0) = (self.pd.subproblem_tolerance, self.pd.feasibility_target);
+        let reset = |rho: f64| {
+            let r = rho / rho_ref;
+            ((omega0 / r).max(floor_s), (eta0 / r.powf(0.1)).max(floor_p))
+        };
+        let mut rho = problem.penalty_scale();
+        let (mut omega, mut eta) = reset(rho);
+        let mut updates = 0;
+        // The violation at the last penalty increase that found ρ at its
+        // maximum: a violation that no longer halves there will not go.
+        let mut violation_at_max = f64::INFINITY;
+        // Iterations in a row whose model decrease was at rounding level.
+        let mut stalled = 0;
+        // BoundsStrategy::UnconstrainedFirst (and BestOfBoth, which this
+        // solver runs as UnconstrainedFirst): the control bounds come into
+        // force once the first subproblem is solved without them.
+        let mut unconstrained_phase =
+            problem.inner.bounds().is_some() && s.bounds_strategy != crate::BoundsStrategy::BoxQp;
+        self.inner.set_bounds_active(!unconstrained_phase);
+        let status = 'solve: {
+            for iter in 1..=s.max_iterations {
+                if let Some(limit) = s.time_limit_s {
+                    if start.elapsed().as_secs_f64() > limit {
+                        break 'solve Status::TimeLimit;
+                    }
+                }
+                self.inner.set_iterations(iter);
+                let mut stats = self.inner.new_stats(iter, st.mu);
+                let linearized = st.need_linearize;
+                if !self
+                    .inner
+                    .linearize_if_needed(&problem.inner, &mut st, &mut stats)
+                {
+                    break 'solve Status::NonFinite;
+                }
+                if linearized || st.kkt.is_none() {
+                    st.kkt = Some(self.residuals(problem));
+                }
+                if let Err(status) =
+                    self.inner
+                        .backward_regularized(&problem.inner, &mut st, &mut stats)
+                {
+                    break 'solve status;
+                }
+                let kkt = st.kkt.expect("computed above");
+                let decrease = self.inner.model_decrease();
+                if unconstrained_phase && decrease <= omega {
+                    // UnconstrainedFirst: the subproblem without the control
+                    // bounds is solved; they come into force now.
+                    unconstrained_phase = false;
+                    match self.inner.enter_bounds(&problem.inner) {
+                        None => break 'solve Status::NonFinite,
+                        Some(true) => {
+                            st.need_linearize = true;
+                            let _ = observer.observe(&stats);
+                            continue;
+                        }
+                        Some(false) => {
+                            if let Err(status) =
+                                self.inner
+                                    .backward_regularized(&problem.inner, &mut st, &mut stats)
+                            {
+                                break 'solve status;
+                            }
+                        }
+                    }
+                }
+                let decrease = self.inner.model_decrease();
+                if decrease <= s.tol_stationarity
+                    && kkt.feasibility <= self.pd.tol_feasibility
+                    && kkt.complementarity <= self.pd.tol_complementarity
+                {
+                    stats.kkt = Some(kkt);
+                    if observer.observe(&stats) == Control::Stop {
+                        break 'solve Status::StoppedByObserver;
+                    }
+                    break 'solve Status::Converged;
+                }
+                if decrease <= omega {
+                    // The subproblem is solved to its tolerance: update.
+                    if kkt.feasibility <= eta {
+                        self.update_multipliers(problem);
+                        let r = rho / rho_ref;
+                        omega = (omega / r).max(floor_s);
+                        eta = (eta / r.powf(0.9)).max(floor_p);
+                    } else {
+                        let at_max = self.grow_penalties(problem);
+                        rho = problem.penalty_scale();
+                        (omega, eta) = reset(rho);
+                        if at_max {
+                            if kkt.feasibility > 0.5 * violation_at_max {
+                                stats.kkt = Some(kkt);
+                                let _ = observer.observe(&stats);
+                                break 'solve Status::ConstraintViolation;
+                            }
+                            violation_at_max = kkt.feasibility;
+                        }
+                    }
+                    updates += 1;
+                    self.inner.reevaluate_cost(&problem.inner);
+                    if !self.inner.relinearize_cost(&problem.inner) {
+                        break 'solve Status::NonFinite;
+                    }
+                    st.kkt = Some(self.residuals(problem));
+                    if let Err(status) =
+                        self.inner
+                            .backward_regularized(&problem.inner, &mut st, &mut stats)
+                    {
+                        break 'solve status;
+                    }
+                    stats.cost = self.inner.solution().cost;
+                }
+                stats.kkt = st.kkt;
+                if self.inner.model_decrease() <= ROUNDING {
+                    // Nothing a line search could measure: the full step is
+                    // taken if its cost is the nominal's to rounding (the
+                    // multipliers moved above, and the primal must follow
+                    // them), else the nominal stays.
+                    if let Some(accepted) = self.inner.rounding_step(&problem.inner, ROUNDING) {
+                        self.inner.take_step(&mut st, &accepted, &mut stats);
+                    }
+                    stalled += 1;
+                    if observer.observe(&stats) == Control::Stop {
+                        break 'solve Status::StoppedByObserver;
+                    }
+                    if stalled >= MAX_STALLED {
+                        break 'solve Status::LineSearchFailed;
+                    }
+                    continue;
+                }
+                stalled = 0;
+                match self.inner.line_search(&problem.inner, &st, &mut stats) {
+                    Some(accepted) => {
+                        self.inner.take_step(&mut st, &accepted, &mut stats);
+                        if observer.observe(&stats) == Control::Stop {
+                            break 'solve Status::StoppedByObserver;
+                        }
+                    }
+                    None => {
+                        if observer.observe(&stats) == Control::Stop {
+                            break 'solve Status::StoppedByObserver;
+                        }
+                        if let Err(status) = self.inner.reject_step(&mut st) {
+                            break 'solve status;
+                        }
+                    }
+                }
+            }
+            Status::IterationLimit
+        };
+        self.inner.set_mu(st.mu);
+        self.inner.set_bounds_active(true);
+        self.sol.outer_iterations = updates;
+        // A solve that could not go on while a constraint is still violated
+        // beyond its tolerance ends on the violation, whatever stopped it.
+        let violated = st
+            .kkt
+            .is_some_and(|k| k.feasibility.is_nan() || k.feasibility > self.pd.tol_feasibility);
+        match status {
+            Status::LineSearchFailed | Status::RegularizationLimit if violated => {
+                Status::ConstraintViolation
+            }
+            other => other,
+        }
+    }
+
+    /// The KKT residuals of the nominal: stationarity of L_A (the Lagrangian
+    /// at λ = max(0, λ_e + ρ c)) from its linearisation, the largest violation
+    /// and the complementarity.
+    fn residuals(&mut self, problem: &ConstrainedProblem<D, C, G>) -> KktResiduals {
+        let r = self.inner.stationarity(&problem.inner);
+        let c = self.constraint_residuals(problem);
+        KktResiduals {
+            stationarity: r.residual,
+            scale: r.scale,
+            feasibility: c.feasibility,
+            complementarity: c.complementarity,
+        }
+    }
+
+    fn constraint_residuals(&mut self, problem: &ConstrainedProblem<D, C, G>) -> Residuals {
+        let p = &problem.inner;
+        let (nx, nu, kk) = (p.nx(), p.nu(), p.horizon());
+        let (x, u) = {
+            let s = self.inner.solution();
+            (s.x_nominal(), s.u_nominal())
+        };
+        let cost = &p.cost;
+        let (mut feasibility, mut complementarity) = (0.0f64, 0.0f64);
+        for k in 0..=kk {
+            let m = cost.constraints.len(k);
+            if m == 0 {
+                continue;
+            }
+            let uk = if k < kk {
+                &u[k * nu..(k + 1) * nu]
+            } else {
+                &[]
+            };
+            cost.constraints.evaluate(
+                &mut self.constraint_ws,
+                k,
+                &x[k * nx..(k + 1) * nx],
+                uk,
+                &mut self.c[..m],
+            );
+            let slot = cost.slot(k);
+            for (i, &ci) in self.c[..m].iter().enumerate() {
+                let lambda = (cost.multipliers[slot + i] + cost.penalties[slot + i] * ci).max(0.0);
+                if ci.is_nan() {
+                    feasibility = f64::NAN;
+                }
+                feasibility = feasibility.max(ci);
+                if lambda > 0.0 && ci < 0.0 {
+                    complementarity = complementarity.max(lambda.min(-ci));
+                }
+            }
+        }
+        Residuals {
+            feasibility,
+            complementarity,
+        }
+    }
+
+    /// λ_e ← max(0, λ_e + ρ c) at the nominal.
+    fn update_multipliers(&mut self, problem: &mut ConstrainedProblem<D, C, G>) {
+        let p = &mut problem.inner;
+        let (nx, nu, kk) = (p.nx(), p.nu(), p.horizon());
+        let (x, u) = {
+            let s = self.inner.solution();
+            (s.x_nominal(), s.u_nominal())
+        };
+        let cost = &mut p.cost;
+        for k in 0..=kk {
+            let m = cost.constraints.len(k);
+            if m == 0 {
+                continue;
+            }
+            let uk = if k < kk {
+                &u[k * nu..(k + 1) * nu]
+            } else {
+                &[]
+            };
+            cost.constraints.evaluate(
+                &mut self.constraint_ws,
+                k,
+                &x[k * nx..(k + 1) * nx],
+                uk,
+                &mut self.c[..m],
+            );
+            let slot = cost.slot(k);
+            for i in 0..m {
+                let j = slot + i;
+                cost.multipliers[j] =
+                    (cost.multipliers[j] + cost.penalties[j] * self.c[i]).max(0.0);
+            }
+        }
+    }
+
+    /// ρ ← min(ρ · factor, ρ_max) for every constraint of the problem's
+    /// window; whether all were at the maximum already.
+    fn grow_penalties(&mut self, problem: &mut ConstrainedProblem<D, C, G>) -> bool {
+        let p = &mut problem.inner;
+        let kk = p.horizon();
+        let cost = &mut p.cost;
+        let mut at_max = true;
+        for k in 0..=kk {
+            let m = cost.constraints.len(k);
+            let slot = cost.slot(k);
+            for rho in &mut cost.penalties[slot..slot + m] {
+                let grown = (*rho * self.pd.penalty_factor).min(self.pd.penalty_max);
+                if grown > *rho {
+                    at_max = false;
+                }
+                *rho = grown;
+            }
+        }
+        at_max
+    }
+
+    fn finish(&mut self, problem: &ConstrainedProblem<D, C, G>, status: Status, start: Instant) {
+        let updates = self.sol.outer_iterations;
+        self.inner.solution().copy_into(&mut self.sol);
+        let p = &problem.inner;
+        let (nx, nu, kk) = (p.nx(), p.nu(), p.horizon());
+        let cost = problem.cost();
+        let (x, u) = (self.sol.x_nominal(), self.sol.u_nominal());
+        let mut j = 0.0;
+        for k in 0..kk {
+            j += cost.running(
+                &mut self.cost_ws,
+                k,
+                &x[k * nx..(k + 1) * nx],
+                &u[k * nu..(k + 1) * nu],
+            );
+        }
+        j += cost.terminal(&mut self.cost_ws, &x[kk * nx..]);
+        let violation = problem.violation(&mut self.constraint_ws, x, u, &mut self.c);
+        self.sol.cost = j;
+        self.sol.status = status;
+        self.sol.outer_iterations = updates;
+        self.sol.constraint_violation = violation;
+        self.sol.timings.total_s = start.elapsed().as_secs_f64();
+    }
+}
