@@ -219,7 +219,9 @@ pub use finite_diff_cost::{CostValue, FiniteDiffCost, FiniteDiffCostWorkspace};
 pub use integrators::{
     Discretized, Euler, ImplicitEuler, IntegratorWorkspace, Rk4, Scheme, SemiImplicitEuler,
 };
-pub use observer::{Control, IterStats, KktResiduals, Observer, Recorder, TablePrinter};
+pub use observer::{
+    Control, IterStats, KktResiduals, Observer, Recorder, TablePrinter, TimeToQuality,
+};
 pub use policy::{AffinePolicy, PolicyError};
 pub use primal_dual::{PrimalDualSettings, PrimalDualSolver};
 pub use problem::{ControlBounds, ControlNoise, Problem, ProblemError};

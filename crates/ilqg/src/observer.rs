@@ -188,3 +188,46 @@ impl Observer for Recorder {
         Control::Continue
     }
 }
+
+/// When a solve first had a plan as good as its last, to tolerances
+/// ([`Recorder::time_to_quality`]).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TimeToQuality {
+    /// The iteration after which it held (1-based, over the whole record).
+    pub iterations: usize,
+    /// The solver's seconds until then (linearisation, backward and forward
+    /// passes of those iterations).
+    pub seconds: f64,
+}
+
+impl Recorder {
+    /// The first iteration after which the nominal's cost is within `rel`
+    /// of the last recorded cost and its largest constraint violation within
+    /// `feasibility` (the violation of the nominal an iteration leaves is the
+    /// next record's [`KktResiduals::feasibility`]; `final_violation` that of
+    /// the last), and the time spent until then. `None` if no iteration
+    /// qualifies (an empty record, or a last plan outside `feasibility`).
+    pub fn time_to_quality(
+        &self,
+        rel: f64,
+        feasibility: f64,
+        final_violation: f64,
+    ) -> Option<TimeToQuality> {
+        let last = self.iterations.last()?.cost;
+        let mut seconds = 0.0;
+        for (i, s) in self.iterations.iter().enumerate() {
+            seconds += s.linearize_s + s.backward_s + s.forward_s;
+            let violation = match self.iterations.get(i + 1) {
+                Some(next) => next.kkt.map_or(0.0, |k| k.feasibility),
+                None => final_violation,
+            };
+            if (s.cost - last).abs() <= rel * last.abs() && violation <= feasibility {
+                return Some(TimeToQuality {
+                    iterations: i + 1,
+                    seconds,
+                });
+            }
+        }
+        None
+    }
+}

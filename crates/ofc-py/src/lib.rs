@@ -284,7 +284,10 @@ impl PyResult_ {
 
     /// Per iteration: a dict with iteration, cost, expected_reduction,
     /// actual_reduction, step, line_search_trials, mu, feedforward_norm,
-    /// accepted and the seconds of linearize, backward and forward.
+    /// accepted, the seconds of linearize, backward and forward, and the KKT
+    /// residuals of the nominal it started from (stationarity,
+    /// stationarity_scale, feasibility, complementarity; None where not
+    /// computed).
     #[getter]
     fn stats<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
         self.stats
@@ -303,6 +306,10 @@ impl PyResult_ {
                 d.set_item("linearize_s", s.linearize_s)?;
                 d.set_item("backward_s", s.backward_s)?;
                 d.set_item("forward_s", s.forward_s)?;
+                d.set_item("stationarity", s.kkt.map(|k| k.stationarity))?;
+                d.set_item("stationarity_scale", s.kkt.map(|k| k.scale))?;
+                d.set_item("feasibility", s.kkt.map(|k| k.feasibility))?;
+                d.set_item("complementarity", s.kkt.map(|k| k.complementarity))?;
                 Ok(d)
             })
             .collect()

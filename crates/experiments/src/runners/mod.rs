@@ -21,6 +21,7 @@ mod compliance;
 mod computation;
 mod gains;
 mod intervention;
+mod kkt_rule;
 mod min_jerk;
 mod orientation;
 mod reaching;

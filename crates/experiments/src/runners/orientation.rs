@@ -9,6 +9,7 @@ pub(super) fn orientation(exp: &Experiment, trials: usize) -> Section {
     let mut csv =
         String::from("experiment,row,trial,seed,error_mm,energy_Nm,yaw_rad,pitch_rad,roll_rad\n");
     let mut spreads = vec![];
+    let mut kkt_rows = vec![];
     for (tr, task) in &exp.tasks {
         let (r, solve_s) = solve(task, &tr.name);
         let plant = check_rate(task, &exp.plant);
@@ -124,9 +125,21 @@ pub(super) fn orientation(exp: &Experiment, trials: usize) -> Section {
                 exp, &tr.name, task, &plant, trials, first, &mut sec,
             ));
         }
+        if kkt_rule::applies(task) {
+            kkt_rows.push(kkt_rule::measure(
+                exp,
+                &tr.name,
+                task,
+                &plant,
+                trials,
+                (&r, solve_s),
+                &mut sec,
+            ));
+        }
     }
     sec.files.push((csv_name(name), csv));
     md.push_str(&spread::table(exp, trials, &spreads));
+    md.push_str(&kkt_rule::table(&kkt_rows, trials));
     md.push('\n');
     let _ = writeln!(md, "Raw trials: [`{name}.csv`]({name}.csv).");
     sec.markdown = md;

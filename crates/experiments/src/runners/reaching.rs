@@ -11,6 +11,7 @@ pub(super) fn reaching(exp: &Experiment, trials: usize) -> Section {
     let mut csv = CSV_HEADER.to_string();
     let mut limits = vec![];
     let mut spreads = vec![];
+    let mut kkt_rows = vec![];
     for (tr, task) in &exp.tasks {
         let (r, solve_s) = solve(task, &tr.name);
         limits.push(format!("{}: {}", tr.name, plan_limits(task, &r)));
@@ -69,6 +70,17 @@ pub(super) fn reaching(exp: &Experiment, trials: usize) -> Section {
                 exp, &tr.name, task, &plant, trials, first, &mut sec,
             ));
         }
+        if kkt_rule::applies(task) {
+            kkt_rows.push(kkt_rule::measure(
+                exp,
+                &tr.name,
+                task,
+                &plant,
+                trials,
+                (&r, solve_s),
+                &mut sec,
+            ));
+        }
     }
     sec.files.push((csv_name(name), csv));
     // Computed comparison with the paper, row by row.
@@ -94,6 +106,7 @@ pub(super) fn reaching(exp: &Experiment, trials: usize) -> Section {
         limits.join("; ")
     );
     md.push_str(&spread::table(exp, trials, &spreads));
+    md.push_str(&kkt_rule::table(&kkt_rows, trials));
     let _ = writeln!(md, "\nRaw trials: [`{name}.csv`]({name}.csv).");
     sec.markdown = md;
     sec

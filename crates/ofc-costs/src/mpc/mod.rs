@@ -16,8 +16,8 @@
 //! outer iterations at run time).
 
 use ilqg::{
-    AffinePolicy, AugmentedCost, ConstrainedProblem, ConstrainedSolver, Problem, ProblemError,
-    Settings, Solver, StateBox,
+    AffinePolicy, AugmentedCost, ConstrainedProblem, Problem, ProblemError, Settings, Solver,
+    StateBox,
 };
 use serde::{Deserialize, Serialize};
 
@@ -261,17 +261,11 @@ impl Planner {
                 if let Some(x) = x0 {
                     problem.set_x0(x).map_err(bad)?;
                 }
-                let mut full = ConstrainedSolver::new(
-                    &problem,
-                    base.clone(),
-                    t.config.solver.constraints.clone(),
-                )
-                .map_err(bad)?;
-                let sol = full
-                    .solve(&mut problem, &controls(warm), &mut ())
+                let sol = t
+                    .solve_constrained(&mut problem, &controls(warm), &mut ())
                     .map_err(bad)?;
-                check_grid(sol, t.dt, key, value)?;
-                let (plan, mu) = (KnotPlan::from_solution(sol), sol.mu);
+                check_grid(&sol, t.dt, key, value)?;
+                let (plan, mu) = (KnotPlan::from_solution(&sol), sol.mu);
                 let solver = Box::new(Solver::new(problem.inner(), base).map_err(bad)?);
                 Ok((Planner::Hard { problem, solver }, plan, mu))
             }

@@ -360,6 +360,42 @@ impl Task {
             .map(|b| ConstrainedProblem::new(self.problem(), b))
     }
 
+    /// Which solver runs, under which limit mode and stopping rule, in one
+    /// line (what `ofc solve` prints above its iteration table).
+    pub fn solver_description(&self) -> String {
+        let s = &self.settings;
+        let stopping = match s.stopping {
+            ilqg::Stopping::Kkt => format!(
+                "the KKT conditions (model decrease ≤ {:e} of the cost{})",
+                s.tol_stationarity,
+                match (self.config.limits.mode, self.config.solver.constrained) {
+                    (LimitsMode::Hard, ConstrainedSolverKind::PrimalDual) => format!(
+                        ", violation ≤ {:e}, complementarity ≤ {:e}",
+                        self.config.solver.primal_dual.tol_feasibility,
+                        self.config.solver.primal_dual.tol_complementarity
+                    ),
+                    _ => String::new(),
+                }
+            ),
+            ilqg::Stopping::CostChange => format!(
+                "a relative cost change below {:e} (or a step below {:e})",
+                s.tol_rel_cost, s.tol_step
+            ),
+        };
+        match (self.config.limits.mode, self.config.solver.constrained) {
+            (LimitsMode::Paper, _) => format!(
+                "solver: iLQG with the paper's soft limit barriers (eq. 13–14, [limits] mode = \"paper\"); stops on {stopping}"
+            ),
+            (LimitsMode::Hard, ConstrainedSolverKind::PrimalDual) => format!(
+                "solver: primal-dual augmented-Lagrangian iLQG, hard joint limits ([limits] mode = \"hard\"); stops on {stopping}; the cost column is the augmented Lagrangian, which jumps where the multipliers move"
+            ),
+            (LimitsMode::Hard, ConstrainedSolverKind::OuterLoop) => format!(
+                "solver: iLQG inside an augmented-Lagrangian outer loop, hard joint limits ([limits] mode = \"hard\"); each inner solve stops on {stopping} and the table numbers it from 1 again; the outer loop stops when violations are within {:e}",
+                self.config.solver.constraints.constraint_tolerance
+            ),
+        }
+    }
+
     /// Whether [`Self::solve`] solves without the noise terms first and then
     /// refines that plan with them (`[noise] start = "plan"`).
     pub fn solves_in_two_stages(&self) -> bool {
@@ -392,6 +428,36 @@ impl Task {
         r
     }
 
+    /// Solves the constrained problem of `[limits] mode = "hard"` (`cp`, from
+    /// [`Self::constrained_problem`], with whatever window, start or hold
+    /// terms the caller set) from `guess` with the solver `[solver]
+    /// constrained` names, leaving its final multipliers in `cp`.
+    pub fn solve_constrained(
+        &self,
+        cp: &mut ConstrainedProblem<ArmDynamics, ReachingCost, StateBox>,
+        guess: &[f64],
+        observer: &mut dyn Observer,
+    ) -> Result<ilqg::Solution, ilqg::ProblemError> {
+        Ok(match self.config.solver.constrained {
+            ConstrainedSolverKind::PrimalDual => {
+                let mut solver = PrimalDualSolver::new(
+                    cp,
+                    self.settings.clone(),
+                    self.config.solver.primal_dual.clone(),
+                )?;
+                solver.solve(cp, guess, observer)?.clone()
+            }
+            ConstrainedSolverKind::OuterLoop => {
+                let mut solver = ConstrainedSolver::new(
+                    cp,
+                    self.settings.clone(),
+                    self.config.solver.constraints.clone(),
+                )?;
+                solver.solve(cp, guess, observer)?.clone()
+            }
+        })
+    }
+
     /// Solves the task from the given initial control sequence (K·n), e.g. from an
     /// [`crate::InitLibrary`] or a coarse solution: with iLQG, or with
     /// `[limits] mode = "hard"` with ilqg's augmented-Lagrangian solver (the
@@ -407,24 +473,7 @@ impl Task {
                 let mut solver = Solver::new(&problem, self.settings.clone())?;
                 solver.solve(&problem, guess, observer)?.clone()
             }
-            Some(mut cp) => match self.config.solver.constrained {
-                ConstrainedSolverKind::PrimalDual => {
-                    let mut solver = PrimalDualSolver::new(
-                        &cp,
-                        self.settings.clone(),
-                        self.config.solver.primal_dual.clone(),
-                    )?;
-                    solver.solve(&mut cp, guess, observer)?.clone()
-                }
-                ConstrainedSolverKind::OuterLoop => {
-                    let mut solver = ConstrainedSolver::new(
-                        &cp,
-                        self.settings.clone(),
-                        self.config.solver.constraints.clone(),
-                    )?;
-                    solver.solve(&mut cp, guess, observer)?.clone()
-                }
-            },
+            Some(mut cp) => self.solve_constrained(&mut cp, guess, observer)?,
         };
         Ok(self.report(&problem, sol))
     }

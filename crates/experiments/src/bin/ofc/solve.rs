@@ -36,6 +36,37 @@ pub struct Args {
     /// accepted iterate). A diverged solve has no plan to keep.
     #[arg(long)]
     force_partial: bool,
+    /// Also write the solve's statistics as JSON: status, iterations,
+    /// times, cost, the KKT residuals and the time to quality.
+    #[arg(long)]
+    json: Option<PathBuf>,
+}
+
+/// Time to quality: the cost within this of its final value…
+const QUALITY_COST: f64 = 1e-3;
+/// …and every limit within this (rad, rad/s; the suite's angle tolerance).
+const QUALITY_VIOLATION: f64 = 1e-4;
+
+/// What `ofc solve --json` writes.
+#[derive(serde::Serialize)]
+struct SolveStats<'a> {
+    task: String,
+    solver: String,
+    status: ilqg::Status,
+    iterations: usize,
+    /// Multiplier and penalty updates (hard limits).
+    updates: usize,
+    time_ms: f64,
+    cost: f64,
+    tool_error_mm: f64,
+    max_position_violation: f64,
+    max_velocity_violation: f64,
+    /// The KKT residuals of the last iteration's nominal.
+    kkt: Option<ilqg::KktResiduals>,
+    /// When the cost was first within 0.1 % of its final value with every
+    /// limit within 1e-4 (None: never).
+    time_to_quality: Option<ilqg::TimeToQuality>,
+    per_iteration: &'a [ilqg::IterStats],
 }
 
 pub fn solve(a: Args) -> Result<(), ExperimentError> {
@@ -46,6 +77,9 @@ pub fn solve(a: Args) -> Result<(), ExperimentError> {
     }
     if let Some(p) = &a.plot {
         outputs.add(p, "plot")?;
+    }
+    if let Some(p) = &a.json {
+        outputs.add(p, "solve statistics")?;
     }
     outputs.check(a.force)?;
     let t = Task::from_toml_file(&a.task)?;
@@ -64,18 +98,28 @@ pub fn solve(a: Args) -> Result<(), ExperimentError> {
             t.nq()
         ));
     }
+    let mut recorder = ilqg::Recorder::default();
     let r = if a.quiet {
-        t.solve(&mut ())
+        t.solve(&mut recorder)
     } else {
+        experiments::console::note(format_args!("{}", t.solver_description()));
         if t.solves_in_two_stages() {
             experiments::console::note(format_args!(
                 "[noise] start = \"plan\": the task is solved without its noise terms, then the plan refined with them (the table numbers the refinement from 1 again)"
             ));
         }
-        t.solve(&mut ilqg::TablePrinter::stderr())
+        let mut both = (recorder, ilqg::TablePrinter::stderr());
+        let r = t.solve(&mut both);
+        recorder = both.0;
+        r
     };
+    let quality = recorder.time_to_quality(
+        QUALITY_COST,
+        QUALITY_VIOLATION,
+        r.solution.constraint_violation,
+    );
     // The summary goes to standard error when the policy goes to standard output.
-    let summary = summary(&a.task, &t, &r);
+    let summary = summary(&a.task, &t, &r, quality);
     if to_stdout {
         experiments::console::note(format_args!("{summary}"));
     } else {
@@ -90,6 +134,30 @@ pub fn solve(a: Args) -> Result<(), ExperimentError> {
         experiments::write_new(&a.output, &json, a.force)?;
         say!("wrote {}", a.output.display());
     }
+    if let Some(path) = &a.json {
+        let stats = SolveStats {
+            task: a.task.display().to_string(),
+            solver: t.solver_description(),
+            status: r.solution.status,
+            iterations: r.solution.iterations,
+            updates: r.solution.outer_iterations,
+            time_ms: 1e3 * r.solution.timings.total_s,
+            cost: r.cost.total,
+            tool_error_mm: r.error_mm,
+            max_position_violation: r.max_position_violation,
+            max_velocity_violation: r.max_velocity_violation,
+            kkt: recorder.iterations.last().and_then(|s| s.kkt),
+            time_to_quality: quality,
+            per_iteration: &recorder.iterations,
+        };
+        let text = serde_json::to_string_pretty(&stats).unwrap_or_default();
+        experiments::write_new(path, &text, a.force)?;
+        if to_stdout {
+            experiments::console::note(format_args!("wrote {}", path.display()));
+        } else {
+            say!("wrote {}", path.display());
+        }
+    }
     if let Some(plot) = &a.plot {
         experiments::write_new(plot, &experiments::figures::plan_figure(&t, &r), a.force)?;
         if to_stdout {
@@ -101,7 +169,12 @@ pub fn solve(a: Args) -> Result<(), ExperimentError> {
     Ok(())
 }
 
-fn summary(path: &std::path::Path, t: &Task, r: &ReachResult) -> String {
+fn summary(
+    path: &std::path::Path,
+    t: &Task,
+    r: &ReachResult,
+    quality: Option<ilqg::TimeToQuality>,
+) -> String {
     let s = &r.solution;
     let orientation = r
         .orientation_error_rad
@@ -126,8 +199,18 @@ fn summary(path: &std::path::Path, t: &Task, r: &ReachResult) -> String {
     } else {
         "rad or m"
     };
+    let quality = match quality {
+        Some(q) => format!(
+            "; within {} % of its final cost and {} of the limits after {} iterations ({} ms)",
+            100.0 * QUALITY_COST,
+            QUALITY_VIOLATION,
+            q.iterations,
+            num(1e3 * q.seconds, 0)
+        ),
+        None => String::new(),
+    };
     format!(
-        "{}: {:?} after {} iterations in {} ms; cost {}; tool error {} mm{orientation}; max joint-limit violation {} {unit}, {} {unit}/s",
+        "{}: {:?} after {} iterations in {} ms; cost {}; tool error {} mm{orientation}; max joint-limit violation {} {unit}, {} {unit}/s{quality}",
         path.display(),
         s.status,
         s.iterations,
