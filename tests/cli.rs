@@ -152,7 +152,7 @@ fn a_solve_that_stops_early_writes_no_policy_without_force_partial() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(3), "{err}");
     assert!(
-        err.contains("the solve stopped without converging (IterationLimit after 2 iterations)")
+        err.contains("the solve stopped without converging (IterationLimit after 2 iterations; model decrease")
             && err.contains("raise [solver.settings] max_iterations")
             && err.contains("--force-partial"),
         "{err}"

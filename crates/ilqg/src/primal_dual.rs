@@ -458,6 +458,7 @@ impl<D: Dynamics, C: Cost, G: Constraints> PrimalDualSolver<D, C, G> {
             Status::IterationLimit
         };
         self.inner.set_mu(st.mu);
+        self.inner.set_kkt(st.kkt);
         self.inner.set_bounds_active(true);
         self.sol.outer_iterations = updates;
         // A solve that could not go on while a constraint is still violated
@@ -589,6 +590,7 @@ impl<D: Dynamics, C: Cost, G: Constraints> PrimalDualSolver<D, C, G> {
 
     fn finish(&mut self, problem: &ConstrainedProblem<D, C, G>, status: Status, start: Instant) {
         let updates = self.sol.outer_iterations;
+        self.inner.zero_gains_on_bounds(problem.inner.bounds());
         self.inner.solution().copy_into(&mut self.sol);
         let p = &problem.inner;
         let (nx, nu, kk) = (p.nx(), p.nu(), p.horizon());

@@ -102,6 +102,16 @@ pub fn run_episode(
 }
 
 impl Episode {
+    /// The first sample whose true state is not finite (the plant's
+    /// integration diverged there), if any: an episode with one has no
+    /// meaningful statistic.
+    pub fn first_non_finite(&self) -> Option<usize> {
+        let w = 2 * self.n;
+        self.x
+            .chunks_exact(w.max(1))
+            .position(|x| x.iter().any(|v| !v.is_finite()))
+    }
+
     /// True state at sample s.
     pub fn state(&self, s: usize) -> &[f64] {
         &self.x[2 * self.n * s..2 * self.n * (s + 1)]

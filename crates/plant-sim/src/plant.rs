@@ -275,12 +275,60 @@ impl Plant {
     /// Puts the robot at rest at `q` and clears the actuator queue.
     pub fn reset(&mut self, q: &[f64], u_hold: &[f64]) {
         let n = self.nq();
+        self.ensure_stable_substeps(q);
         self.x[..n].copy_from_slice(q);
         self.x[n..].fill(0.0);
         self.pending.copy_from_slice(u_hold);
         self.t = 0.0;
         self.contact_force = 0.0;
         self.penetration = 0.0;
+    }
+
+    /// The integrator steps per control period: the configured `substeps`,
+    /// or more where the plant's friction at rest is too stiff for them
+    /// ([`Self::reset`]).
+    pub fn substeps(&self) -> usize {
+        self.dynamics.substeps
+    }
+
+    /// Raises the sub-steps per period to the fewest for which every joint's
+    /// friction at rest, stiction included, decays under one explicit step:
+    /// h · b'_i(0) · (M(q)⁻¹)_ii below the scheme's stability limit (2 for the
+    /// Euler schemes, 2.785 for RK4, none for the implicit step).
+    /// A configured number that is already enough is kept: the step is the
+    /// user's, the floor only what the friction demands (the planning model's
+    /// check is ofc-costs' `Task::stable_substeps`).
+    fn ensure_stable_substeps(&mut self, q: &[f64]) {
+        let limit = self.cfg.integrator.stability_limit();
+        if !limit.is_finite() {
+            return;
+        }
+        let arm = &self.dynamics.inner.system;
+        let n = arm.model.nq();
+        let mut slope = vec![0.0; n];
+        wam_model::friction_derivative(&arm.model, &vec![0.0; n], &mut slope);
+        let mut m = vec![0.0; n * n];
+        let data = &mut self.ws.inner().inner().data;
+        wam_model::mass_matrix(&arm.model, data, q, &mut m);
+        if wam_model::linalg::cholesky_in_place(&mut m, n).is_err() {
+            return;
+        }
+        let mut inv = vec![0.0; n * n];
+        wam_model::linalg::cholesky_inverse(&m, n, &mut inv);
+        let rate = (0..n)
+            .map(|i| {
+                let stiction =
+                    arm.stiction[i] * std::f64::consts::FRAC_2_PI / arm.stiction_velocity;
+                (slope[i] + stiction) * inv[i + i * n]
+            })
+            .fold(0.0f64, f64::max);
+        let needed =
+            ((self.cfg.period() * rate / (0.9 * limit)).floor() as usize).saturating_add(1);
+        let needed = needed.min(crate::config::MAX_PLANT_SUBSTEPS);
+        if needed > self.dynamics.substeps {
+            self.dynamics.substeps = needed;
+            self.dynamics.inner.dt = self.cfg.period() / needed as f64;
+        }
     }
 
     /// The true state (q, q̇).

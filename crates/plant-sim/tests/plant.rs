@@ -390,3 +390,59 @@ fn the_default_plants_integration_error_on_a_reach_is_below_a_tenth_of_a_millime
         eprintln!("{file}: {d:.2e} mm between 4 and 64 RK4 sub-steps per period");
     }
 }
+
+/// The default plant takes as many RK4 sub-steps per period as its friction
+/// at rest (stiction included) needs: the WAM7 with its rotor inertia (the
+/// paper's tasks) the configured 4, so its results are unchanged; without it,
+/// and the xArm7 with the friction its URDF declares (a palm of 1.4e-4 kg m²),
+/// more. Held under gravity compensation, each stays finite and still.
+#[test]
+fn the_default_plant_takes_the_sub_steps_its_friction_needs() {
+    let fixtures =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/fixtures/robots");
+    let wam_q0 = vec![0.0, -0.89, 0.0, 2.0, 0.0, 0.0, 0.0];
+    let armature = [
+        0.205190, 0.094428, 0.094428, 0.034628, 0.001584, 0.001641, 0.000318,
+    ];
+    let wam = Model::from_urdf_file(configs().join("wam7.urdf"), None, "tool").unwrap();
+    let xarm = Model::from_urdf_file(fixtures.join("xarm7.urdf"), None, "link_eef").unwrap();
+    let cases = [
+        (
+            "WAM7 with its rotor inertia",
+            wam.clone().with_armature(&armature).unwrap(),
+            wam_q0.clone(),
+            Some(4),
+        ),
+        ("WAM7 without it", wam, wam_q0, None),
+        (
+            "xArm7",
+            xarm,
+            vec![0.0, -0.3, 0.0, 0.9, 0.0, 1.2, 0.0],
+            None,
+        ),
+    ];
+    for (name, model, q0, expected) in cases {
+        let cfg = PlantConfig {
+            dt: Some(0.002),
+            ..PlantConfig::default()
+        };
+        let mut data = Data::new(&model);
+        let mut g = vec![0.0; model.nq()];
+        wam_model::gravity(&model, &mut data, &q0, &mut g);
+        let mut p = Plant::sample(&model, &cfg, 1);
+        p.reset(&q0, &g);
+        let mut applied = vec![0.0; model.nq()];
+        for _ in 0..500 {
+            p.step(&g, &mut applied);
+        }
+        let x = p.state();
+        assert!(x.iter().all(|v| v.is_finite()), "{name}: {x:?}");
+        let speed = x[model.nq()..].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        // Still up to the torque noise (0.05 N m per period on a light wrist).
+        assert!(speed < 0.5, "{name}: held arm moves at {speed} rad/s");
+        match expected {
+            Some(n) => assert_eq!(p.substeps(), n, "{name}"),
+            None => assert!(p.substeps() > 4, "{name}: {} sub-steps", p.substeps()),
+        }
+    }
+}

@@ -52,6 +52,7 @@ pub mod linalg;
 mod model;
 pub mod spatial;
 mod text_file;
+mod urdf;
 
 pub use algorithms::{
     aba, forward_dynamics, forward_dynamics_derivatives, forward_kinematics, friction_derivative,

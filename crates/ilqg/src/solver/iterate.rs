@@ -155,6 +155,8 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             Status::IterationLimit
         };
         *mu = st.mu;
+        self.sol.kkt = st.kkt;
+        self.sol.model_decrease = Some(self.model_decrease());
         status
     }
 

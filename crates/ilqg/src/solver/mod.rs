@@ -13,6 +13,7 @@
 //! | `backward.rs` | the Riccati backward pass with the box QP for control limits |
 //! | `structured.rs` | the backward-pass products that use the Euler schemes' structure |
 //! | `curvature.rs` | the dynamics' second-order terms of full DDP |
+//! | `driver.rs` | entry points for a solver that runs the loop itself (the primal-dual one) |
 //! | `forward.rs` | the closed-loop rollout and the line-search step |
 //! | `schedule.rs` | the regularisation schedule μ, Δ |
 //! | `phases.rs` | the phases as public methods, for benchmarks and diagnostics |
@@ -29,6 +30,7 @@ use crate::traits::{Cost, Dynamics, SecondOrderStructure, StageDerivatives};
 
 mod backward;
 mod curvature;
+mod driver;
 mod forward;
 mod iterate;
 mod kkt;
@@ -272,49 +274,6 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
         &self.sol
     }
 
-    /// Whether the control bounds are in force (false during the first phase
-    /// of [`BoundsStrategy::UnconstrainedFirst`]).
-    pub(crate) fn set_bounds_active(&mut self, active: bool) {
-        self.bounds_active = active;
-    }
-
-    /// Ends the unconstrained phase of [`BoundsStrategy::UnconstrainedFirst`]:
-    /// the bounds come into force, and a nominal that leaves them is clamped
-    /// into them and rolled out again. Returns whether the nominal changed
-    /// (false if it was inside), or `None` if the clamped rollout is not
-    /// finite.
-    pub(crate) fn enter_bounds(&mut self, problem: &Problem<D, C>) -> Option<bool> {
-        self.bounds_active = true;
-        let Some(b) = problem.bounds() else {
-            return Some(false);
-        };
-        let (nu, kk) = (self.nu, self.horizon);
-        let outside = (0..kk).any(|k| {
-            let u = &self.sol.u[k * nu..(k + 1) * nu];
-            (0..nu).any(|i| u[i] < b.lower[i] || u[i] > b.upper[i])
-        });
-        if !outside {
-            return Some(false);
-        }
-        for k in 0..kk {
-            b.clamp(&mut self.sol.u[k * nu..(k + 1) * nu]);
-        }
-        let j = self.rollout_nominal(problem);
-        j.is_finite().then_some(true)
-    }
-
-    /// Sets the iteration count of the solve under way (a solver that runs
-    /// the loop itself).
-    pub(crate) fn set_iterations(&mut self, iterations: usize) {
-        self.sol.iterations = iterations;
-    }
-
-    /// Sets the regularisation a solve ended with (a solver that runs the
-    /// loop itself).
-    pub(crate) fn set_mu(&mut self, mu: f64) {
-        self.sol.mu = mu;
-    }
-
     /// Solves `problem` from the control sequence `u_init` (K·nu, knot-major;
     /// clamped into the bounds), reporting every iteration to `observer`.
     /// Errors only for inputs of the wrong size or non-finite `u_init`; every
@@ -500,52 +459,8 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             (strategy, _) => self.run_strategy(problem, observer, start, strategy),
         };
         self.bounds_active = true;
+        self.zero_gains_on_bounds(problem.bounds());
         Ok(self.finish(status, start))
-    }
-
-    /// The first nominal: `u_init` (K·nu) clamped into the bounds and rolled
-    /// out (or, with `rolled`, its rollout already in `x_trial` with that
-    /// cost); the history, iteration count and timings start anew. Returns
-    /// its cost (not finite if the rollout blew up).
-    pub(crate) fn start_nominal(
-        &mut self,
-        problem: &Problem<D, C>,
-        u_init: &[f64],
-        rolled: Option<f64>,
-        start: Instant,
-    ) -> Result<f64, ProblemError> {
-        let (nu, kk) = (self.nu, self.horizon);
-        if u_init.len() != kk * nu {
-            return Err(ProblemError::Dimension {
-                what: "u_init (K·nu)",
-                expected: kk * nu,
-                got: u_init.len(),
-            });
-        }
-        check_finite("u_init", u_init)?;
-        if problem.noise().is_some() && self.noise_w.len() != kk * nu {
-            self.noise_w.resize(kk * nu, 0.0);
-            self.noise_w_prev.resize(kk * nu, 0.0);
-        }
-        self.sol.cost_history.clear();
-        self.sol.iterations = 0;
-        self.sol.timings = Timings::default();
-        self.sol.u.copy_from_slice(u_init);
-        if let Some(b) = problem.bounds() {
-            for k in 0..kk {
-                b.clamp(&mut self.sol.u[k * nu..(k + 1) * nu]);
-            }
-        }
-        self.sol.k_ff.fill(0.0);
-        self.sol.gains.fill(0.0);
-        Ok(match rolled {
-            Some(j) => {
-                self.sol.x.copy_from_slice(&self.x_trial);
-                self.sol.timings.forward_s += start.elapsed().as_secs_f64();
-                self.record_nominal(j)
-            }
-            None => self.rollout_nominal(problem),
-        })
     }
 
     /// The iterations from the initial rollout with one bounds strategy.

@@ -38,8 +38,15 @@ pub struct Solution {
     /// The largest constraint violation max(0, c) of the trajectory (0 for an
     /// unconstrained solve).
     pub constraint_violation: f64,
-    /// Outer (augmented-Lagrangian) iterations (0 for an unconstrained solve).
+    /// Outer (augmented-Lagrangian) iterations, or the primal-dual solver's
+    /// multiplier and penalty updates (0 for an unconstrained solve).
     pub outer_iterations: usize,
+    /// The KKT residuals of the last nominal linearised (`None` before any
+    /// iteration).
+    pub kkt: Option<crate::KktResiduals>,
+    /// The last backward pass's model decrease relative to 1 + |J|, the
+    /// stationarity the KKT rule tests (`None` before any backward pass).
+    pub model_decrease: Option<f64>,
 }
 
 impl Solution {
@@ -62,6 +69,8 @@ impl Solution {
             mu: 0.0,
             constraint_violation: 0.0,
             outer_iterations: 0,
+            kkt: None,
+            model_decrease: None,
         }
     }
     /// Resizes every per-knot buffer to `horizon` knots (no allocation up to
@@ -97,6 +106,8 @@ impl Solution {
         dst.mu = self.mu;
         dst.constraint_violation = self.constraint_violation;
         dst.outer_iterations = self.outer_iterations;
+        dst.kkt = self.kkt;
+        dst.model_decrease = self.model_decrease;
     }
     /// State dimension.
     pub fn nx(&self) -> usize {

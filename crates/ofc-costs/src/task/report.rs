@@ -52,6 +52,10 @@ pub enum PlanIssue {
         status: Status,
         /// Iterations performed.
         iterations: usize,
+        /// The KKT residuals of its last iterate, where computed.
+        kkt: Option<ilqg::KktResiduals>,
+        /// Its model decrease relative to the cost (the tested stationarity).
+        model_decrease: Option<f64>,
     },
     /// The plan ends farther from the target than `[target] tolerance`.
     FarFromTarget {
@@ -97,10 +101,31 @@ impl PlanIssue {
 impl std::fmt::Display for PlanIssue {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            PlanIssue::NotConverged { status, iterations } => write!(
-                f,
-                "the solve stopped without converging ({status:?} after {iterations} iterations)"
-            ),
+            PlanIssue::NotConverged {
+                status,
+                iterations,
+                kkt,
+                model_decrease,
+            } => {
+                write!(
+                    f,
+                    "the solve stopped without converging ({status:?} after {iterations} iterations"
+                )?;
+                if let Some(d) = model_decrease {
+                    write!(f, "; model decrease {d:.2e} of the cost")?;
+                }
+                if let Some(k) = kkt {
+                    if k.feasibility != 0.0 || k.complementarity != 0.0 {
+                        write!(
+                            f,
+                            ", violation {:.2e}, complementarity {:.2e}",
+                            k.feasibility, k.complementarity
+                        )?;
+                    }
+                    write!(f, ", largest gradient {:.2e}", k.stationarity)?;
+                }
+                write!(f, ")")
+            }
             PlanIssue::FarFromTarget {
                 error_mm,
                 tolerance_mm,
@@ -256,6 +281,8 @@ impl Task {
             issues.push(PlanIssue::NotConverged {
                 status: solution.status,
                 iterations: solution.iterations,
+                kkt: solution.kkt,
+                model_decrease: solution.model_decrease,
             });
         }
         let tol = &self.config.target;

@@ -109,6 +109,19 @@ pub fn simulate(a: Args) -> Result<(), ExperimentError> {
             plant.hold_before,
             plant.hold_after,
         );
+        if let Some(tick) = ep.first_non_finite() {
+            return Err(ExperimentError::Invalid {
+                what: format!("trial {} (seed {seed})", i + 1),
+                message: format!(
+                    "the plant's state became NaN or infinite at tick {tick} (t = {:.3} s of the episode): \
+                     its integration diverged ({} sub-steps of {:?} per period); no statistics are printed. \
+                     A plant file with integrator = \"implicit-euler\" or more substeps integrates it stably",
+                    tick as f64 * plant.period(),
+                    p.substeps(),
+                    plant.integrator
+                ),
+            });
+        }
         let (mut largest, mut beyond) = (0.0f64, 0.0f64);
         for k in 0..=kk {
             let x = ep.state(ep.reach_start + k);

@@ -279,7 +279,8 @@ fn advice(issue: &PlanIssue) -> &'static str {
             Status::LineSearchFailed => "; no step length decreased the cost any more",
             Status::ConstraintViolation => {
                 "; a hard limit is still violated: the target may need a posture outside the limits \
-                 (check [limits] margin and the target), or raise [solver.constraints] max_outer_iterations"
+                 (check [limits] margin and the target), or raise [solver.primal_dual] penalty_max \
+                 ([solver.constraints] max_outer_iterations with constrained = \"outer-loop\")"
             }
             _ => "",
         },
@@ -334,12 +335,17 @@ fn warn_unstable_integration(t: &Task) {
 
 /// With the paper's soft barriers (eq. 14) a converged plan may still leave
 /// the limits, and the user should hear which joint, by how much and when.
-/// Hard limits hold to `[solver.constraints] constraint_tolerance`; beyond it
-/// (a solve that did not meet them) the same warning names the joint.
+/// Hard limits hold to the constrained solver's feasibility tolerance; beyond
+/// it (a solve that did not meet them) the same warning names the joint.
 fn warn_limit_violations(t: &Task, violations: &[ofc_costs::LimitViolation]) {
     let l = &t.limits;
     let hard = t.config.limits.mode == ofc_costs::LimitsMode::Hard;
-    let tolerance = t.config.solver.constraints.constraint_tolerance;
+    let tolerance = match t.config.solver.constrained {
+        ofc_costs::ConstrainedSolverKind::PrimalDual => t.config.solver.primal_dual.tol_feasibility,
+        ofc_costs::ConstrainedSolverKind::OuterLoop => {
+            t.config.solver.constraints.constraint_tolerance
+        }
+    };
     for v in violations.iter().filter(|v| !hard || v.excess > tolerance) {
         let j = &t.model.joints[v.joint];
         let unit = if j.kind == wam_model::JointKind::Prismatic {
