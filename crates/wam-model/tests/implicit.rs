@@ -34,6 +34,11 @@ fn state(n: usize) -> impl Strategy<Value = (Vec<f64>, Vec<f64>, Vec<f64>)> {
         })
 }
 
+/// [`state`] with joint speeds below 0.2 rad/s.
+fn slow_state(n: usize) -> impl Strategy<Value = (Vec<f64>, Vec<f64>, Vec<f64>)> {
+    state(n).prop_map(|(q, qd, u)| (q, qd.iter().map(|v| v.clamp(-0.2, 0.2)).collect(), u))
+}
+
 fn steps() -> impl Strategy<Value = f64> {
     prop_oneof![1e-4..0.002f64, 0.002..0.02f64]
 }
@@ -165,8 +170,12 @@ proptest! {
 
     /// The velocity map q̇ ↦ q̇ + h ā of a joint contracts under any torque and
     /// any step, where an explicit step of dt = 2 ms does not at the wrist.
+    /// Near rest, where the friction is steep: at speed the Coriolis terms
+    /// (∂(C q̇)/∂q̇ grows with q̇) can expand the map of the heavy base joint by
+    /// more than its friction contracts it (1.05 at q̇ = 2.8 rad/s, h = 20 ms),
+    /// with or without the implicit step.
     #[test]
-    fn the_implicit_velocity_map_contracts_joint_by_joint((q, qd, u) in state(7), h in steps()) {
+    fn the_implicit_velocity_map_contracts_joint_by_joint((q, qd, u) in slow_state(7), h in steps()) {
         let model = wam(7);
         let mut data = Data::new(&model);
         let mut d = ForwardDynamicsDerivatives::new(&model);
