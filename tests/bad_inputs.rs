@@ -1024,6 +1024,27 @@ fn documented_limits_are_the_code_s() {
         ),
         ("ofc_costs::MAX_STEPS", ofc_costs::MAX_STEPS.to_string()),
         (
+            "ofc_policy::DT_RANGE",
+            format!(
+                "{:e} s to {} s",
+                ofc_policy::DT_RANGE.0,
+                ofc_policy::DT_RANGE.1
+            )
+            .replace("e-5", "e-05"),
+        ),
+        (
+            "wam_model::MAX_URDF_JOINTS",
+            wam_model::MAX_URDF_JOINTS.to_string(),
+        ),
+        (
+            "wam_model::MAX_CHAIN_JOINTS",
+            wam_model::MAX_CHAIN_JOINTS.to_string(),
+        ),
+        (
+            "wam_model::MAX_XML_DEPTH",
+            format!("{} levels", wam_model::MAX_XML_DEPTH),
+        ),
+        (
             "ofc_costs::DT_RANGE",
             format!(
                 "{:e} s to {} s",

@@ -309,6 +309,39 @@ fn a_report_folder_belongs_to_the_report() {
         std::fs::read_to_string(out.join("notes.txt")).unwrap(),
         "mine"
     );
+
+    // A symbolic link inside the folder is refused even with --force, and
+    // nothing behind it is written or removed.
+    let elsewhere = dir.join("elsewhere");
+    std::fs::create_dir_all(&elsewhere).unwrap();
+    std::fs::write(elsewhere.join("beta-t_center.json"), "mine").unwrap();
+    std::fs::rename(out.join("policies"), dir.join("policies-real")).unwrap();
+    std::os::unix::fs::symlink(&elsewhere, out.join("policies")).unwrap();
+    let r = run("beta", true);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(1), "{err}");
+    assert!(err.contains("symbolic link"), "{err}");
+    assert_eq!(
+        std::fs::read_to_string(elsewhere.join("beta-t_center.json")).unwrap(),
+        "mine"
+    );
+    std::fs::remove_file(out.join("policies")).unwrap();
+    std::fs::rename(dir.join("policies-real"), out.join("policies")).unwrap();
+
+    // A manifest that lists a file outside the folder is refused: its stale
+    // entries would be deleted.
+    let victim = dir.join("victim.txt");
+    std::fs::write(&victim, "mine").unwrap();
+    std::fs::write(
+        out.join(".ofc-report.json"),
+        r#"{"files": ["../victim.txt"]}"#,
+    )
+    .unwrap();
+    let r = run("beta", true);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert_eq!(r.status.code(), Some(1), "{err}");
+    assert!(err.contains("manifest") && err.contains("victim"), "{err}");
+    assert_eq!(std::fs::read_to_string(&victim).unwrap(), "mine");
     let _ = std::fs::remove_dir_all(&dir);
     let _ = std::fs::remove_file(&task);
 }

@@ -148,9 +148,13 @@ pub fn refuse_existing<'a>(
     Ok(())
 }
 
-/// Writes `text` to `path` through a temporary file and a rename, so that no
-/// partial file is left behind; refuses what [`Outputs::check`] refuses (checked
-/// again here, in case something appeared meanwhile).
+/// Writes `text` to `path` through a temporary file, so that no partial file
+/// is left behind; refuses what [`Outputs::check`] refuses (checked again
+/// here, in case something appeared meanwhile). Without `force` the file is
+/// created exclusively (a hard link of the finished temporary file, which
+/// fails if the path exists): of two writers to one new path, one succeeds
+/// and the other is refused, never silently replaced. With `force` it
+/// replaces the file by a rename.
 pub fn write_new(path: &Path, text: &str, force: bool) -> Result<(), ExperimentError> {
     check_one(path, force)?;
     if let Some(dir) = path.parent() {
@@ -162,15 +166,68 @@ pub fn write_new(path: &Path, text: &str, force: bool) -> Result<(), ExperimentE
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_else(|| "output".into());
-    let tmp = path.with_file_name(format!(".{name}.tmp-{}", std::process::id()));
-    std::fs::write(&tmp, text).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        ExperimentError::io(&tmp, e)
-    })?;
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        ExperimentError::io(path, e)
-    })
+    // Unique per process and per call: two writers never share a temporary.
+    static SERIAL: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let serial = SERIAL.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let tmp = path.with_file_name(format!(".{name}.tmp-{}-{serial}", std::process::id()));
+    let f = std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&tmp)
+        .map_err(|e| ExperimentError::io(&tmp, e))?;
+    let _cleanup = RemoveOnDrop(&tmp);
+    {
+        use std::io::Write;
+        let mut f = f;
+        f.write_all(text.as_bytes())
+            .and_then(|()| f.sync_all())
+            .map_err(|e| ExperimentError::io(&tmp, e))?;
+    }
+    if force {
+        std::fs::rename(&tmp, path).map_err(|e| ExperimentError::io(path, e))
+    } else {
+        match std::fs::hard_link(&tmp, path) {
+            Ok(()) => Ok(()),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+                Err(ExperimentError::Exists {
+                    path: path.display().to_string(),
+                })
+            }
+            // A file system without hard links: a rename after the check.
+            Err(_) => std::fs::rename(&tmp, path).map_err(|e| ExperimentError::io(path, e)),
+        }
+    }
+}
+
+/// Removes a temporary file when dropped (after a successful rename there is
+/// nothing left to remove).
+struct RemoveOnDrop<'a>(&'a Path);
+
+impl Drop for RemoveOnDrop<'_> {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(self.0);
+    }
+}
+
+/// Refuses a symbolic link at any component of `rel` below `root` (a report
+/// folder's sub-folders and files): a link there would send output, or a
+/// stale file's removal, outside the folder.
+pub fn refuse_links_below(root: &Path, rel: &str) -> Result<(), ExperimentError> {
+    let mut p = root.to_path_buf();
+    for c in Path::new(rel).components() {
+        p.push(c);
+        if std::fs::symlink_metadata(&p).is_ok_and(|m| m.file_type().is_symlink()) {
+            return Err(ExperimentError::Invalid {
+                what: p.display().to_string(),
+                message: format!(
+                    "is a symbolic link inside the report folder {}; refusing to write \
+                     through it (remove the link, or write the report elsewhere)",
+                    root.display()
+                ),
+            });
+        }
+    }
+    Ok(())
 }
 
 /// A name safe as one path component: letters, digits, `-`, `_` and `.`
@@ -205,13 +262,43 @@ pub fn slug(label: &str) -> String {
 }
 
 /// The files a report folder's previous run wrote (its manifest), relative to
-/// the folder; empty if there was none.
-pub fn read_manifest(dir: &Path) -> Vec<String> {
-    std::fs::read_to_string(dir.join(MANIFEST))
-        .ok()
-        .and_then(|t| serde_json::from_str::<BTreeMap<String, Vec<String>>>(&t).ok())
-        .and_then(|mut m| m.remove("files"))
-        .unwrap_or_default()
+/// the folder; empty if there was none. A manifest is trusted with nothing:
+/// every entry must be a relative path of plain components (no `..`, no root,
+/// no hidden component) that a report could have written, else the folder is
+/// refused, since its stale entries are deleted.
+pub fn read_manifest(dir: &Path) -> Result<Vec<String>, ExperimentError> {
+    let path = dir.join(MANIFEST);
+    let text = match std::fs::read_to_string(&path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(e) => return Err(ExperimentError::io(&path, e)),
+    };
+    let bad = |message: String| ExperimentError::Invalid {
+        what: path.display().to_string(),
+        message: format!(
+            "{message}; this folder's manifest was not written by `ofc report` \
+             (delete {MANIFEST} to start the folder afresh, or choose another folder)"
+        ),
+    };
+    let files = serde_json::from_str::<BTreeMap<String, Vec<String>>>(&text)
+        .map_err(|e| bad(format!("is not a manifest ({e})")))?
+        .remove("files")
+        .ok_or_else(|| bad("has no \"files\" list".into()))?;
+    for f in &files {
+        let plain = !f.is_empty() && f.len() <= 300 && Path::new(f).components().all(|c| {
+            matches!(c, Component::Normal(n) if n.to_str().is_some_and(|n| {
+                n.len() <= 255
+                    && !n.starts_with('.')
+                    && n.chars().all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.'))
+            }))
+        });
+        if !plain {
+            return Err(bad(format!(
+                "lists {f:?}, which is not a file inside the folder"
+            )));
+        }
+    }
+    Ok(files)
 }
 
 /// The manifest of a report folder: the files its last run wrote, so that the
@@ -239,6 +326,68 @@ mod tests {
         for bad in ["", "../x", "a/b", ".hidden", "a b", "x\0"] {
             assert!(!is_file_name_safe(bad), "{bad:?}");
         }
+    }
+
+    /// Of writers racing to one new path without --force, exactly one
+    /// succeeds; the others are refused and no temporary file is left.
+    #[test]
+    fn concurrent_writers_cannot_both_succeed() {
+        let dir = std::env::temp_dir().join(format!("ofc-race-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        for round in 0..20 {
+            let path = dir.join(format!("out-{round}.json"));
+            let results: Vec<_> = std::thread::scope(|s| {
+                let handles: Vec<_> = (0..4)
+                    .map(|i| {
+                        let path = &path;
+                        s.spawn(move || write_new(path, &format!("writer {i}"), false))
+                    })
+                    .collect();
+                handles.into_iter().map(|h| h.join().unwrap()).collect()
+            });
+            let ok: Vec<usize> = (0..4).filter(|&i| results[i].is_ok()).collect();
+            assert_eq!(ok.len(), 1, "round {round}: {results:?}");
+            for r in results.iter().filter(|r| r.is_err()) {
+                assert!(matches!(r, Err(ExperimentError::Exists { .. })), "{r:?}");
+            }
+            let text = std::fs::read_to_string(&path).unwrap();
+            assert_eq!(text, format!("writer {}", ok[0]));
+        }
+        let left: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .filter_map(|e| e.ok())
+            .filter(|e| e.file_name().to_string_lossy().starts_with('.'))
+            .collect();
+        assert!(left.is_empty(), "temporary files left: {left:?}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn a_forged_manifest_is_refused() {
+        let dir = std::env::temp_dir().join(format!("ofc-manifest-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        for bad in [
+            r#"{"files": ["../victim.txt"]}"#,
+            r#"{"files": ["/etc/passwd"]}"#,
+            r#"{"files": ["policies/../../x"]}"#,
+            r#"{"files": [".ssh/id"]}"#,
+            r#"{"files": [""]}"#,
+            r#"{"other": []}"#,
+            "not json",
+        ] {
+            std::fs::write(dir.join(MANIFEST), bad).unwrap();
+            let e = read_manifest(&dir).unwrap_err().to_string();
+            assert!(e.contains("manifest"), "{bad}: {e}");
+        }
+        std::fs::write(
+            dir.join(MANIFEST),
+            manifest_text(&["a.csv".into(), "policies/a-b.json".into()]),
+        )
+        .unwrap();
+        assert_eq!(read_manifest(&dir).unwrap(), ["a.csv", "policies/a-b.json"]);
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]

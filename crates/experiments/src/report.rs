@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use crate::config::Experiment;
 use crate::error::ExperimentError;
-use crate::output::{manifest_text, read_manifest, write_new, Outputs};
+use crate::output::{manifest_text, read_manifest, refuse_links_below, write_new, Outputs};
 use crate::runners::{output_files, run, Section};
 
 /// The experiment files of a directory, sorted by their leading number, then name.
@@ -132,10 +132,14 @@ pub fn run_all(
     }
     let mut outputs = Outputs::new();
     for rel in &planned {
+        refuse_links_below(out, rel)?;
         outputs.add(&out.join(rel), rel)?;
     }
     outputs.check(force)?;
-    let previous = read_manifest(out);
+    let previous = read_manifest(out)?;
+    for rel in &previous {
+        refuse_links_below(out, rel)?;
+    }
     let stale: Vec<&String> = previous.iter().filter(|f| !planned.contains(f)).collect();
 
     let sections: Vec<Section> = exps.iter().map(|e| run(e, trials)).collect();

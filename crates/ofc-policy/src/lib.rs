@@ -165,6 +165,11 @@ fn one() -> usize {
 /// The most integrator sub-steps per knot a policy may record.
 pub const MAX_SUBSTEPS: usize = 64;
 
+/// The knot periods a policy may have (as a task's, `ofc_costs::DT_RANGE`):
+/// the plant holds the hold phases at this period, so a tiny one would ask
+/// for memory without bound.
+pub const DT_RANGE: (f64, f64) = (1e-5, 1.0);
+
 /// serde_json's message, at most this long (a misplaced file must not print
 /// a megabyte of parser text).
 const MAX_MESSAGE: usize = 300;
@@ -239,8 +244,14 @@ impl PolicyFile {
                 found: self.format.clone(),
             });
         }
-        if !(self.dt.is_finite() && self.dt > 0.0) {
-            return bad("dt", format!("{} is not a positive period", self.dt));
+        if !(self.dt.is_finite() && (DT_RANGE.0..=DT_RANGE.1).contains(&self.dt)) {
+            return bad(
+                "dt",
+                format!(
+                    "{} s is not a knot period between {:e} s and {} s",
+                    self.dt, DT_RANGE.0, DT_RANGE.1
+                ),
+            );
         }
         if !(1..=MAX_SUBSTEPS).contains(&self.substeps) {
             return bad(

@@ -129,6 +129,34 @@ pub enum ModelError {
         /// Tip link.
         tip: String,
     },
+    /// Two links or two joints share a name: which one a name means is
+    /// ambiguous.
+    #[error("the URDF has two {kind}s named {name:?}; names must be unique")]
+    DuplicateName {
+        /// "link" or "joint".
+        kind: &'static str,
+        /// The name.
+        name: String,
+    },
+    /// A joint on the chain is a `<mimic>` of another: its angle is not free,
+    /// and the model has no coupled joints.
+    #[error("joint {joint:?} on the chain mimics joint {mimicked:?}; <mimic> joints are not supported (choose a tip before it, or make it fixed)")]
+    MimicJoint {
+        /// The mimic joint.
+        joint: String,
+        /// The joint it follows.
+        mimicked: String,
+    },
+    /// The URDF is larger than this library builds models for.
+    #[error("the URDF has {got} {what}, more than the {max} this library supports")]
+    TooLarge {
+        /// What was counted ("joints", "moving joints on the chain", "levels of XML nesting").
+        what: &'static str,
+        /// How many.
+        got: usize,
+        /// The most supported.
+        max: usize,
+    },
     /// A vector given to a builder method has the wrong length or bad values.
     #[error("{what}: expected {expected} finite non-negative values, got {got:?}")]
     InvalidParameter {

@@ -68,3 +68,4 @@ pub use implicit::{
 };
 pub use model::{Friction, Joint, JointKind, Model, Placement, PAPER_STEEPNESS, STANDARD_GRAVITY};
 pub use text_file::{read_text_file, MAX_URDF_BYTES};
+pub use urdf::{MAX_CHAIN_JOINTS, MAX_URDF_JOINTS, MAX_XML_DEPTH};

@@ -172,6 +172,7 @@ impl Model {
 
     /// Like [`Model::from_urdf_file`], from the XML text.
     pub fn from_urdf_str(xml: &str, base: Option<&str>, tip: &str) -> Result<Self, ModelError> {
+        crate::urdf::check_xml_depth(xml)?;
         let robot = urdf_rs::read_from_string(xml).map_err(|e| ModelError::Parse {
             path: None,
             message: e.to_string(),

@@ -80,11 +80,108 @@ fn link_inertia(link: &urdf_rs::Link) -> Result<SpatialInertia, ModelError> {
     Ok(local.transformed(&frame.rot, frame.pos))
 }
 
+/// The most joints a URDF may have (the whole tree: the chain's and every
+/// other). Real robots have tens; the limit bounds memory and time.
+pub const MAX_URDF_JOINTS: usize = 4096;
+
+/// The most moving joints on the chain: the dense n×n derivatives grow with n².
+pub const MAX_CHAIN_JOINTS: usize = 64;
+
+/// The deepest XML nesting accepted (a URDF needs 4–6 levels; Gazebo plugin
+/// blocks a few more). Deeper input is refused before the XML parser, whose
+/// recursion would overflow the stack.
+pub const MAX_XML_DEPTH: usize = 100;
+
+/// The deepest element nesting of `xml` exceeds [`MAX_XML_DEPTH`]: an error.
+/// A scan of tags (comments, CDATA, processing instructions and quoted
+/// attribute values skipped); malformed XML is left to the parser.
+pub(crate) fn check_xml_depth(xml: &str) -> Result<(), ModelError> {
+    let b = xml.as_bytes();
+    let (mut i, mut depth, mut deepest) = (0usize, 0usize, 0usize);
+    let skip_to = |from: usize, end: &[u8]| -> usize {
+        b[from..]
+            .windows(end.len())
+            .position(|w| w == end)
+            .map_or(b.len(), |p| from + p + end.len())
+    };
+    while i < b.len() {
+        if b[i] != b'<' {
+            i += 1;
+            continue;
+        }
+        let rest = &b[i..];
+        if rest.starts_with(b"<!--") {
+            i = skip_to(i + 4, b"-->");
+        } else if rest.starts_with(b"<![CDATA[") {
+            i = skip_to(i + 9, b"]]>");
+        } else if rest.starts_with(b"<?") {
+            i = skip_to(i + 2, b"?>");
+        } else if rest.starts_with(b"<!") {
+            i = skip_to(i + 2, b">");
+        } else if rest.starts_with(b"</") {
+            depth = depth.saturating_sub(1);
+            i = skip_to(i + 2, b">");
+        } else {
+            // An opening tag: to its '>', outside quoted attribute values.
+            let mut j = i + 1;
+            let mut quote = None;
+            while j < b.len() {
+                match (quote, b[j]) {
+                    (None, b'"' | b'\'') => quote = Some(b[j]),
+                    (Some(q), c) if c == q => quote = None,
+                    (None, b'>') => break,
+                    _ => {}
+                }
+                j += 1;
+            }
+            let self_closing = j > i + 1 && j < b.len() && b[j - 1] == b'/';
+            if !self_closing {
+                depth += 1;
+                deepest = deepest.max(depth);
+                if deepest > MAX_XML_DEPTH {
+                    return Err(ModelError::TooLarge {
+                        what: "levels of XML nesting",
+                        got: deepest,
+                        max: MAX_XML_DEPTH,
+                    });
+                }
+            }
+            i = j + 1;
+        }
+    }
+    Ok(())
+}
+
 pub(crate) fn build(
     robot: &urdf_rs::Robot,
     base: Option<&str>,
     tip: &str,
 ) -> Result<Model, ModelError> {
+    if robot.joints.len() > MAX_URDF_JOINTS {
+        return Err(ModelError::TooLarge {
+            what: "joints",
+            got: robot.joints.len(),
+            max: MAX_URDF_JOINTS,
+        });
+    }
+    let mut seen = std::collections::HashSet::new();
+    for l in &robot.links {
+        if !seen.insert(l.name.as_str()) {
+            return Err(ModelError::DuplicateName {
+                kind: "link",
+                name: l.name.clone(),
+            });
+        }
+    }
+    seen.clear();
+    for j in &robot.joints {
+        if !seen.insert(j.name.as_str()) {
+            return Err(ModelError::DuplicateName {
+                kind: "joint",
+                name: j.name.clone(),
+            });
+        }
+    }
     let links: HashMap<&str, &urdf_rs::Link> =
         robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
     let available = || {
@@ -153,8 +250,25 @@ pub(crate) fn build(
     let base_name = cur.to_string();
     path.reverse();
 
+    let moving = path
+        .iter()
+        .filter(|j| j.joint_type != urdf_rs::JointType::Fixed)
+        .count();
+    if moving > MAX_CHAIN_JOINTS {
+        return Err(ModelError::TooLarge {
+            what: "moving joints on the chain",
+            got: moving,
+            max: MAX_CHAIN_JOINTS,
+        });
+    }
     // Validate joint types along the path.
     for j in &path {
+        if let (Some(m), false) = (&j.mimic, j.joint_type == urdf_rs::JointType::Fixed) {
+            return Err(ModelError::MimicJoint {
+                joint: j.name.clone(),
+                mimicked: m.joint.clone(),
+            });
+        }
         use urdf_rs::JointType as T;
         match j.joint_type {
             T::Revolute | T::Continuous | T::Prismatic | T::Fixed => {}
@@ -390,4 +504,92 @@ pub(crate) fn build(
         });
     }
     Ok(model)
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::{Model, ModelError};
+
+    fn link(name: &str) -> String {
+        format!(
+            r#"<link name="{name}"><inertial><mass value="1"/><inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial></link>"#
+        )
+    }
+
+    fn joint(name: &str, parent: &str, child: &str, extra: &str) -> String {
+        format!(
+            r#"<joint name="{name}" type="revolute"><parent link="{parent}"/><child link="{child}"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="10" velocity="1"/>{extra}</joint>"#
+        )
+    }
+
+    /// A chain of `n` revolute joints, base `l0`, tip `l{n}`.
+    fn chain(n: usize) -> String {
+        let mut x = String::from(r#"<robot name="r">"#);
+        x += &link("l0");
+        for i in 1..=n {
+            x += &link(&format!("l{i}"));
+            x += &joint(
+                &format!("j{i}"),
+                &format!("l{}", i - 1),
+                &format!("l{i}"),
+                "",
+            );
+        }
+        x + "</robot>"
+    }
+
+    #[test]
+    fn deep_xml_is_refused_before_the_parser() {
+        let deep = format!(
+            r#"<robot name="r">{}{}</robot>"#,
+            "<a>".repeat(100_000),
+            "</a>".repeat(100_000)
+        );
+        let e = Model::from_urdf_str(&deep, None, "l0").unwrap_err();
+        assert!(
+            matches!(
+                e,
+                ModelError::TooLarge {
+                    what: "levels of XML nesting",
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        // Comments, quotes and self-closing tags do not count.
+        let ok = chain(2).replace(
+            "<robot name=\"r\">",
+            "<robot name=\"r\"><!-- <a><a><a> --><x attr=\"<y>\"/>",
+        );
+        super::check_xml_depth(&ok).unwrap();
+    }
+
+    #[test]
+    fn too_many_joints_are_refused() {
+        let e = Model::from_urdf_str(&chain(65), None, "l65").unwrap_err();
+        assert!(matches!(e, ModelError::TooLarge { got: 65, .. }), "{e}");
+        Model::from_urdf_str(&chain(7), None, "l7").unwrap();
+    }
+
+    #[test]
+    fn duplicate_names_are_refused() {
+        let x = chain(2).replace("</robot>", &(link("l1") + "</robot>"));
+        let e = Model::from_urdf_str(&x, None, "l2").unwrap_err();
+        assert!(e.to_string().contains("two links named \"l1\""), "{e}");
+        let x = chain(2).replace("name=\"j2\"", "name=\"j1\"");
+        let e = Model::from_urdf_str(&x, None, "l2").unwrap_err();
+        assert!(e.to_string().contains("two joints named \"j1\""), "{e}");
+    }
+
+    #[test]
+    fn a_mimic_joint_on_the_chain_is_refused() {
+        let x = chain(2).replace(
+            r#"<child link="l2"/>"#,
+            r#"<child link="l2"/><mimic joint="j1" multiplier="1"/>"#,
+        );
+        let e = Model::from_urdf_str(&x, None, "l2").unwrap_err();
+        assert!(e.to_string().contains("mimics joint \"j1\""), "{e}");
+        // Off the chain it is frozen like any other moving joint.
+        Model::from_urdf_str(&x, None, "l1").unwrap();
+    }
 }
