@@ -175,7 +175,7 @@ pub fn write_new(path: &Path, text: &str, force: bool) -> Result<(), ExperimentE
         .create_new(true)
         .open(&tmp)
         .map_err(|e| ExperimentError::io(&tmp, e))?;
-    let _cleanup = RemoveOnDrop(&tmp);
+    let _cleanup = RemoveOnDrop::new(&tmp);
     {
         use std::io::Write;
         let mut f = f;
@@ -200,13 +200,50 @@ pub fn write_new(path: &Path, text: &str, force: bool) -> Result<(), ExperimentE
 }
 
 /// Removes a temporary file when dropped (after a successful rename there is
-/// nothing left to remove).
+/// nothing left to remove), and while it lives, lists it for
+/// [`remove_temporaries`] on an interrupt.
 struct RemoveOnDrop<'a>(&'a Path);
+
+/// The temporary files being written now.
+static IN_FLIGHT: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
+
+impl<'a> RemoveOnDrop<'a> {
+    fn new(path: &'a Path) -> Self {
+        if let Ok(mut v) = IN_FLIGHT.lock() {
+            v.push(path.to_path_buf());
+        }
+        Self(path)
+    }
+}
 
 impl Drop for RemoveOnDrop<'_> {
     fn drop(&mut self) {
         let _ = std::fs::remove_file(self.0);
+        if let Ok(mut v) = IN_FLIGHT.lock() {
+            v.retain(|p| p != self.0);
+        }
     }
+}
+
+/// Removes every temporary file being written (an interrupt's handler calls
+/// it before the process exits, so SIGINT or SIGTERM leaves no
+/// `.NAME.tmp-PID-N` file behind).
+pub fn remove_temporaries() {
+    if let Ok(v) = IN_FLIGHT.lock() {
+        for p in v.iter() {
+            let _ = std::fs::remove_file(p);
+        }
+    }
+}
+
+/// Installs the SIGINT / SIGTERM handler: remove the temporary files being
+/// written, then exit with 130 (128 + SIGINT), as an interrupted shell
+/// command does. Commands call it once at start; a second call is a no-op.
+pub fn remove_temporaries_on_interrupt() {
+    let _ = ctrlc::set_handler(|| {
+        remove_temporaries();
+        std::process::exit(130);
+    });
 }
 
 /// Refuses a symbolic link at any component of `rel` below `root` (a report
@@ -360,6 +397,22 @@ mod tests {
             .filter(|e| e.file_name().to_string_lossy().starts_with('.'))
             .collect();
         assert!(left.is_empty(), "temporary files left: {left:?}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// What an interrupt's handler removes: the temporaries in flight, and
+    /// nothing once they are done.
+    #[test]
+    fn an_interrupt_removes_the_temporaries_in_flight() {
+        let dir = std::env::temp_dir().join(format!("ofc-interrupt-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let tmp = dir.join(".x.json.tmp-1-1");
+        std::fs::write(&tmp, "partial").unwrap();
+        let guard = RemoveOnDrop::new(&tmp);
+        remove_temporaries();
+        assert!(!tmp.exists());
+        drop(guard);
+        assert!(IN_FLIGHT.lock().unwrap().iter().all(|p| p != &tmp));
         let _ = std::fs::remove_dir_all(&dir);
     }
 

@@ -134,6 +134,7 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    experiments::output::remove_temporaries_on_interrupt();
     match run(Cli::parse()) {
         Ok(()) => ExitCode::SUCCESS,
         Err(ExperimentError::BrokenPipe) => ExitCode::from(experiments::EXIT_BROKEN_PIPE),
