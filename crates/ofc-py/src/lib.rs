@@ -497,6 +497,7 @@ fn simulate<'py>(
     let pf = &policy.pf;
     let model = experiments::planning_model(pf, "<policy>").map_err(err)?;
     let plant = plant_config(plant)?.at_period(pf.dt).map_err(err)?;
+    plant.validate_for(pf.joint_names.len()).map_err(err)?;
     let affine = &policy.affine;
     let q0 = pf.q0().to_vec();
     let episodes = py.detach(|| {

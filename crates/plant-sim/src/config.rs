@@ -298,7 +298,63 @@ impl PlantConfig {
         if self.delay_steps > 1 {
             return bad("delay_steps", self.delay_steps as f64, "must be 0 or 1");
         }
+        // Upper bounds: beyond them a value is a typo, not a robot (1e300 or
+        // a factor of a million would be accepted above and give nonsense).
+        for (key, v, max) in [
+            ("viscous_factor", self.viscous_factor, 100.0),
+            ("coulomb_factor", self.coulomb_factor, 100.0),
+            ("friction_spread", self.friction_spread, 1.0),
+            ("stiction_factor", self.stiction_factor, 100.0),
+            ("stiction_velocity", self.stiction_velocity, 10.0),
+            ("mass_bias", self.mass_bias, 100.0),
+            ("mass_spread", self.mass_spread, 1.0),
+            ("armature_spread", self.armature_spread, 1.0),
+            ("payload_mass", self.payload_mass, 1000.0),
+            ("encoder_resolution", self.encoder_resolution, 1.0),
+            ("position_noise", self.position_noise, 1.0),
+            ("velocity_noise", self.velocity_noise, 100.0),
+            ("torque_noise", self.torque_noise, 1e4),
+        ] {
+            if v > max {
+                return bad(key, v, &format!("must be at most {max}"));
+            }
+        }
+        if let Some(v) = self
+            .payload_position
+            .iter()
+            .find(|v| !(v.is_finite() && v.abs() <= 10.0))
+        {
+            return bad(
+                "payload_position",
+                *v,
+                "each coordinate must be finite and within 10 m of the tool",
+            );
+        }
+        if let Some(a) = &self.armature {
+            if let Some(v) = a
+                .iter()
+                .find(|v| !(v.is_finite() && (0.0..=1e3).contains(*v)))
+            {
+                return bad(
+                    "armature",
+                    *v,
+                    "each value must be finite, >= 0 and at most 1e3 kg m²",
+                );
+            }
+        }
         if let Some(o) = &self.obstacle {
+            if let Some(v) = o
+                .center
+                .iter()
+                .chain([o.radius, o.stiffness, o.damping].iter())
+                .find(|v| !(v.is_finite() && v.abs() <= 1e9))
+            {
+                return bad(
+                    "obstacle",
+                    *v,
+                    "centre, radius, stiffness and damping must be finite (at most 1e9)",
+                );
+            }
             if !(o.radius > 0.0 && o.stiffness >= 0.0 && o.damping >= 0.0) {
                 return bad(
                     "obstacle",
@@ -324,8 +380,12 @@ impl PlantConfig {
                 .flatten()
                 .chain(p.tool_force.iter().flatten());
             for v in values {
-                if !v.is_finite() {
-                    return bad("push", *v, "torques and forces must be finite");
+                if !(v.is_finite() && v.abs() <= 1e6) {
+                    return bad(
+                        "push",
+                        *v,
+                        "torques and forces must be finite (at most 1e6)",
+                    );
                 }
             }
         }
@@ -334,6 +394,15 @@ impl PlantConfig {
 
     /// Checks what depends on the arm: a push's joint torques, one per joint.
     pub fn validate_for(&self, joints: usize) -> Result<(), PlantError> {
+        if let Some(a) = &self.armature {
+            if a.len() != joints {
+                return Err(PlantError::Invalid {
+                    key: "armature",
+                    value: format!("{a:?}"),
+                    reason: format!("has {} values for an arm of {joints} joints", a.len()),
+                });
+            }
+        }
         if let Some(t) = self.push.as_ref().and_then(|p| p.joint_torque.as_ref()) {
             if t.len() != joints {
                 return Err(PlantError::Invalid {
@@ -350,4 +419,40 @@ impl PlantConfig {
 fn toml_from_str(text: &str) -> Result<PlantConfig, String> {
     // The plant section may stand alone or under [plant] in a larger file.
     toml::from_str(text).map_err(|e: toml::de::Error| e.to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Values a plant file may not give, each refused naming its key.
+    #[test]
+    fn out_of_range_values_are_refused_by_key() {
+        let cases: [(&str, fn(&mut PlantConfig)); 8] = [
+            ("payload_mass", |c| c.payload_mass = 1e300),
+            ("viscous_factor", |c| c.viscous_factor = 1e6),
+            ("mass_spread", |c| c.mass_spread = 5.0),
+            ("payload_position", |c| {
+                c.payload_position = [0.0, f64::NAN, 0.0]
+            }),
+            ("armature", |c| c.armature = Some(vec![0.1, -1.0])),
+            ("armature", |c| c.armature = Some(vec![f64::INFINITY])),
+            ("torque_noise", |c| c.torque_noise = 1e9),
+            ("stiction_velocity", |c| c.stiction_velocity = 1e3),
+        ];
+        for (key, edit) in cases {
+            let mut c = PlantConfig::default();
+            edit(&mut c);
+            let e = c.validate().unwrap_err().to_string();
+            assert!(e.contains(key), "{key}: {e}");
+        }
+        let c = PlantConfig {
+            armature: Some(vec![0.1; 3]),
+            ..PlantConfig::default()
+        };
+        c.validate().unwrap();
+        let e = c.validate_for(7).unwrap_err().to_string();
+        assert!(e.contains("armature") && e.contains("3 values"), "{e}");
+        PlantConfig::default().validate().unwrap();
+    }
 }

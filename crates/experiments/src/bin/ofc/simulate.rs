@@ -86,6 +86,7 @@ pub fn simulate(a: Args) -> Result<(), ExperimentError> {
         ),
     };
     let plant = experiments::read_plant(a.plant.as_deref())?.at_period(pf.dt)?;
+    plant.validate_for(model.nq())?;
     let (n, kk) = (model.nq(), pf.horizon());
     let started = Instant::now();
     let mut last_note = Instant::now();
