@@ -19,7 +19,7 @@ use crate::error::ExperimentError;
 pub type Headline = BTreeMap<String, BTreeMap<String, f64>>;
 
 /// The sections every report of the shipped experiments has, by title prefix.
-pub const SECTIONS: [&str; 11] = [
+pub const SECTIONS: [&str; 12] = [
     "Table II",
     "Table III",
     "Table IV",
@@ -31,11 +31,12 @@ pub const SECTIONS: [&str; 11] = [
     "Minimum intervention",
     "Fig. 3",
     "Robustness beyond the paper",
+    "Beyond reaching",
 ];
 
 /// Files every report of the shipped experiments writes (policy files of
 /// rows every configuration keeps).
-pub const FILES: [&str; 14] = [
+pub const FILES: [&str; 15] = [
     "table2.csv",
     "table3.csv",
     "table4.csv",
@@ -47,6 +48,7 @@ pub const FILES: [&str; 14] = [
     "fig4_barriers.svg",
     "fig7_contact.svg",
     "fig3_steepness.svg",
+    "via_path.svg",
     "headline.json",
     "policies/table2-t_center.json",
     "policies/table4-t_down.json",
@@ -373,6 +375,20 @@ pub fn claims(report: &Report) -> Vec<Finding> {
         mpc < 4.0 && mpc < fixed,
         format!("MPC {mpc} mm, fixed policy {fixed} mm"),
     );
+    for arm in ["wam7", "wam4"] {
+        let row = format!("{arm}, three via points");
+        let plan: Vec<f64> = (0..3)
+            .map(|i| h("via", &format!("{row}.via{i}.plan_mm")))
+            .collect();
+        let plant: Vec<f64> = (0..3)
+            .map(|i| h("via", &format!("{row}.via{i}.plant_mm")))
+            .collect();
+        claim(
+            &format!("Beyond reaching: the {arm} plan passes its three via points within 10 mm, and so does the plant within 15 mm"),
+            plan.iter().all(|e| *e < 10.0) && plant.iter().all(|e| *e < 15.0),
+            format!("plan {plan:?} mm, plant {plant:?} mm"),
+        );
+    }
     let policy = report.dir.join("policies/table2-t_center.json");
     let knots = crate::PolicyFile::read(&policy).map_or(0, |p| p.x_nominal.len());
     claim(

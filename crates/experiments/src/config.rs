@@ -32,6 +32,9 @@ pub enum Kind {
     /// Robustness beyond the paper: the fixed policy, the stochastic terms,
     /// MPC and FF+PD on plants further from the model.
     Robustness,
+    /// Beyond reaching (Sec. V's outlook): via-point tasks, the distance at
+    /// each point on the plan and on the plant, and the tool path.
+    Via,
 }
 
 /// One task of an experiment, with the paper's figures for it.

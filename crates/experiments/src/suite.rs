@@ -134,7 +134,9 @@ pub fn suite_task(
     Ok(match variant {
         Variant::OuterLoop => task.variant(|c| {
             c.solver.constrained = ofc_costs::ConstrainedSolverKind::OuterLoop;
-            c.settings_mut().stopping = ilqg::Stopping::CostChange;
+            let s = c.settings_mut();
+            s.stopping = ilqg::Stopping::CostChange;
+            s.bounds_strategy = ilqg::BoundsStrategy::UnconstrainedFirst;
         })?,
         _ => task,
     })
@@ -249,7 +251,8 @@ pub struct CrocoddylRow {
     pub robot: String,
     /// The target's index.
     pub target: usize,
-    /// `fddp` or `boxfddp`.
+    /// `fddp` or `boxfddp` (tools/crocoddyl_suite.py, soft barriers), or
+    /// `csqp` (tools/csqp_suite.py, mim-solvers' CSQP with hard limits).
     pub solver: String,
     /// Its objective (cost without the barrier terms, paper formula).
     pub objective: f64,
@@ -326,7 +329,7 @@ pub fn suite_table(rows: &[SuiteRow], croc: &[CrocoddylRow]) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "| robot | target | hard: iterations (updates) | time [s] | J | outer loop: iterations, time [s], J | paper barriers: J, angle / velocity excursion [rad, rad/s] | Crocoddyl FDDP: J, excursion | hard vs best inside limits |"
+        "| robot | target | hard: iterations (updates) | time [s] | J | outer loop: iterations, time [s], J | paper barriers: J, angle / velocity excursion [rad, rad/s] | Crocoddyl (FDDP, or CSQP with hard limits): J, excursion, iterations, time [s] | hard vs best inside limits |"
     );
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
     let verdict = verdicts(rows, croc);
@@ -363,13 +366,21 @@ pub fn suite_table(rows: &[SuiteRow], croc: &[CrocoddylRow]) -> String {
             .unwrap_or_else(|| "–".into());
         let fddp = croc
             .iter()
-            .find(|c| c.robot == v.robot && c.target == v.target && c.solver == "fddp")
+            .find(|c| {
+                c.robot == v.robot
+                    && c.target == v.target
+                    && matches!(c.solver.as_str(), "fddp" | "csqp")
+            })
             .map(|c| {
                 format!(
-                    "{}, {} / {}",
+                    "{} {}{}, {} / {}, {}, {}",
+                    c.solver,
                     num(c.objective, 3),
+                    if c.converged { "" } else { " (not converged)" },
                     num(c.position_violation, 3),
-                    num(c.velocity_violation, 3)
+                    num(c.velocity_violation, 3),
+                    c.iterations,
+                    num(c.time_s, 2)
                 )
             })
             .unwrap_or_else(|| "–".into());

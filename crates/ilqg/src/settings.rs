@@ -27,7 +27,9 @@ pub enum BoundsStrategy {
     /// solve into a worse local minimum.
     UnconstrainedFirst,
     /// Both of the above from the same start; the lower final cost wins (a
-    /// two-start for nonconvex problems; twice the work).
+    /// two-start for nonconvex problems; twice the work). The primal-dual
+    /// solver compares them after its first subproblem, at most
+    /// `PrimalDualSettings::screening_iterations` each.
     BestOfBoth,
 }
 

@@ -1,7 +1,11 @@
 //! The paper's cost as an `ilqg` [`Cost`] (eq. 12–15):
 //!
 //! `v* = w_p |r(q_K) − r_tar|² + w_v |q̇_K|² [+ w_o |log(R_tarᵀ R(q_K))|²]
-//!      + dt Σ_{k=0}^{K−1} ( w_e |u_k|² + P(q_k) + V(q̇_k) + w*_v(k) |q̇_k|² )`.
+//!      + dt Σ_{k=0}^{K−1} ( w_e |u_k|² + P(q_k) + V(q̇_k) + w*_v(k) |q̇_k|² )
+//!      [+ Σ_via w_i |r(q_{k_i}) − r_i|²]`,
+//!
+//! the last sum over the via points (the paper's outlook, Sec. V): point
+//! costs at their knots, like the target's at K, not multiplied by dt.
 //!
 //! **Sum bounds.** The paper writes Σ_{k=0}^{K}; a K-step problem has controls
 //! u_0 … u_{K−1} only, so the running sum stops at K−1 (as in Crocoddyl and the
@@ -47,6 +51,18 @@ pub struct ReachingCost {
     /// The regulator terms of a receding hold after the reach (`None` for a
     /// reach, the paper's cost).
     pub hold: Option<HoldTerms>,
+    /// Via points: `w |r(q_k) − r_via|²` at their (absolute) knots, sorted.
+    pub via_points: Vec<ViaTerm>,
+}
+
+/// A via point's term: the tool at `position.target` at the absolute knot
+/// `knot` (the problem's knot plus [`ReachingCost::knot_offset`]).
+#[derive(Clone, Debug)]
+pub struct ViaTerm {
+    /// The knot (1 ≤ knot ≤ K − 1).
+    pub knot: usize,
+    /// Its weight and point.
+    pub position: TargetPosition,
 }
 
 /// A hold's running terms, beside the reach's: the tool at the target at every
@@ -80,6 +96,9 @@ pub struct CostBreakdown {
     pub velocity_barrier: f64,
     /// dt Σ w*_v(k) |q̇_k|².
     pub soft_start_stop: f64,
+    /// Σ_via w |r(q_k) − r_via|².
+    #[serde(default)]
+    pub via_points: f64,
     /// The sum.
     pub total: f64,
 }
@@ -119,6 +138,7 @@ impl ReachingCost {
             final_knot_in_running_sum: false,
             knot_offset: 0,
             hold: None,
+            via_points: Vec::new(),
             model,
         }
     }
@@ -126,6 +146,15 @@ impl ReachingCost {
     /// The robot model.
     pub fn model(&self) -> &Model {
         &self.model
+    }
+
+    /// The via point at the problem's knot k, if any.
+    fn via_at(&self, k: usize) -> Option<&ViaTerm> {
+        let abs = k + self.knot_offset;
+        self.via_points
+            .binary_search_by_key(&abs, |v| v.knot)
+            .ok()
+            .map(|i| &self.via_points[i])
     }
 
     /// The running cost split by term at knot k (without dt).
@@ -152,8 +181,14 @@ impl ReachingCost {
             b.velocity_barrier += self.dt * p[2];
             b.soft_start_stop += self.dt * p[3];
         }
-        let (q, qd) = x[2 * n * kk..2 * n * (kk + 1)].split_at(n);
         let mut data = Data::new(&self.model);
+        for k in 0..kk {
+            if let Some(v) = self.via_at(k) {
+                wam_model::forward_kinematics(&self.model, &mut data, &x[2 * n * k..2 * n * k + n]);
+                b.via_points += v.position.value(data.tool_position());
+            }
+        }
+        let (q, qd) = x[2 * n * kk..2 * n * (kk + 1)].split_at(n);
         wam_model::forward_kinematics(&self.model, &mut data, q);
         if let Some(t) = &self.target_position {
             b.target_position = t.value(data.tool_position());
@@ -174,7 +209,8 @@ impl ReachingCost {
             + b.energy
             + b.position_barrier
             + b.velocity_barrier
-            + b.soft_start_stop;
+            + b.soft_start_stop
+            + b.via_points;
         b
     }
 }
@@ -204,19 +240,27 @@ impl Cost for ReachingCost {
             self.target_orientation.as_ref().map_or(0.0, |t| t.weight),
         ];
         weights.iter().all(|&w| w >= 0.0)
+            && self.via_points.iter().all(|v| v.position.weight >= 0.0)
     }
 
     fn running(&self, ws: &mut ReachingCostWorkspace, k: usize, x: &[f64], u: &[f64]) -> f64 {
         let n = self.model.nq();
         let (q, qd) = x.split_at(n);
+        let via = match self.via_at(k) {
+            Some(v) => {
+                wam_model::forward_kinematics(&self.model, &mut ws.data, q);
+                v.position.value(ws.data.tool_position())
+            }
+            None => 0.0,
+        };
         let Some(h) = &self.hold else {
-            return self.dt * self.running_parts(k, q, qd, u).iter().sum::<f64>();
+            return self.dt * self.running_parts(k, q, qd, u).iter().sum::<f64>() + via;
         };
         let p = self.running_parts(k, q, qd, &[]);
         let energy = self.energy.value_about(u, &h.u_ref);
         wam_model::forward_kinematics(&self.model, &mut ws.data, q);
         let position = h.position.value(ws.data.tool_position());
-        self.dt * (energy + p[1] + p[2] + p[3] + position)
+        self.dt * (energy + p[1] + p[2] + p[3] + position) + via
     }
 
     fn running_derivatives(
@@ -263,9 +307,9 @@ impl Cost for ReachingCost {
         v += self
             .velocity_barrier
             .add_derivatives(qd, lqd, lxx.rb_mut().submatrix_mut(n, n, n, n));
-        let ws = self.soft_start_stop.weight(k + self.knot_offset);
-        if ws != 0.0 {
-            v += SquaredNorm { weight: ws }.add_derivatives(
+        let w_soft = self.soft_start_stop.weight(k + self.knot_offset);
+        if w_soft != 0.0 {
+            v += SquaredNorm { weight: w_soft }.add_derivatives(
                 qd,
                 lqd,
                 lxx.rb_mut().submatrix_mut(n, n, n, n),
@@ -276,9 +320,20 @@ impl Cost for ReachingCost {
         for g in lx.iter_mut().chain(lu.iter_mut()) {
             *g *= dt;
         }
-        scale(lxx, dt);
+        scale(lxx.rb_mut(), dt);
         scale(luu, dt);
-        dt * v
+        v *= dt;
+        // A via point's term is a point cost, not multiplied by dt.
+        if let Some(via) = self.via_at(k) {
+            wam_model::tool_jacobian(&self.model, &mut ws.data, q, &mut ws.jac);
+            v += via.position.add_derivatives(
+                ws.data.tool_position(),
+                &ws.jac,
+                &mut lx[..n],
+                lxx.submatrix_mut(0, 0, n, n),
+            );
+        }
+        v
     }
 
     fn terminal(&self, ws: &mut ReachingCostWorkspace, x: &[f64]) -> f64 {

@@ -35,13 +35,13 @@ mod task;
 pub mod terms;
 
 pub use arm::{Arm, ArmDynamics, ArmDynamicsWorkspace, ArmWorkspace, Derivatives, Integrator};
-pub use cost::{CostBreakdown, HoldTerms, ReachingCost, ReachingCostWorkspace};
+pub use cost::{CostBreakdown, HoldTerms, ReachingCost, ReachingCostWorkspace, ViaTerm};
 pub use library::{InitLibrary, LibraryEntry};
 pub use mpc::{MpcSettings, ReachMpc, MAX_LINE_SEARCH_STEPS};
 pub use task::{
     parse_toml, reach_of, read_toml, task_settings, ConstrainedSolverKind, HorizonConfig,
     InitialGuess, LimitKind, LimitViolation, Limits, LimitsConfig, LimitsMode, NoiseConfig,
     NoiseStart, PlanIssue, ReachResult, RobotConfig, SolverConfig, StartConfig, TargetConfig, Task,
-    TaskConfig, TaskError, Weights, DEFAULT_VELOCITY_CAP, DT_RANGE, MAX_CONFIG_BYTES, MAX_STEPS,
-    MAX_SUBSTEPS, MAX_WEIGHT,
+    TaskConfig, TaskError, ViaConfig, ViaPoint, Weights, DEFAULT_VELOCITY_CAP, DT_RANGE,
+    MAX_CONFIG_BYTES, MAX_STEPS, MAX_SUBSTEPS, MAX_VIA_POINTS, MAX_WEIGHT,
 };

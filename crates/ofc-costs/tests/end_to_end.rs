@@ -219,3 +219,42 @@ fn noise_terms_refine_the_plan_by_default() {
     let err = with("start = \"warm\"").unwrap_err().to_string();
     assert!(err.contains("warm") && err.contains("start"), "{err}");
 }
+
+/// A via-point task (docs/ofc-costs.md, "Via points"): the plan passes each
+/// point within its tolerance and still reaches the target, inside the hard
+/// limits; without the points the same reach passes them far away.
+#[test]
+fn a_plan_passes_its_via_points() {
+    let configs = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs");
+    let text = std::fs::read_to_string(configs.join("tasks/wam4_via.toml"))
+        .unwrap()
+        .replace("steps = 800", "steps = 200");
+    let t = Task::from_toml_str(&text, &configs.join("tasks")).unwrap();
+    assert_eq!(t.via_points.len(), 3);
+    let r = t.solve(&mut ());
+    assert!(r.converged(), "{:?}", r.solution.status);
+    assert!(r.issues.is_empty(), "{:?}", r.issues);
+    assert_eq!(r.via_errors_mm.len(), 3);
+    for (v, e) in t.via_points.iter().zip(&r.via_errors_mm) {
+        assert!(
+            *e < 1e3 * v.tolerance,
+            "via point at knot {}: {e} mm",
+            v.knot
+        );
+    }
+    assert!(r.error_mm < 10.0, "{} mm", r.error_mm);
+    assert!(r.cost.via_points > 0.0 && r.cost.via_points < r.cost.total);
+    let plain = t.variant(|c| c.via.clear()).unwrap();
+    let r0 = plain.solve(&mut ());
+    let missed = plain_errors(&t, &r0);
+    assert!(
+        missed.iter().any(|e| *e > 50.0),
+        "the straight reach passes them: {missed:?}"
+    );
+}
+
+/// The distances of a plan of another task from `t`'s via points (mm).
+fn plain_errors(t: &Task, r: &ReachResult) -> Vec<f64> {
+    let n = t.nq();
+    t.via_errors_mm(|k| &r.solution.x(k)[..n])
+}

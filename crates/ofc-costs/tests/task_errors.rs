@@ -82,3 +82,47 @@ fn bad_values_are_named() {
     let e = Task::from_toml_file("/nonexistent/task.toml").unwrap_err();
     assert!(matches!(e, TaskError::Io { .. }) && e.to_string().contains("/nonexistent/task.toml"));
 }
+
+/// `[[via]]`: every key checked, naming the entry.
+#[test]
+fn bad_via_points_are_named() {
+    let via = |body: &str| format!("{BASE}\n[[via]]\n{body}\n");
+    let ok = Task::from_toml_str(&via("t = 0.8\nposition = [0.3, 0.2, 0.5]"), &configs()).unwrap();
+    assert_eq!(ok.via_points.len(), 1);
+    assert_eq!(ok.via_points[0].knot, 400);
+    assert_eq!(
+        ok.via_points[0].weight, 50000.0,
+        "the target's w_p by default"
+    );
+    assert_eq!(
+        ok.via_points[0].tolerance, 0.01,
+        "the target's tolerance by default"
+    );
+    for (body, key) in [
+        ("t = 1.6\nposition = [0.3, 0.2, 0.5]", "via[0].t"),
+        ("t = 0.0\nposition = [0.3, 0.2, 0.5]", "via[0].t"),
+        ("t = nan\nposition = [0.3, 0.2, 0.5]", "via[0].t"),
+        ("t = 0.0005\nposition = [0.3, 0.2, 0.5]", "via[0].t"),
+        ("t = 0.8\nposition = [3.0, 0.2, 0.5]", "via[0].position"),
+        ("t = 0.8\nposition = [0.3, inf, 0.5]", "via[0].position"),
+        (
+            "t = 0.8\nposition = [0.3, 0.2, 0.5]\nweight = -1.0",
+            "via[0].weight",
+        ),
+        (
+            "t = 0.8\nposition = [0.3, 0.2, 0.5]\ntolerance = 0.0",
+            "via[0].tolerance",
+        ),
+        ("t = 0.8\nposition = [0.3, 0.2, 0.5]\nwhen = 3", "when"),
+        ("position = [0.3, 0.2, 0.5]", "t"),
+    ] {
+        let e = err(&via(body));
+        assert!(e.contains(key), "{body}: {e}");
+    }
+    let two = format!(
+        "{}\n[[via]]\nt = 0.4\nposition = [0.3, 0.2, 0.5]\n",
+        via("t = 0.8\nposition = [0.3, 0.2, 0.5]")
+    );
+    let e = err(&two);
+    assert!(e.contains("via[1].t") && e.contains("time order"), "{e}");
+}

@@ -244,6 +244,52 @@ proptest! {
         }
     }
 
+    /// A via point's term at its knot (with the problem's knot offset of a
+    /// re-plan): the value is the cost's plus w |r − r_via|² (not × dt), the
+    /// gradient matches central differences, and the term adds Gauss–Newton's
+    /// 2 w JₚᵀJₚ to the joint-angle block; at other knots it adds nothing.
+    #[test]
+    fn via_point_derivatives_match_central_differences((x, u, k) in state_near_limits(), offset in 0usize..3) {
+        let task = full_task();
+        let plain = task.cost();
+        let mut cost = plain.clone();
+        let w = 2e4;
+        let target = [0.45, -0.1, 0.35];
+        cost.knot_offset = offset;
+        let mut plain = plain;
+        plain.knot_offset = offset;
+        cost.via_points = vec![ofc_costs::ViaTerm {
+            knot: k + offset,
+            position: ofc_costs::terms::TargetPosition { weight: w, target },
+        }];
+        let h = 1e-6;
+        prop_assume!(!near_kink(&cost, &x, 10.0 * h));
+        let with = checked_running_gradient(&cost, &x, &u, k, h)?;
+        let without = checked_running_gradient(&plain, &x, &u, k, h)?;
+        let model = cost.model();
+        let tool = |q: &[f64]| {
+            let mut d = wam_model::Data::new(model);
+            wam_model::forward_kinematics(model, &mut d, q);
+            d.tool_position()
+        };
+        let p = tool(&x[..7]);
+        let term = w * (0..3).map(|r| (p[r] - target[r]).powi(2)).sum::<f64>();
+        let mut ws = cost.workspace();
+        let (a, b) = (cost.running(&mut ws, k, &x, &u), plain.running(&mut ws, k, &x, &u));
+        prop_assert!((a - b - term).abs() < 1e-9 * (1.0 + term));
+        let jp = joint_jacobian(&x, h, tool);
+        for i in 0..7 {
+            for j in 0..7 {
+                let gn = 2.0 * w * (0..3).map(|r| jp[r][i] * jp[r][j]).sum::<f64>();
+                let added = with.lxx[(i, j)] - without.lxx[(i, j)];
+                prop_assert!((added - gn).abs() < 1e-4 * (1.0 + gn.abs()), "({}, {}): {} vs {}", i, j, added, gn);
+            }
+        }
+        // One knot later the term is off.
+        cost.via_points[0].knot += 1;
+        prop_assert_eq!(cost.running(&mut ws, k, &x, &u), plain.running(&mut ws, k, &x, &u));
+    }
+
     #[test]
     fn running_cost_derivatives_match_central_differences((x, u, k) in state_near_limits()) {
         let task = full_task();

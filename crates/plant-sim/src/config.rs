@@ -428,7 +428,8 @@ mod tests {
     /// Values a plant file may not give, each refused naming its key.
     #[test]
     fn out_of_range_values_are_refused_by_key() {
-        let cases: [(&str, fn(&mut PlantConfig)); 8] = [
+        type Edit = fn(&mut PlantConfig);
+        let cases: [(&str, Edit); 8] = [
             ("payload_mass", |c| c.payload_mass = 1e300),
             ("viscous_factor", |c| c.viscous_factor = 1e6),
             ("mass_spread", |c| c.mass_spread = 5.0),

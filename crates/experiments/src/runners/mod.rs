@@ -28,6 +28,7 @@ mod reaching;
 mod robustness;
 mod spread;
 mod steepness;
+mod via;
 
 /// One experiment's part of the report.
 #[derive(Clone, Debug, Default)]
@@ -317,6 +318,11 @@ pub fn output_files(exp: &Experiment) -> Vec<String> {
         Kind::Compliance => figures(&["contact"]).into_iter().chain(first()).collect(),
         Kind::Computation | Kind::Intervention => vec![],
         Kind::Steepness => figures(&["steepness"]),
+        Kind::Via => figures(&["path"])
+            .into_iter()
+            .chain([csv_name(name)])
+            .chain(rows())
+            .collect(),
         Kind::Robustness => exp
             .tasks
             .iter()
@@ -343,6 +349,7 @@ pub fn run(exp: &Experiment, trials: Option<usize>) -> Section {
         Kind::Intervention => intervention::intervention(exp, trials),
         Kind::Steepness => steepness::steepness(exp, trials),
         Kind::Robustness => robustness::robustness(exp, trials),
+        Kind::Via => via::via(exp, trials),
     };
     sec.name = exp.config.name.clone();
     sec.title = exp.config.title.clone();

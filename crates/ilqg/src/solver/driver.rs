@@ -123,4 +123,30 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             }
         }
     }
+
+    /// Keeps the solution aside (a screened start), for
+    /// [`Self::take_back_aside`] or [`Self::merge_aside_timings`].
+    pub(crate) fn keep_aside(&mut self) {
+        self.sol.copy_into(&mut self.best);
+    }
+
+    /// The cost of the solution kept aside.
+    pub(crate) fn aside_cost(&self) -> f64 {
+        self.best.cost
+    }
+
+    /// The solution kept aside becomes the current one again, with the time
+    /// the current one took added to its timings.
+    pub(crate) fn take_back_aside(&mut self) {
+        std::mem::swap(&mut self.sol, &mut self.best);
+        let other = self.best.timings;
+        self.sol.timings += other;
+    }
+
+    /// The current solution goes on; the time the one kept aside took is
+    /// added to its timings.
+    pub(crate) fn merge_aside_timings(&mut self) {
+        let other = self.best.timings;
+        self.sol.timings += other;
+    }
 }

@@ -44,6 +44,7 @@ mod structured;
 use backward::BackwardScratch;
 use curvature::CurvatureScratch;
 use forward::{next_step, rollout_open_loop};
+pub(crate) use iterate::LoopState;
 use linearize::{knot_stride, Linearization};
 use schedule::{decrease, increase};
 pub use solution::Solution;

@@ -281,14 +281,17 @@ impl TaskConfig {
 }
 
 /// The solver settings a task starts from: ilqg's defaults with up to 1000
-/// iterations, torque bounds handled unconstrained-first (the WAM's torque
-/// limits are inactive at its optima; the paper: "control constraints are
-/// rarely violated"), and the stopping rule of the limit mode:
+/// iterations, and the torque bounds and stopping rule of the limit mode:
 ///
-/// - `[limits] mode = "hard"`: the KKT rule ([`ilqg::Stopping::Kkt`], the
-///   model decrease within 1e-5 of the cost, violations within 1e-5 and
-///   complementarity within 1e-4, the primal-dual solver's defaults);
-/// - `mode = "paper"`: the paper's rule, kept for the reproduction ("the
+/// - `[limits] mode = "hard"`: the first subproblem screened from both bounds
+///   strategies ([`ilqg::BoundsStrategy::BestOfBoth`]: either alone ends in a
+///   worse basin on some targets, docs/ofc-costs.md), and the KKT rule
+///   ([`ilqg::Stopping::Kkt`], the model decrease within 1e-5 of the cost,
+///   violations within 1e-5 and complementarity within 1e-4, the primal-dual
+///   solver's defaults);
+/// - `mode = "paper"`: torque bounds unconstrained-first (the WAM's torque
+///   limits are inactive at its optima; the paper: "control constraints are
+///   rarely violated"), and the paper's rule, kept for the reproduction ("the
 ///   cost cannot be significantly decreased anymore", Sec. II-A): a relative
 ///   cost change of 1e-7. With the arctan friction the last digits of the
 ///   cost come in steps of 1e-7 relative over hundreds of iterations that
@@ -304,7 +307,12 @@ pub fn task_settings(integrator: Integrator, mode: LimitsMode) -> Settings {
     let settings = Settings {
         tol_rel_cost: 1e-7,
         max_iterations: 1000,
-        bounds_strategy: ilqg::BoundsStrategy::UnconstrainedFirst,
+        bounds_strategy: match mode {
+            // The primal-dual solver screens its first subproblem from both
+            // strategies (docs/ofc-costs.md, "Hard limits").
+            LimitsMode::Hard => ilqg::BoundsStrategy::BestOfBoth,
+            LimitsMode::Paper => ilqg::BoundsStrategy::UnconstrainedFirst,
+        },
         stopping: match mode {
             LimitsMode::Hard => ilqg::Stopping::Kkt,
             LimitsMode::Paper => ilqg::Stopping::CostChange,
@@ -371,6 +379,31 @@ pub struct TaskConfig {
     /// `[mpc]`: re-planning while the arm moves (`ofc mpc`).
     #[serde(default)]
     pub mpc: crate::MpcSettings,
+    /// `[[via]]`: points the tool passes on its way (the paper's outlook,
+    /// Sec. V); none by default.
+    #[serde(default)]
+    pub via: Vec<ViaConfig>,
+}
+
+/// One `[[via]]` entry: the tool at `position` at time `t`, a point cost
+/// `w |r(q_k) − r_via|²` at the knot k = round(t / dt) (docs/ofc-costs.md,
+/// "Via points").
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ViaConfig {
+    /// When (s), strictly inside the horizon (0 < t < T, at least one knot
+    /// from either end).
+    pub t: f64,
+    /// Tool position in the base frame (m).
+    pub position: [f64; 3],
+    /// The weight w (1/m²). Default: `[weights] w_p`, the target's.
+    #[serde(default)]
+    pub weight: Option<f64>,
+    /// How far from the point the plan may pass and still count as passing
+    /// it (m). Default: `[target] tolerance`. A converged plan farther away is
+    /// reported (`ofc solve` exits 3 unless `--allow-far`), as for the target.
+    #[serde(default)]
+    pub tolerance: Option<f64>,
 }
 
 /// `[noise]`: `u_j (1 + σ_j ξ_j) + a_j η_j` on every control (ilqg::ControlNoise).

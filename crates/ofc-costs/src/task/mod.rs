@@ -26,7 +26,7 @@ mod validate;
 pub use config::{
     task_settings, ConstrainedSolverKind, HorizonConfig, InitialGuess, LimitsConfig, LimitsMode,
     NoiseConfig, NoiseStart, RobotConfig, SolverConfig, StartConfig, TargetConfig, TaskConfig,
-    Weights,
+    ViaConfig, Weights,
 };
 pub use report::{LimitKind, LimitViolation, PlanIssue, ReachResult};
 pub use validate::reach_of;
@@ -45,6 +45,9 @@ pub const DT_RANGE: (f64, f64) = (1e-5, 1.0);
 /// The largest cost weight (`[weights]`): beyond it the cost's squares leave
 /// the range in which the solver's tolerances mean anything.
 pub const MAX_WEIGHT: f64 = 1e12;
+
+/// The most `[[via]]` points a task may have (each is one knot's point cost).
+pub const MAX_VIA_POINTS: usize = 100;
 
 /// The largest task, plant or experiment file read (bytes).
 pub const MAX_CONFIG_BYTES: u64 = 1024 * 1024;
@@ -193,6 +196,21 @@ pub struct Task {
     /// The URDF the model was built from, verbatim (for self-contained
     /// policy files).
     pub urdf_xml: Arc<str>,
+    /// The via points (`[[via]]`), in time order, at their knots.
+    pub via_points: Vec<ViaPoint>,
+}
+
+/// A validated via point: the tool at `position` at knot `knot`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ViaPoint {
+    /// The knot k = round(t / dt), 1 ≤ k ≤ K − 1.
+    pub knot: usize,
+    /// r_via (m).
+    pub position: [f64; 3],
+    /// w (1/m²).
+    pub weight: f64,
+    /// The distance (m) within which the plan counts as passing it.
+    pub tolerance: f64,
 }
 
 impl Task {
@@ -287,6 +305,18 @@ impl Task {
             scale: w.w_soft,
         };
         c.final_knot_in_running_sum = self.config.solver.final_knot_in_running_sum;
+        c.via_points = self
+            .via_points
+            .iter()
+            .filter(|v| v.weight > 0.0)
+            .map(|v| crate::cost::ViaTerm {
+                knot: v.knot,
+                position: TargetPosition {
+                    weight: v.weight,
+                    target: v.position,
+                },
+            })
+            .collect();
         c
     }
 

@@ -36,6 +36,9 @@ pub struct ReachResult {
     pub limit_violations: Vec<LimitViolation>,
     /// The angle of R_tarᵀ R(q_K) (rad), for pose targets.
     pub orientation_error_rad: Option<f64>,
+    /// |r(q_k) − r_via| at each via point's knot (mm), in `Task::via_points`'s
+    /// order; empty without via points.
+    pub via_errors_mm: Vec<f64>,
     /// What makes this plan unfit to run, if anything; empty for a converged
     /// plan that reaches its target.
     pub issues: Vec<PlanIssue>,
@@ -71,6 +74,17 @@ pub enum PlanIssue {
         error_rad: f64,
         /// The tolerance (rad).
         tolerance_rad: f64,
+    },
+    /// The plan passes a via point farther than its tolerance.
+    ViaPointMissed {
+        /// The via point's index in `[[via]]`.
+        index: usize,
+        /// Its time (s).
+        t: f64,
+        /// The distance at its knot (mm).
+        error_mm: f64,
+        /// Its tolerance (mm).
+        tolerance_mm: f64,
     },
     /// The torque limits cannot hold the arm against gravity at q0.
     CannotHoldGravity {
@@ -133,6 +147,16 @@ impl std::fmt::Display for PlanIssue {
                 f,
                 "the plan ends {error_mm:.1} mm from the target, beyond [target] tolerance = {:.1} mm",
                 tolerance_mm
+            ),
+            PlanIssue::ViaPointMissed {
+                index,
+                t,
+                error_mm,
+                tolerance_mm,
+            } => write!(
+                f,
+                "the plan passes via point {index} (t = {t:.3} s) {error_mm:.1} mm away, beyond its tolerance {tolerance_mm:.1} mm \
+                 (raise via[{index}].weight, or move the point or its time)"
             ),
             PlanIssue::OrientationOff {
                 error_rad,
@@ -244,8 +268,20 @@ impl Task {
         let orientation_error_rad = self
             .target_rotation
             .map(|r| crate::orientation::angle_between(&r, &data.tool_rotation()));
-        let issues = self.issues(&solution, error_mm, orientation_error_rad);
+        let via_errors_mm = self.via_errors_mm(|k| &solution.x(k)[..n]);
+        let mut issues = self.issues(&solution, error_mm, orientation_error_rad);
+        for (i, (v, &e)) in self.via_points.iter().zip(&via_errors_mm).enumerate() {
+            if e.is_nan() || e > 1e3 * v.tolerance {
+                issues.push(PlanIssue::ViaPointMissed {
+                    index: i,
+                    t: v.knot as f64 * self.dt,
+                    error_mm: e,
+                    tolerance_mm: 1e3 * v.tolerance,
+                });
+            }
+        }
         ReachResult {
+            via_errors_mm,
             orientation_error_rad,
             issues,
             policy,
@@ -258,6 +294,21 @@ impl Task {
             limit_violations,
             solution,
         }
+    }
+}
+
+impl Task {
+    /// |r(q_k) − r_via| (mm) at each via point's knot k, the joint angles at
+    /// knot k given by `q_at(k)` (a plan's, or a plant's at the knot's time).
+    pub fn via_errors_mm<'a>(&self, q_at: impl Fn(usize) -> &'a [f64]) -> Vec<f64> {
+        let mut data = Data::new(&self.model);
+        self.via_points
+            .iter()
+            .map(|v| {
+                wam_model::forward_kinematics(&self.model, &mut data, q_at(v.knot));
+                1e3 * wam_model::spatial::distance(data.tool_position(), v.position)
+            })
+            .collect()
     }
 }
 

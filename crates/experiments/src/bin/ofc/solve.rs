@@ -59,6 +59,8 @@ struct SolveStats<'a> {
     time_ms: f64,
     cost: f64,
     tool_error_mm: f64,
+    /// |r(q_k) − r_via| at each via point (mm).
+    via_errors_mm: &'a [f64],
     max_position_violation: f64,
     max_velocity_violation: f64,
     /// The KKT residuals of the last iteration's nominal.
@@ -144,6 +146,7 @@ pub fn solve(a: Args) -> Result<(), ExperimentError> {
             time_ms: 1e3 * r.solution.timings.total_s,
             cost: r.cost.total,
             tool_error_mm: r.error_mm,
+            via_errors_mm: &r.via_errors_mm,
             max_position_violation: r.max_position_violation,
             max_velocity_violation: r.max_velocity_violation,
             kkt: recorder.iterations.last().and_then(|s| s.kkt),
@@ -209,8 +212,19 @@ fn summary(
         ),
         None => String::new(),
     };
+    let via = if r.via_errors_mm.is_empty() {
+        String::new()
+    } else {
+        let each: Vec<String> = t
+            .via_points
+            .iter()
+            .zip(&r.via_errors_mm)
+            .map(|(v, e)| format!("{} mm at {} s", num(*e, 3), num(v.knot as f64 * t.dt, 3)))
+            .collect();
+        format!("; via points {}", each.join(", "))
+    };
     format!(
-        "{}: {:?} after {} iterations in {} ms; cost {}; tool error {} mm{orientation}; max joint-limit violation {} {unit}, {} {unit}/s{quality}",
+        "{}: {:?} after {} iterations in {} ms; cost {}; tool error {} mm{orientation}{via}; max joint-limit violation {} {unit}, {} {unit}/s{quality}",
         path.display(),
         s.status,
         s.iterations,

@@ -34,22 +34,30 @@
 //! plant against that limit with a gain that grows with ρ; on an inactive one
 //! (λ = 0) it changes nothing. Control bounds stay in the box QP.
 //!
+//! With control bounds and [`crate::BoundsStrategy::BestOfBoth`] the first
+//! subproblem is **screened**: run from the same start once without the
+//! bounds (then clamped into the box, `UnconstrainedFirst`) and once with the
+//! box QP, each to its tolerance ω or for
+//! [`PrimalDualSettings::screening_iterations`], and the lower L_A goes on.
+//! The two starts often reach different local minima of a 7-DoF reach; the
+//! iteration count includes both.
+//!
 //! A problem whose violation no longer halves while ρ is at its maximum ends
 //! with [`Status::ConstraintViolation`] and the violation in
 //! [`Solution::constraint_violation`]; it is never reported converged.
 
 use std::time::Instant;
 
-use serde::{Deserialize, Serialize};
-
 use crate::constraints::{AugmentedCost, Constraints};
 use crate::observer::{Control, KktResiduals, Observer};
 use crate::problem::ProblemError;
-use crate::settings::ConstraintSettingsError;
 use crate::settings::{Settings, Stopping};
 use crate::solver::{Solution, Solver, Status};
 use crate::traits::{Cost, Dynamics};
 use crate::ConstrainedProblem;
+
+mod settings;
+pub use settings::PrimalDualSettings;
 
 /// A model decrease (relative to 1 + |L_A|) at or below this is rounding: no
 /// line search can tell it from zero.
@@ -59,119 +67,6 @@ const ROUNDING: f64 = 1e-14;
 /// penalty) after which the solve stops: the tolerances ask for more than
 /// the arithmetic resolves.
 const MAX_STALLED: usize = 10;
-
-/// Settings of the primal-dual solver's constraint handling (the
-/// stationarity tolerance is `Settings::tol_stationarity`).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct PrimalDualSettings {
-    /// The largest violation max(0, c) accepted at convergence, in the
-    /// constraints' units. Default 1e-5.
-    pub tol_feasibility: f64,
-    /// The largest complementarity residual max_i min(λ_i, −c_i) over the
-    /// constraints with λ_i > 0 accepted at convergence. Default 1e-4.
-    pub tol_complementarity: f64,
-    /// The penalty ρ every constraint starts with (a cold start). Default 100
-    /// (on the random-target suite, 1 and 10 need more iterations and end in
-    /// worse minima on some targets; docs/performance.md).
-    pub penalty_initial: f64,
-    /// The factor ρ grows by when a solved subproblem leaves the violation
-    /// above its target η. Default 10.
-    pub penalty_factor: f64,
-    /// The largest penalty. Default 1e8.
-    pub penalty_max: f64,
-    /// The first subproblem's tolerance ω on the model decrease, relative to
-    /// 1 + |L_A|. Default 1e-3.
-    pub subproblem_tolerance: f64,
-    /// The first violation target η, in the constraints' units. Default 1e-2.
-    pub feasibility_target: f64,
-    /// The factor ω and η shrink by after each multiplier update (down to
-    /// the final tolerances). Default 0.1.
-    pub tighten_factor: f64,
-}
-
-impl Default for PrimalDualSettings {
-    fn default() -> Self {
-        Self {
-            tol_feasibility: 1e-5,
-            tol_complementarity: 1e-4,
-            penalty_initial: 100.0,
-            penalty_factor: 10.0,
-            penalty_max: 1e8,
-            subproblem_tolerance: 1e-3,
-            feasibility_target: 1e-2,
-            tighten_factor: 0.1,
-        }
-    }
-}
-
-impl PrimalDualSettings {
-    /// Checks every field's range.
-    pub fn validate(&self) -> Result<(), ConstraintSettingsError> {
-        let err = |field, value, requirement| {
-            Err(ConstraintSettingsError {
-                solver: "primal-dual",
-                field,
-                value,
-                requirement,
-            })
-        };
-        let positive = |v: f64| v.is_finite() && v > 0.0;
-        if !positive(self.tol_feasibility) {
-            return err(
-                "tol_feasibility",
-                self.tol_feasibility,
-                "must be finite and > 0",
-            );
-        }
-        if !positive(self.tol_complementarity) {
-            return err(
-                "tol_complementarity",
-                self.tol_complementarity,
-                "must be finite and > 0",
-            );
-        }
-        if !positive(self.penalty_initial) {
-            return err(
-                "penalty_initial",
-                self.penalty_initial,
-                "must be finite and > 0",
-            );
-        }
-        if !(self.penalty_factor.is_finite() && self.penalty_factor > 1.0) {
-            return err(
-                "penalty_factor",
-                self.penalty_factor,
-                "must be finite and > 1",
-            );
-        }
-        if !(self.penalty_max.is_finite() && self.penalty_max >= self.penalty_initial) {
-            return err(
-                "penalty_max",
-                self.penalty_max,
-                "must be finite and >= penalty_initial",
-            );
-        }
-        if !positive(self.subproblem_tolerance) {
-            return err(
-                "subproblem_tolerance",
-                self.subproblem_tolerance,
-                "must be finite and > 0",
-            );
-        }
-        if !positive(self.feasibility_target) {
-            return err(
-                "feasibility_target",
-                self.feasibility_target,
-                "must be finite and > 0",
-            );
-        }
-        if !(self.tighten_factor > 0.0 && self.tighten_factor < 1.0) {
-            return err("tighten_factor", self.tighten_factor, "must be in (0, 1)");
-        }
-        Ok(())
-    }
-}
 
 /// The primal-dual solver (module docs): an iLQG [`Solver`] on the augmented
 /// Lagrangian and the buffers of its multiplier updates.
@@ -191,6 +86,33 @@ impl<D: Dynamics, C: Cost, G: Constraints> std::fmt::Debug for PrimalDualSolver<
             .field("pd", &self.pd)
             .finish_non_exhaustive()
     }
+}
+
+/// How a run of the iteration loop ended.
+enum Outcome {
+    /// The solve ended with this status.
+    Done(Status),
+    /// A screened start solved the first subproblem to its tolerance, or ran
+    /// its `screening_iterations`.
+    Screened,
+}
+
+/// The iteration loop's state: the iLQG schedule and the multiplier
+/// schedule's tolerances and counters.
+struct LoopVars {
+    st: crate::solver::LoopState,
+    rho: f64,
+    omega: f64,
+    eta: f64,
+    updates: usize,
+    /// The violation at the last penalty increase that found ρ at its
+    /// maximum: a violation that no longer halves there will not go.
+    violation_at_max: f64,
+    /// Iterations in a row whose model decrease was at rounding level.
+    stalled: usize,
+    /// BoundsStrategy::UnconstrainedFirst: the control bounds come into force
+    /// once the first subproblem is solved without them.
+    unconstrained_phase: bool,
 }
 
 /// The constraint state of a nominal: its violation, complementarity, and
@@ -249,7 +171,11 @@ impl<D: Dynamics, C: Cost, G: Constraints> PrimalDualSolver<D, C, G> {
     /// Solves from the controls `u_init` (K·nu) and the multipliers and
     /// penalties `problem` holds (λ_e = 0 and `penalty_initial` for a new
     /// problem; a previous solve's for a warm start: a re-plan passes them
-    /// on), leaving the final ones in `problem`.
+    /// on), leaving the final ones in `problem`. With control bounds and
+    /// [`crate::BoundsStrategy::BestOfBoth`] the first subproblem is screened:
+    /// solved to its tolerance (or for [`PrimalDualSettings::screening_iterations`])
+    /// once unconstrained-first and once with the box QP from the same start,
+    /// and the lower augmented Lagrangian goes on (iterations count both).
     pub fn solve(
         &mut self,
         problem: &mut ConstrainedProblem<D, C, G>,
@@ -273,13 +199,23 @@ impl<D: Dynamics, C: Cost, G: Constraints> PrimalDualSolver<D, C, G> {
                 got: problem.inner.nx() * 1000 + problem.inner.nu(),
             });
         }
+        let strategy = self.inner.settings().bounds_strategy;
+        let bounded = problem.inner.bounds().is_some();
+        let screen = bounded && strategy == crate::BoundsStrategy::BestOfBoth;
         let j0 = self
             .inner
             .start_nominal(&problem.inner, u_init, None, start)?;
-        let status = if j0.is_finite() {
-            self.iterate(problem, observer, start)
-        } else {
+        let status = if !j0.is_finite() {
             Status::NonFinite
+        } else if screen {
+            self.screened(problem, u_init, observer, start)?
+        } else {
+            let unconstrained = bounded && strategy != crate::BoundsStrategy::BoxQp;
+            let mut v = self.loop_vars(problem, unconstrained);
+            match self.iterate(problem, observer, start, &mut v, 1, false) {
+                Outcome::Done(s) => s,
+                Outcome::Screened => unreachable!("not screening"),
+            }
         };
         if status != Status::NonFinite {
             // The problem keeps the duals of the final iterate, λ = max(0,
@@ -291,72 +227,158 @@ impl<D: Dynamics, C: Cost, G: Constraints> PrimalDualSolver<D, C, G> {
         Ok(&self.sol)
     }
 
-    /// The iteration loop (module docs).
+    /// [`Self::solve`] with the first subproblem screened from both bounds
+    /// strategies (the first nominal already rolled out from `u_init`). The
+    /// screened starts end before any multiplier or penalty update, so both
+    /// solve the same subproblem.
+    fn screened(
+        &mut self,
+        problem: &mut ConstrainedProblem<D, C, G>,
+        u_init: &[f64],
+        observer: &mut dyn Observer,
+        start: Instant,
+    ) -> Result<Status, ProblemError> {
+        // Unconstrained-first to its first subproblem, kept aside.
+        let mut first = self.loop_vars(problem, true);
+        if let Outcome::Done(s) = self.iterate(problem, observer, start, &mut first, 1, true) {
+            return Ok(s);
+        }
+        let first_iterations = self.inner.solution().iterations;
+        self.inner.keep_aside();
+        // The box QP from the same start.
+        let j0 = self
+            .inner
+            .start_nominal(&problem.inner, u_init, None, start)?;
+        let mut second = self.loop_vars(problem, false);
+        let outcome = if j0.is_finite() {
+            self.iterate(
+                problem,
+                observer,
+                start,
+                &mut second,
+                first_iterations + 1,
+                true,
+            )
+        } else {
+            Outcome::Done(Status::NonFinite)
+        };
+        let second_cost = match outcome {
+            Outcome::Screened | Outcome::Done(Status::Converged) => self.inner.solution().cost,
+            Outcome::Done(_) => f64::INFINITY,
+        };
+        let total = first_iterations.max(self.inner.solution().iterations);
+        let mut v = if self.inner.aside_cost() <= second_cost || second_cost.is_nan() {
+            self.inner.take_back_aside();
+            first.st.need_linearize = true;
+            first.st.kkt = None;
+            first
+        } else {
+            self.inner.merge_aside_timings();
+            if let Outcome::Done(s) = outcome {
+                return Ok(s);
+            }
+            second
+        };
+        self.inner.set_iterations(total);
+        Ok(
+            match self.iterate(problem, observer, start, &mut v, total + 1, false) {
+                Outcome::Done(s) => s,
+                Outcome::Screened => unreachable!("not screening"),
+            },
+        )
+    }
+
+    /// The loop's state at the start of a solve (or of one screened start).
+    fn loop_vars(&self, problem: &ConstrainedProblem<D, C, G>, unconstrained: bool) -> LoopVars {
+        let s = self.inner.settings();
+        let rho = problem.penalty_scale();
+        let (omega, eta) = self.tolerances_at(rho);
+        LoopVars {
+            st: self.inner.loop_state(&problem.inner, s.mu_init),
+            rho,
+            omega,
+            eta,
+            updates: 0,
+            violation_at_max: f64::INFINITY,
+            stalled: 0,
+            unconstrained_phase: unconstrained,
+        }
+    }
+
+    /// The bound-constrained Lagrangian schedule's tolerances (ω, η) after a
+    /// penalty change to ρ (Nocedal & Wright, Alg. 17.4, in the penalty
+    /// normalised by its start: ω = ω₀ / r, η = η₀ / r^0.1, r = ρ / ρ_ref).
+    fn tolerances_at(&self, rho: f64) -> (f64, f64) {
+        let r = rho / self.rho_ref();
+        let s = self.inner.settings();
+        (
+            (self.pd.subproblem_tolerance / r).max(s.tol_stationarity),
+            (self.pd.feasibility_target / r.powf(0.1)).max(self.pd.tol_feasibility),
+        )
+    }
+
+    fn rho_ref(&self) -> f64 {
+        self.pd.penalty_initial / self.pd.penalty_factor
+    }
+
+    /// The iteration loop (module docs), from iteration `first_iter`; with
+    /// `screening`, it returns [`Outcome::Screened`] once the first
+    /// subproblem is solved to its tolerance or after `screening_iterations`,
+    /// before any update.
     fn iterate(
         &mut self,
         problem: &mut ConstrainedProblem<D, C, G>,
         observer: &mut dyn Observer,
         start: Instant,
-    ) -> Status {
+        v: &mut LoopVars,
+        first_iter: usize,
+        screening: bool,
+    ) -> Outcome {
         let s = self.inner.settings().clone();
-        let mut st = self.inner.loop_state(&problem.inner, s.mu_init);
-        // The bound-constrained Lagrangian schedule (Nocedal & Wright, Alg.
-        // 17.4) in the normalised penalty r = ρ / ρ_ref: ω = ω₀ / r and
-        // η = η₀ / r^0.1 after a penalty increase; ω ← ω / r, η ← η / r^0.9
-        // after a multiplier update.
-        let rho_ref = self.pd.penalty_initial / self.pd.penalty_factor;
-        let floor_s = s.tol_stationarity;
-        let floor_p = self.pd.tol_feasibility;
-        let (omega0, eta0) = (self.pd.subproblem_tolerance, self.pd.feasibility_target);
-        let reset = |rho: f64| {
-            let r = rho / rho_ref;
-            ((omega0 / r).max(floor_s), (eta0 / r.powf(0.1)).max(floor_p))
-        };
-        let mut rho = problem.penalty_scale();
-        let (mut omega, mut eta) = reset(rho);
-        let mut updates = 0;
-        // The violation at the last penalty increase that found ρ at its
-        // maximum: a violation that no longer halves there will not go.
-        let mut violation_at_max = f64::INFINITY;
-        // Iterations in a row whose model decrease was at rounding level.
-        let mut stalled = 0;
-        // BoundsStrategy::UnconstrainedFirst (and BestOfBoth, which this
-        // solver runs as UnconstrainedFirst): the control bounds come into
-        // force once the first subproblem is solved without them.
-        let mut unconstrained_phase =
-            problem.inner.bounds().is_some() && s.bounds_strategy != crate::BoundsStrategy::BoxQp;
-        self.inner.set_bounds_active(!unconstrained_phase);
+        let (floor_s, floor_p) = (s.tol_stationarity, self.pd.tol_feasibility);
+        self.inner.set_bounds_active(!v.unconstrained_phase);
         let status = 'solve: {
-            for iter in 1..=s.max_iterations {
+            for iter in first_iter..=s.max_iterations {
                 if let Some(limit) = s.time_limit_s {
                     if start.elapsed().as_secs_f64() > limit {
                         break 'solve Status::TimeLimit;
                     }
                 }
+                let st = &mut v.st;
                 self.inner.set_iterations(iter);
                 let mut stats = self.inner.new_stats(iter, st.mu);
                 let linearized = st.need_linearize;
                 if !self
                     .inner
-                    .linearize_if_needed(&problem.inner, &mut st, &mut stats)
+                    .linearize_if_needed(&problem.inner, st, &mut stats)
                 {
                     break 'solve Status::NonFinite;
                 }
                 if linearized || st.kkt.is_none() {
                     st.kkt = Some(self.residuals(problem));
                 }
-                if let Err(status) =
-                    self.inner
-                        .backward_regularized(&problem.inner, &mut st, &mut stats)
+                if let Err(status) = self
+                    .inner
+                    .backward_regularized(&problem.inner, st, &mut stats)
                 {
                     break 'solve status;
                 }
                 let kkt = st.kkt.expect("computed above");
                 let decrease = self.inner.model_decrease();
-                if unconstrained_phase && decrease <= omega {
+                if screening
+                    && (decrease <= v.omega
+                        || iter + 1 - first_iter >= self.pd.screening_iterations)
+                {
+                    stats.kkt = Some(kkt);
+                    if observer.observe(&stats) == Control::Stop {
+                        break 'solve Status::StoppedByObserver;
+                    }
+                    return Outcome::Screened;
+                }
+                if v.unconstrained_phase && decrease <= v.omega {
                     // UnconstrainedFirst: the subproblem without the control
                     // bounds is solved; they come into force now.
-                    unconstrained_phase = false;
+                    v.unconstrained_phase = false;
                     match self.inner.enter_bounds(&problem.inner) {
                         None => break 'solve Status::NonFinite,
                         Some(true) => {
@@ -367,7 +389,7 @@ impl<D: Dynamics, C: Cost, G: Constraints> PrimalDualSolver<D, C, G> {
                         Some(false) => {
                             if let Err(status) =
                                 self.inner
-                                    .backward_regularized(&problem.inner, &mut st, &mut stats)
+                                    .backward_regularized(&problem.inner, st, &mut stats)
                             {
                                 break 'solve status;
                             }
@@ -385,27 +407,28 @@ impl<D: Dynamics, C: Cost, G: Constraints> PrimalDualSolver<D, C, G> {
                     }
                     break 'solve Status::Converged;
                 }
-                if decrease <= omega {
+                if decrease <= v.omega {
                     // The subproblem is solved to its tolerance: update.
-                    if kkt.feasibility <= eta {
+                    if kkt.feasibility <= v.eta {
                         self.update_multipliers(problem);
-                        let r = rho / rho_ref;
-                        omega = (omega / r).max(floor_s);
-                        eta = (eta / r.powf(0.9)).max(floor_p);
+                        let r = v.rho / self.rho_ref();
+                        v.omega = (v.omega / r).max(floor_s);
+                        v.eta = (v.eta / r.powf(0.9)).max(floor_p);
                     } else {
                         let at_max = self.grow_penalties(problem);
-                        rho = problem.penalty_scale();
-                        (omega, eta) = reset(rho);
+                        v.rho = problem.penalty_scale();
+                        (v.omega, v.eta) = self.tolerances_at(v.rho);
                         if at_max {
-                            if kkt.feasibility > 0.5 * violation_at_max {
+                            if kkt.feasibility > 0.5 * v.violation_at_max {
                                 stats.kkt = Some(kkt);
                                 let _ = observer.observe(&stats);
                                 break 'solve Status::ConstraintViolation;
                             }
-                            violation_at_max = kkt.feasibility;
+                            v.violation_at_max = kkt.feasibility;
                         }
                     }
-                    updates += 1;
+                    v.updates += 1;
+                    let st = &mut v.st;
                     self.inner.reevaluate_cost(&problem.inner);
                     if !self.inner.relinearize_cost(&problem.inner) {
                         break 'solve Status::NonFinite;
@@ -413,12 +436,13 @@ impl<D: Dynamics, C: Cost, G: Constraints> PrimalDualSolver<D, C, G> {
                     st.kkt = Some(self.residuals(problem));
                     if let Err(status) =
                         self.inner
-                            .backward_regularized(&problem.inner, &mut st, &mut stats)
+                            .backward_regularized(&problem.inner, st, &mut stats)
                     {
                         break 'solve status;
                     }
                     stats.cost = self.inner.solution().cost;
                 }
+                let st = &mut v.st;
                 stats.kkt = st.kkt;
                 if self.inner.model_decrease() <= ROUNDING {
                     // Nothing a line search could measure: the full step is
@@ -426,21 +450,21 @@ impl<D: Dynamics, C: Cost, G: Constraints> PrimalDualSolver<D, C, G> {
                     // multipliers moved above, and the primal must follow
                     // them), else the nominal stays.
                     if let Some(accepted) = self.inner.rounding_step(&problem.inner, ROUNDING) {
-                        self.inner.take_step(&mut st, &accepted, &mut stats);
+                        self.inner.take_step(st, &accepted, &mut stats);
                     }
-                    stalled += 1;
+                    v.stalled += 1;
                     if observer.observe(&stats) == Control::Stop {
                         break 'solve Status::StoppedByObserver;
                     }
-                    if stalled >= MAX_STALLED {
+                    if v.stalled >= MAX_STALLED {
                         break 'solve Status::LineSearchFailed;
                     }
                     continue;
                 }
-                stalled = 0;
-                match self.inner.line_search(&problem.inner, &st, &mut stats) {
+                v.stalled = 0;
+                match self.inner.line_search(&problem.inner, st, &mut stats) {
                     Some(accepted) => {
-                        self.inner.take_step(&mut st, &accepted, &mut stats);
+                        self.inner.take_step(st, &accepted, &mut stats);
                         if observer.observe(&stats) == Control::Stop {
                             break 'solve Status::StoppedByObserver;
                         }
@@ -449,7 +473,7 @@ impl<D: Dynamics, C: Cost, G: Constraints> PrimalDualSolver<D, C, G> {
                         if observer.observe(&stats) == Control::Stop {
                             break 'solve Status::StoppedByObserver;
                         }
-                        if let Err(status) = self.inner.reject_step(&mut st) {
+                        if let Err(status) = self.inner.reject_step(st) {
                             break 'solve status;
                         }
                     }
@@ -457,21 +481,21 @@ impl<D: Dynamics, C: Cost, G: Constraints> PrimalDualSolver<D, C, G> {
             }
             Status::IterationLimit
         };
-        self.inner.set_mu(st.mu);
-        self.inner.set_kkt(st.kkt);
+        self.inner.set_mu(v.st.mu);
+        self.inner.set_kkt(v.st.kkt);
         self.inner.set_bounds_active(true);
-        self.sol.outer_iterations = updates;
+        self.sol.outer_iterations = v.updates;
         // A solve that could not go on while a constraint is still violated
         // beyond its tolerance ends on the violation, whatever stopped it.
-        let violated = st
-            .kkt
-            .is_some_and(|k| k.feasibility.is_nan() || k.feasibility > self.pd.tol_feasibility);
-        match status {
+        let violated =
+            v.st.kkt
+                .is_some_and(|k| k.feasibility.is_nan() || k.feasibility > self.pd.tol_feasibility);
+        Outcome::Done(match status {
             Status::LineSearchFailed | Status::RegularizationLimit if violated => {
                 Status::ConstraintViolation
             }
             other => other,
-        }
+        })
     }
 
     /// The KKT residuals of the nominal: stationarity of L_A (the Lagrangian
