@@ -1024,6 +1024,10 @@ fn documented_limits_are_the_code_s() {
         ),
         ("ofc_costs::MAX_STEPS", ofc_costs::MAX_STEPS.to_string()),
         (
+            "ofc_costs::MAX_HIT_SPEED",
+            format!("{} m/s", ofc_costs::MAX_HIT_SPEED),
+        ),
+        (
             "ofc_costs::MAX_VIA_POINTS",
             ofc_costs::MAX_VIA_POINTS.to_string(),
         ),

@@ -19,7 +19,7 @@ use crate::error::ExperimentError;
 pub type Headline = BTreeMap<String, BTreeMap<String, f64>>;
 
 /// The sections every report of the shipped experiments has, by title prefix.
-pub const SECTIONS: [&str; 12] = [
+pub const SECTIONS: [&str; 13] = [
     "Table II",
     "Table III",
     "Table IV",
@@ -31,7 +31,8 @@ pub const SECTIONS: [&str; 12] = [
     "Minimum intervention",
     "Fig. 3",
     "Robustness beyond the paper",
-    "Beyond reaching",
+    "Beyond reaching: via points",
+    "Beyond reaching: a hit",
 ];
 
 /// Files every report of the shipped experiments writes (policy files of
@@ -387,6 +388,18 @@ pub fn claims(report: &Report) -> Vec<Finding> {
             &format!("Beyond reaching: the {arm} plan passes its three via points within 10 mm, and so does the plant within 15 mm"),
             plan.iter().all(|e| *e < 10.0) && plant.iter().all(|e| *e < 15.0),
             format!("plan {plan:?} mm, plant {plant:?} mm"),
+        );
+    }
+    for arm in ["wam7", "wam4"] {
+        let row = format!("{arm}, 1.5 m/s along +x");
+        let (v, e) = (
+            h("hit", &format!("{row}.velocity_error_m_s")),
+            h("hit", &format!("{row}.error_mm")),
+        );
+        claim(
+            &format!("Beyond reaching: the {arm} plant hits within 0.1 m/s and 15 mm"),
+            v < 0.1 && e < 15.0,
+            format!("{v} m/s, {e} mm"),
         );
     }
     let policy = report.dir.join("policies/table2-t_center.json");

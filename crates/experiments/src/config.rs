@@ -35,6 +35,9 @@ pub enum Kind {
     /// Beyond reaching (Sec. V's outlook): via-point tasks, the distance at
     /// each point on the plan and on the plant, and the tool path.
     Via,
+    /// Beyond reaching: hitting, the tool velocity at T on the plan and on
+    /// the plant.
+    Hit,
 }
 
 /// One task of an experiment, with the paper's figures for it.

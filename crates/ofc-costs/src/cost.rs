@@ -2,10 +2,11 @@
 //!
 //! `v* = w_p |r(q_K) − r_tar|² + w_v |q̇_K|² [+ w_o |log(R_tarᵀ R(q_K))|²]
 //!      + dt Σ_{k=0}^{K−1} ( w_e |u_k|² + P(q_k) + V(q̇_k) + w*_v(k) |q̇_k|² )
-//!      [+ Σ_via w_i |r(q_{k_i}) − r_i|²]`,
+//!      [+ Σ_via w_i |r(q_{k_i}) − r_i|²] [+ w_hit |Jₚ(q_K) q̇_K − v_tar|²]`,
 //!
 //! the last sum over the via points (the paper's outlook, Sec. V): point
-//! costs at their knots, like the target's at K, not multiplied by dt.
+//! costs at their knots, like the target's at K, not multiplied by dt; the
+//! last term a hit's tool velocity at T.
 //!
 //! **Sum bounds.** The paper writes Σ_{k=0}^{K}; a K-step problem has controls
 //! u_0 … u_{K−1} only, so the running sum stops at K−1 (as in Crocoddyl and the
@@ -20,7 +21,9 @@ use ilqg::faer::MatMut;
 use ilqg::{Cost, StageDerivatives};
 use wam_model::{Data, Model};
 
-use crate::terms::{LimitBarrier, SoftStartStop, SquaredNorm, TargetOrientation, TargetPosition};
+use crate::terms::{
+    LimitBarrier, SoftStartStop, SquaredNorm, TargetOrientation, TargetPosition, TargetVelocity,
+};
 
 /// The composite reaching cost. A term whose weight is 0 (or that is `None`) is off.
 #[derive(Clone, Debug)]
@@ -32,6 +35,8 @@ pub struct ReachingCost {
     pub target_position: Option<TargetPosition>,
     /// Terminal tool orientation (Sec. IV-B2).
     pub target_orientation: Option<TargetOrientation>,
+    /// Terminal tool velocity, a hit (beyond the paper): w_hit |Jₚ q̇_K − v_tar|².
+    pub target_velocity: Option<TargetVelocity>,
     /// Terminal joint velocity, the stopping condition (eq. 3).
     pub final_velocity: SquaredNorm,
     /// Energy w_e |u|² (eq. 3).
@@ -86,6 +91,9 @@ pub struct CostBreakdown {
     pub target_position: f64,
     /// w_o |log(R_tarᵀ R)|².
     pub target_orientation: f64,
+    /// w_hit |Jₚ q̇_K − v_tar|².
+    #[serde(default)]
+    pub target_velocity: f64,
     /// w_v |q̇_K|².
     pub final_velocity: f64,
     /// dt Σ w_e |u_k|².
@@ -109,6 +117,7 @@ pub struct ReachingCostWorkspace {
     data: Data,
     jac: Vec<f64>,
     je: Vec<f64>,
+    dv_dq: Vec<f64>,
 }
 
 impl ReachingCost {
@@ -118,6 +127,7 @@ impl ReachingCost {
             dt,
             target_position: None,
             target_orientation: None,
+            target_velocity: None,
             final_velocity: SquaredNorm { weight: 0.0 },
             energy: SquaredNorm { weight: 0.0 },
             position_barrier: LimitBarrier {
@@ -134,6 +144,7 @@ impl ReachingCost {
                 k_s: 0,
                 horizon,
                 scale: 1.0,
+                stop: true,
             },
             final_knot_in_running_sum: false,
             knot_offset: 0,
@@ -196,6 +207,11 @@ impl ReachingCost {
         if let Some(t) = &self.target_orientation {
             b.target_orientation = t.value(&data.tool_rotation());
         }
+        if let Some(t) = &self.target_velocity {
+            let mut jac = vec![0.0; 6 * n];
+            wam_model::tool_jacobian(&self.model, &mut data, q, &mut jac);
+            b.target_velocity = t.value(crate::terms::tool_velocity(&jac, qd));
+        }
         b.final_velocity = self.final_velocity.value(qd);
         if self.final_knot_in_running_sum {
             let p = self.running_parts(kk, q, qd, &[]);
@@ -205,6 +221,7 @@ impl ReachingCost {
         }
         b.total = b.target_position
             + b.target_orientation
+            + b.target_velocity
             + b.final_velocity
             + b.energy
             + b.position_barrier
@@ -224,6 +241,7 @@ impl Cost for ReachingCost {
             data: Data::new(&self.model),
             jac: vec![0.0; 6 * n],
             je: vec![0.0; 3 * n],
+            dv_dq: vec![0.0; 3 * n],
         }
     }
 
@@ -238,6 +256,7 @@ impl Cost for ReachingCost {
             self.soft_start_stop.scale,
             self.target_position.as_ref().map_or(0.0, |t| t.weight),
             self.target_orientation.as_ref().map_or(0.0, |t| t.weight),
+            self.target_velocity.as_ref().map_or(0.0, |t| t.weight),
         ];
         weights.iter().all(|&w| w >= 0.0)
             && self.via_points.iter().all(|v| v.position.weight >= 0.0)
@@ -349,6 +368,10 @@ impl Cost for ReachingCost {
                 v += t.value(&ws.data.tool_rotation());
             }
         }
+        if let Some(t) = &self.target_velocity {
+            wam_model::tool_jacobian(&self.model, &mut ws.data, q, &mut ws.jac);
+            v += t.value(crate::terms::tool_velocity(&ws.jac, qd));
+        }
         if self.final_knot_in_running_sum {
             let p = self.running_parts(self.soft_start_stop.horizon, q, qd, &[]);
             v += self.dt * (p[1] + p[2] + p[3]);
@@ -391,6 +414,11 @@ impl Cost for ReachingCost {
                     &mut ws.je,
                 );
             }
+        }
+        if let Some(t) = &self.target_velocity {
+            wam_model::tool_jacobian(&self.model, &mut ws.data, q, &mut ws.jac);
+            crate::terms::tool_velocity_q_derivative(&ws.jac, qd, &mut ws.dv_dq);
+            v += t.add_derivatives(&ws.jac, qd, &ws.dv_dq, lx, lxx.rb_mut());
         }
         if self.final_knot_in_running_sum {
             // The k = K state terms of the running sum, times dt.

@@ -39,9 +39,9 @@ pub use cost::{CostBreakdown, HoldTerms, ReachingCost, ReachingCostWorkspace, Vi
 pub use library::{InitLibrary, LibraryEntry};
 pub use mpc::{MpcSettings, ReachMpc, MAX_LINE_SEARCH_STEPS};
 pub use task::{
-    parse_toml, reach_of, read_toml, task_settings, ConstrainedSolverKind, HorizonConfig,
+    parse_toml, reach_of, read_toml, task_settings, ConstrainedSolverKind, HitError, HorizonConfig,
     InitialGuess, LimitKind, LimitViolation, Limits, LimitsConfig, LimitsMode, NoiseConfig,
     NoiseStart, PlanIssue, ReachResult, RobotConfig, SolverConfig, StartConfig, TargetConfig, Task,
     TaskConfig, TaskError, ViaConfig, ViaPoint, Weights, DEFAULT_VELOCITY_CAP, DT_RANGE,
-    MAX_CONFIG_BYTES, MAX_STEPS, MAX_SUBSTEPS, MAX_VIA_POINTS, MAX_WEIGHT,
+    MAX_CONFIG_BYTES, MAX_HIT_SPEED, MAX_STEPS, MAX_SUBSTEPS, MAX_VIA_POINTS, MAX_WEIGHT,
 };

@@ -63,6 +63,113 @@ impl TargetPosition {
     }
 }
 
+/// Terminal tool velocity, a hit (beyond the paper): `w_hit |Jₚ(q) q̇ − v_tar|²`,
+/// the tool point's linear velocity at T against the target's.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TargetVelocity {
+    /// w_hit (s²/m²).
+    pub weight: f64,
+    /// v_tar in the base frame (m/s).
+    pub velocity: [f64; 3],
+}
+
+/// The tool point's linear velocity v = Jₚ q̇ from the 6×n tool Jacobian
+/// `jac` (column-major, linear rows first).
+pub fn tool_velocity(jac: &[f64], qd: &[f64]) -> [f64; 3] {
+    let mut v = [0.0; 3];
+    for (j, w) in qd.iter().enumerate() {
+        for r in 0..3 {
+            v[r] += jac[6 * j + r] * w;
+        }
+    }
+    v
+}
+
+/// ∂(Jₚ q̇)/∂q (3×n, column-major, into `out`) of a serial chain from its 6×n
+/// tool Jacobian: the column i's derivative along joint j is
+/// `ω_{min(i,j)} × Jₚ_{max(i,j)}` (a joint rotates what lies beyond it; a
+/// prismatic joint's ω column is 0, and it turns nothing), so
+/// `∂v/∂q_j = Σ_i q̇_i ω_{min(i,j)} × Jₚ_{max(i,j)}`.
+pub fn tool_velocity_q_derivative(jac: &[f64], qd: &[f64], out: &mut [f64]) {
+    let n = qd.len();
+    let lin = |k: usize| [jac[6 * k], jac[6 * k + 1], jac[6 * k + 2]];
+    let ang = |k: usize| [jac[6 * k + 3], jac[6 * k + 4], jac[6 * k + 5]];
+    for j in 0..n {
+        let mut col = [0.0; 3];
+        for (i, w) in qd.iter().enumerate() {
+            let c = cross(ang(i.min(j)), lin(i.max(j)));
+            for r in 0..3 {
+                col[r] += w * c[r];
+            }
+        }
+        out[3 * j..3 * j + 3].copy_from_slice(&col);
+    }
+}
+
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+impl TargetVelocity {
+    /// The value at tool velocity `v`.
+    pub fn value(&self, v: [f64; 3]) -> f64 {
+        let d = [
+            v[0] - self.velocity[0],
+            v[1] - self.velocity[1],
+            v[2] - self.velocity[2],
+        ];
+        self.weight * (d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+    }
+
+    /// Adds the Gauss–Newton derivatives in x = (q, q̇): `2 w Jᵀ d` to `lx`
+    /// and `2 w JᵀJ` to `lxx` (2n×2n), with d = v − v_tar and J = [∂v/∂q,
+    /// Jₚ] (∂v/∂q in `dv_dq`, 3×n, from [`tool_velocity_q_derivative`]).
+    /// Returns the value.
+    pub fn add_derivatives(
+        &self,
+        jac: &[f64],
+        qd: &[f64],
+        dv_dq: &[f64],
+        lx: &mut [f64],
+        mut lxx: MatMut<'_, f64>,
+    ) -> f64 {
+        let n = qd.len();
+        let v = tool_velocity(jac, qd);
+        let d = [
+            v[0] - self.velocity[0],
+            v[1] - self.velocity[1],
+            v[2] - self.velocity[2],
+        ];
+        // Column c of J (c < n: ∂v/∂q_c; else Jₚ column c − n).
+        let col = |c: usize| -> [f64; 3] {
+            if c < n {
+                [dv_dq[3 * c], dv_dq[3 * c + 1], dv_dq[3 * c + 2]]
+            } else {
+                let k = c - n;
+                [jac[6 * k], jac[6 * k + 1], jac[6 * k + 2]]
+            }
+        };
+        let w2 = 2.0 * self.weight;
+        for b in 0..2 * n {
+            let cb = col(b);
+            lx[b] += w2 * (cb[0] * d[0] + cb[1] * d[1] + cb[2] * d[2]);
+            for a in 0..=b {
+                let ca = col(a);
+                let h = w2 * (ca[0] * cb[0] + ca[1] * cb[1] + ca[2] * cb[2]);
+                lxx[(a, b)] += h;
+                if a != b {
+                    lxx[(b, a)] += h;
+                }
+            }
+        }
+        self.value(v)
+    }
+}
+
 /// Terminal tool orientation (Sec. IV-B2): `w_o |log(R_tarᵀ R(q_K))|²`, the
 /// squared geodesic angle between achieved and target orientation.
 #[derive(Clone, Debug, PartialEq)]
@@ -255,6 +362,9 @@ pub struct SoftStartStop {
     pub horizon: usize,
     /// A scale on w*_v (1 in the paper).
     pub scale: f64,
+    /// The ramp at the end (the soft stop) on; off for a hit, which ends at
+    /// speed.
+    pub stop: bool,
 }
 
 impl SoftStartStop {
@@ -266,7 +376,7 @@ impl SoftStartStop {
         let ks = self.k_s as f64;
         let w = if k < self.k_s {
             1.0 - k as f64 / ks
-        } else if k + self.k_s > self.horizon {
+        } else if self.stop && k + self.k_s > self.horizon {
             1.0 - (self.horizon - k.min(self.horizon)) as f64 / ks
         } else {
             0.0

@@ -258,3 +258,30 @@ fn plain_errors(t: &Task, r: &ReachResult) -> Vec<f64> {
     let n = t.nq();
     t.via_errors_mm(|k| &r.solution.x(k)[..n])
 }
+
+/// A hit (docs/ofc-costs.md, "Hitting"): the plan passes the target at T with
+/// the asked tool velocity, inside the hard limits, and the stopping terms are
+/// off (the arm ends at speed).
+#[test]
+fn a_plan_hits_with_the_asked_velocity() {
+    let configs = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs");
+    let text = std::fs::read_to_string(configs.join("tasks/wam4_hit.toml"))
+        .unwrap()
+        .replace("steps = 800", "steps = 200");
+    let t = Task::from_toml_str(&text, &configs.join("tasks")).unwrap();
+    let c = t.cost();
+    assert_eq!(c.final_velocity.weight, 0.0);
+    assert_eq!(c.soft_start_stop.weight(199), 0.0);
+    assert!(c.soft_start_stop.weight(1) > 0.0, "the soft start stays");
+    let r = t.solve(&mut ());
+    assert!(r.converged(), "{:?}", r.solution.status);
+    assert!(r.issues.is_empty(), "{:?}", r.issues);
+    let h = r.hit.expect("a hit task reports its velocity");
+    assert!(h.error < 0.05 && h.angle < 0.05, "{h:?}");
+    assert!(r.cost.target_velocity > 0.0 && r.cost.final_velocity == 0.0);
+    assert!(
+        r.max_velocity_violation < 1e-3,
+        "{}",
+        r.max_velocity_violation
+    );
+}

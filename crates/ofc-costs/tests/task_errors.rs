@@ -126,3 +126,33 @@ fn bad_via_points_are_named() {
     let e = err(&two);
     assert!(e.contains("via[1].t") && e.contains("time order"), "{e}");
 }
+
+/// `[target] velocity` (a hit): finite, at most MAX_HIT_SPEED, a positive
+/// tolerance, and `w_hit` in the weights' range.
+#[test]
+fn bad_hits_are_named() {
+    let hit = |extra: &str| {
+        BASE.replace(
+            "position = [0.55, 0.0, 0.25]\n",
+            &format!("position = [0.55, 0.0, 0.25]\n{extra}\n"),
+        )
+    };
+    Task::from_toml_str(&hit("velocity = [1.0, 0.0, 0.0]"), &configs()).unwrap();
+    for (extra, key) in [
+        ("velocity = [nan, 0.0, 0.0]", "target.velocity"),
+        ("velocity = [20.0, 0.0, 0.0]", "target.velocity"),
+        ("velocity = [1.0, 0.0]", "velocity"),
+        (
+            "velocity = [1.0, 0.0, 0.0]\nvelocity_tolerance = -1.0",
+            "target.velocity_tolerance",
+        ),
+    ] {
+        let e = err(&hit(extra));
+        assert!(e.contains(key), "{extra}: {e}");
+    }
+    let e = err(&format!(
+        "{}\n[weights]\nw_hit = -2.0\n",
+        hit("velocity = [1.0, 0.0, 0.0]")
+    ));
+    assert!(e.contains("weights.w_hit"), "{e}");
+}

@@ -40,6 +40,13 @@ fn full_task() -> Task {
     .unwrap()
 }
 
+/// The Franka Panda of the test fixtures (a tree: its fingers frozen).
+fn panda() -> wam_model::Model {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../tests/fixtures/robots/panda.urdf");
+    wam_model::Model::from_urdf_file(path, None, "panda_hand_tcp").unwrap()
+}
+
 fn state_near_limits() -> impl Strategy<Value = (Vec<f64>, Vec<f64>, usize)> {
     // q and q̇ spread over and beyond the WAM7 limits, knots at the ramps and inside.
     (
@@ -288,6 +295,70 @@ proptest! {
         // One knot later the term is off.
         cost.via_points[0].knot += 1;
         prop_assert_eq!(cost.running(&mut ws, k, &x, &u), plain.running(&mut ws, k, &x, &u));
+    }
+
+    /// A hit's terminal term: ∂(Jₚ q̇)/∂q (the analytic formula of
+    /// `tool_velocity_q_derivative`) against central differences of the tool
+    /// velocity, on the WAM7 and on the Panda (a tree with frozen fingers); the
+    /// terminal gradient with the term against central differences of the
+    /// terminal cost; the term's Gauss–Newton block 2 w JᵀJ in (q, q̇).
+    #[test]
+    fn hit_velocity_derivatives_match_central_differences((x, _u, _k) in state_near_limits()) {
+        let task = full_task();
+        for model in [task.model.as_ref(), &panda()] {
+            let n = model.nq();
+            let (q, qd) = (&x[..n], &x[7..7 + n]);
+            let mut data = wam_model::Data::new(model);
+            let mut jac = vec![0.0; 6 * n];
+            let velocity = |qq: &[f64], data: &mut wam_model::Data, jac: &mut Vec<f64>| {
+                wam_model::tool_jacobian(model, data, qq, jac);
+                ofc_costs::terms::tool_velocity(jac, qd)
+            };
+            wam_model::tool_jacobian(model, &mut data, q, &mut jac);
+            let mut dv = vec![0.0; 3 * n];
+            ofc_costs::terms::tool_velocity_q_derivative(&jac, qd, &mut dv);
+            let h = 1e-6;
+            for j in 0..n {
+                let (mut qp, mut qm) = (q.to_vec(), q.to_vec());
+                qp[j] += h;
+                qm[j] -= h;
+                let (vp, vm) = (velocity(&qp, &mut data, &mut jac), velocity(&qm, &mut data, &mut jac));
+                for r in 0..3 {
+                    let fd = (vp[r] - vm[r]) / (2.0 * h);
+                    let an = dv[3 * j + r];
+                    prop_assert!((fd - an).abs() < 1e-6 * (1.0 + an.abs()), "n = {}: dv{}/dq{}: {} vs {}", n, r, j, an, fd);
+                }
+            }
+        }
+        let mut cost = task.cost();
+        cost.target_velocity = Some(ofc_costs::terms::TargetVelocity { weight: 3e3, velocity: [1.5, 0.2, -0.3] });
+        let mut ws = cost.workspace();
+        let mut lx = vec![0.0; 14];
+        let mut lxx = Mat::<f64>::zeros(14, 14);
+        let v = cost.terminal_derivatives(&mut ws, &x, &mut lx, lxx.as_mut());
+        prop_assert!((v - cost.terminal(&mut ws, &x)).abs() < 1e-12 * (1.0 + v.abs()));
+        let h = 1e-6;
+        prop_assume!(!near_kink(&cost, &x, 10.0 * h));
+        for j in 0..14 {
+            let (mut xp, mut xm) = (x.clone(), x.clone());
+            xp[j] += h;
+            xm[j] -= h;
+            let fd = (cost.terminal(&mut ws, &xp) - cost.terminal(&mut ws, &xm)) / (2.0 * h);
+            prop_assert!((fd - lx[j]).abs() < 1e-5 * (1.0 + lx[j].abs()), "gradient {}: {} vs {}", j, lx[j], fd);
+        }
+        let mut plain = task.cost();
+        plain.target_velocity = None;
+        let mut lx0 = vec![0.0; 14];
+        let mut lxx0 = Mat::<f64>::zeros(14, 14);
+        plain.terminal_derivatives(&mut ws, &x, &mut lx0, lxx0.as_mut());
+        // The added block is symmetric positive semi-definite: 2 w JᵀJ.
+        for a in 0..14 {
+            for b in 0..14 {
+                let (ab, ba) = (lxx[(a, b)] - lxx0[(a, b)], lxx[(b, a)] - lxx0[(b, a)]);
+                prop_assert!((ab - ba).abs() < 1e-9 * (1.0 + ab.abs()));
+            }
+            prop_assert!(lxx[(a, a)] - lxx0[(a, a)] >= -1e-12);
+        }
     }
 
     #[test]

@@ -20,6 +20,7 @@ mod barriers;
 mod compliance;
 mod computation;
 mod gains;
+mod hit;
 mod intervention;
 mod kkt_rule;
 mod min_jerk;
@@ -318,6 +319,7 @@ pub fn output_files(exp: &Experiment) -> Vec<String> {
         Kind::Compliance => figures(&["contact"]).into_iter().chain(first()).collect(),
         Kind::Computation | Kind::Intervention => vec![],
         Kind::Steepness => figures(&["steepness"]),
+        Kind::Hit => std::iter::once(csv_name(name)).chain(rows()).collect(),
         Kind::Via => figures(&["path"])
             .into_iter()
             .chain([csv_name(name)])
@@ -350,6 +352,7 @@ pub fn run(exp: &Experiment, trials: Option<usize>) -> Section {
         Kind::Steepness => steepness::steepness(exp, trials),
         Kind::Robustness => robustness::robustness(exp, trials),
         Kind::Via => via::via(exp, trials),
+        Kind::Hit => hit::hit(exp, trials),
     };
     sec.name = exp.config.name.clone();
     sec.title = exp.config.title.clone();

@@ -71,6 +71,19 @@ pub struct TargetConfig {
     /// R_tarᵀ R(q_K) (rad). Default 0.05.
     #[serde(default = "default_orientation_tolerance")]
     pub orientation_tolerance: f64,
+    /// A hit: the tool point's linear velocity at T (m/s, base frame), the
+    /// term `w_hit |Jₚ q̇_K − v|²` (`[weights] w_hit`). The arm then ends at
+    /// speed: the final-velocity term w_v and the soft stop are off.
+    #[serde(default)]
+    pub velocity: Option<[f64; 3]>,
+    /// How far the plan's tool velocity at T may be from `velocity` and still
+    /// count as a hit (m/s). Default 0.05.
+    #[serde(default = "default_velocity_tolerance")]
+    pub velocity_tolerance: f64,
+}
+
+fn default_velocity_tolerance() -> f64 {
+    0.05
 }
 
 fn default_tolerance() -> f64 {
@@ -129,6 +142,9 @@ pub struct Weights {
     pub w_soft: f64,
     /// Terminal orientation w_o (used with a pose target). Default 5000.
     pub w_o: f64,
+    /// Terminal tool velocity w_hit (s²/m², used with `[target] velocity`).
+    /// Default 5000.
+    pub w_hit: f64,
 }
 
 impl Default for Weights {
@@ -142,6 +158,7 @@ impl Default for Weights {
             k_s: 10,
             w_soft: 1.0,
             w_o: 5000.0,
+            w_hit: 5000.0,
         }
     }
 }

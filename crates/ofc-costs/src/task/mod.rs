@@ -16,7 +16,9 @@ use wam_model::{Data, Model, ModelError};
 
 use crate::arm::ArmDynamics;
 use crate::cost::ReachingCost;
-use crate::terms::{LimitBarrier, SoftStartStop, SquaredNorm, TargetOrientation, TargetPosition};
+use crate::terms::{
+    LimitBarrier, SoftStartStop, SquaredNorm, TargetOrientation, TargetPosition, TargetVelocity,
+};
 
 mod config;
 mod report;
@@ -28,7 +30,7 @@ pub use config::{
     NoiseConfig, NoiseStart, RobotConfig, SolverConfig, StartConfig, TargetConfig, TaskConfig,
     ViaConfig, Weights,
 };
-pub use report::{LimitKind, LimitViolation, PlanIssue, ReachResult};
+pub use report::{HitError, LimitKind, LimitViolation, PlanIssue, ReachResult};
 pub use validate::reach_of;
 
 /// The most integrator sub-steps per knot a task may ask for (`[solver]
@@ -48,6 +50,10 @@ pub const MAX_WEIGHT: f64 = 1e12;
 
 /// The most `[[via]]` points a task may have (each is one knot's point cost).
 pub const MAX_VIA_POINTS: usize = 100;
+
+/// The fastest hit `[target] velocity` may ask for (m/s): beyond what an
+/// arm's tool reaches (the WAM's is about 3 m/s at its joint speed caps).
+pub const MAX_HIT_SPEED: f64 = 10.0;
 
 /// The largest task, plant or experiment file read (bytes).
 pub const MAX_CONFIG_BYTES: u64 = 1024 * 1024;
@@ -281,7 +287,15 @@ impl Task {
                 rotation: r,
             });
         }
-        c.final_velocity = SquaredNorm { weight: w.w_v };
+        let hit = self.config.target.velocity;
+        c.target_velocity = hit.map(|v| TargetVelocity {
+            weight: w.w_hit,
+            velocity: v,
+        });
+        // A hit ends at speed: no stopping condition at T.
+        c.final_velocity = SquaredNorm {
+            weight: if hit.is_some() { 0.0 } else { w.w_v },
+        };
         c.energy = SquaredNorm { weight: w.w_e };
         let (pm, vm) = (
             self.config.limits.position_margin,
@@ -303,6 +317,7 @@ impl Task {
             k_s: w.k_s,
             horizon: self.steps,
             scale: w.w_soft,
+            stop: hit.is_none(),
         };
         c.final_knot_in_running_sum = self.config.solver.final_knot_in_running_sum;
         c.via_points = self

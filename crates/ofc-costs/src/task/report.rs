@@ -36,12 +36,48 @@ pub struct ReachResult {
     pub limit_violations: Vec<LimitViolation>,
     /// The angle of R_tarᵀ R(q_K) (rad), for pose targets.
     pub orientation_error_rad: Option<f64>,
+    /// For a hit (`[target] velocity`): the plan's tool velocity at T (m/s),
+    /// and its error against the target's, [`HitError`].
+    pub hit: Option<HitError>,
     /// |r(q_k) − r_via| at each via point's knot (mm), in `Task::via_points`'s
     /// order; empty without via points.
     pub via_errors_mm: Vec<f64>,
     /// What makes this plan unfit to run, if anything; empty for a converged
     /// plan that reaches its target.
     pub issues: Vec<PlanIssue>,
+}
+
+/// How a tool velocity at T misses a hit's.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct HitError {
+    /// The tool point's velocity (m/s, base frame).
+    pub velocity: [f64; 3],
+    /// |v − v_tar| (m/s).
+    pub error: f64,
+    /// |v| − |v_tar| (m/s): the speed's error.
+    pub speed_error: f64,
+    /// The angle between v and v_tar (rad).
+    pub angle: f64,
+}
+
+impl HitError {
+    /// The error of `v` against `target`.
+    pub fn of(v: [f64; 3], target: [f64; 3]) -> Self {
+        let norm = |a: [f64; 3]| (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+        let d = [v[0] - target[0], v[1] - target[1], v[2] - target[2]];
+        let (nv, nt) = (norm(v), norm(target));
+        let cos = (v[0] * target[0] + v[1] * target[1] + v[2] * target[2]) / (nv * nt);
+        Self {
+            velocity: v,
+            error: norm(d),
+            speed_error: nv - nt,
+            angle: if nv > 0.0 && nt > 0.0 {
+                cos.clamp(-1.0, 1.0).acos()
+            } else {
+                0.0
+            },
+        }
+    }
 }
 
 /// Why a plan is unfit to run as it is.
@@ -74,6 +110,14 @@ pub enum PlanIssue {
         error_rad: f64,
         /// The tolerance (rad).
         tolerance_rad: f64,
+    },
+    /// The plan's tool velocity at T is farther from a hit's than `[target]
+    /// velocity_tolerance`.
+    HitOff {
+        /// |v − v_tar| (m/s).
+        error: f64,
+        /// The tolerance (m/s).
+        tolerance: f64,
     },
     /// The plan passes a via point farther than its tolerance.
     ViaPointMissed {
@@ -147,6 +191,11 @@ impl std::fmt::Display for PlanIssue {
                 f,
                 "the plan ends {error_mm:.1} mm from the target, beyond [target] tolerance = {:.1} mm",
                 tolerance_mm
+            ),
+            PlanIssue::HitOff { error, tolerance } => write!(
+                f,
+                "the plan's tool velocity at T is {error:.3} m/s off the hit's, beyond [target] velocity_tolerance = {tolerance} m/s \
+                 (raise [weights] w_hit, or ask for a speed the arm reaches inside its limits)"
             ),
             PlanIssue::ViaPointMissed {
                 index,
@@ -269,6 +318,7 @@ impl Task {
             .target_rotation
             .map(|r| crate::orientation::angle_between(&r, &data.tool_rotation()));
         let via_errors_mm = self.via_errors_mm(|k| &solution.x(k)[..n]);
+        let hit = self.hit_error(solution.x(kk));
         let mut issues = self.issues(&solution, error_mm, orientation_error_rad);
         for (i, (v, &e)) in self.via_points.iter().zip(&via_errors_mm).enumerate() {
             if e.is_nan() || e > 1e3 * v.tolerance {
@@ -280,7 +330,17 @@ impl Task {
                 });
             }
         }
+        if let Some(h) = &hit {
+            let tolerance = self.config.target.velocity_tolerance;
+            if h.error.is_nan() || h.error > tolerance {
+                issues.push(PlanIssue::HitOff {
+                    error: h.error,
+                    tolerance,
+                });
+            }
+        }
         ReachResult {
+            hit,
             via_errors_mm,
             orientation_error_rad,
             issues,
@@ -309,6 +369,22 @@ impl Task {
                 1e3 * wam_model::spatial::distance(data.tool_position(), v.position)
             })
             .collect()
+    }
+}
+
+impl Task {
+    /// For a hit: the tool velocity at the state `x` = (q, q̇) against
+    /// `[target] velocity`; `None` without one.
+    pub fn hit_error(&self, x: &[f64]) -> Option<HitError> {
+        let target = self.config.target.velocity?;
+        let n = self.nq();
+        let mut data = Data::new(&self.model);
+        let mut jac = vec![0.0; 6 * n];
+        wam_model::tool_jacobian(&self.model, &mut data, &x[..n], &mut jac);
+        Some(HitError::of(
+            crate::terms::tool_velocity(&jac, &x[n..2 * n]),
+            target,
+        ))
     }
 }
 

@@ -8,7 +8,7 @@ use wam_model::{Data, Model};
 
 use super::{
     invalid, Limits, LimitsMode, Task, TaskConfig, TaskError, ViaPoint, DEFAULT_VELOCITY_CAP,
-    DT_RANGE, MAX_STEPS, MAX_SUBSTEPS, MAX_VIA_POINTS, MAX_WEIGHT,
+    DT_RANGE, MAX_HIT_SPEED, MAX_STEPS, MAX_SUBSTEPS, MAX_VIA_POINTS, MAX_WEIGHT,
 };
 
 impl Task {
@@ -297,6 +297,24 @@ impl Task {
                 return Err(invalid(key, v, "must be finite and > 0"));
             }
         }
+        if let Some(v) = config.target.velocity {
+            let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+            if !(speed.is_finite() && speed <= MAX_HIT_SPEED) {
+                return Err(invalid(
+                    "target.velocity",
+                    v,
+                    format!("must be finite, at most {MAX_HIT_SPEED} m/s"),
+                ));
+            }
+            let tol = config.target.velocity_tolerance;
+            if !(tol.is_finite() && tol > 0.0) {
+                return Err(invalid(
+                    "target.velocity_tolerance",
+                    tol,
+                    "must be finite and > 0",
+                ));
+            }
+        }
         let (distance, reach) = reach_of(&model, target_position);
         if distance > reach {
             return Err(TaskError::OutOfReach {
@@ -316,6 +334,7 @@ impl Task {
             ("weights.w_vb", w.w_vb),
             ("weights.w_soft", w.w_soft),
             ("weights.w_o", w.w_o),
+            ("weights.w_hit", w.w_hit),
         ] {
             if !(v.is_finite() && (0.0..=MAX_WEIGHT).contains(&v)) {
                 return Err(invalid(

@@ -61,6 +61,8 @@ struct SolveStats<'a> {
     tool_error_mm: f64,
     /// |r(q_k) − r_via| at each via point (mm).
     via_errors_mm: &'a [f64],
+    /// A hit's tool velocity at T and its error.
+    hit: Option<ofc_costs::HitError>,
     max_position_violation: f64,
     max_velocity_violation: f64,
     /// The KKT residuals of the last iteration's nominal.
@@ -147,6 +149,7 @@ pub fn solve(a: Args) -> Result<(), ExperimentError> {
             cost: r.cost.total,
             tool_error_mm: r.error_mm,
             via_errors_mm: &r.via_errors_mm,
+            hit: r.hit,
             max_position_violation: r.max_position_violation,
             max_velocity_violation: r.max_velocity_violation,
             kkt: recorder.iterations.last().and_then(|s| s.kkt),
@@ -223,8 +226,21 @@ fn summary(
             .collect();
         format!("; via points {}", each.join(", "))
     };
+    let hit = r
+        .hit
+        .map(|h| {
+            format!(
+                "; tool velocity at T ({}, {}, {}) m/s, {} m/s from the hit's ({} rad)",
+                num(h.velocity[0], 3),
+                num(h.velocity[1], 3),
+                num(h.velocity[2], 3),
+                num(h.error, 3),
+                num(h.angle, 3)
+            )
+        })
+        .unwrap_or_default();
     format!(
-        "{}: {:?} after {} iterations in {} ms; cost {}; tool error {} mm{orientation}{via}; max joint-limit violation {} {unit}, {} {unit}/s{quality}",
+        "{}: {:?} after {} iterations in {} ms; cost {}; tool error {} mm{orientation}{hit}{via}; max joint-limit violation {} {unit}, {} {unit}/s{quality}",
         path.display(),
         s.status,
         s.iterations,
