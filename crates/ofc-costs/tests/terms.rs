@@ -332,20 +332,9 @@ proptest! {
         }
         let mut cost = task.cost();
         cost.target_velocity = Some(ofc_costs::terms::TargetVelocity { weight: 3e3, velocity: [1.5, 0.2, -0.3] });
-        let mut ws = cost.workspace();
-        let mut lx = vec![0.0; 14];
-        let mut lxx = Mat::<f64>::zeros(14, 14);
-        let v = cost.terminal_derivatives(&mut ws, &x, &mut lx, lxx.as_mut());
-        prop_assert!((v - cost.terminal(&mut ws, &x)).abs() < 1e-12 * (1.0 + v.abs()));
         let h = 1e-6;
-        prop_assume!(!near_kink(&cost, &x, 10.0 * h));
-        for j in 0..14 {
-            let (mut xp, mut xm) = (x.clone(), x.clone());
-            xp[j] += h;
-            xm[j] -= h;
-            let fd = (cost.terminal(&mut ws, &xp) - cost.terminal(&mut ws, &xm)) / (2.0 * h);
-            prop_assert!((fd - lx[j]).abs() < 1e-5 * (1.0 + lx[j].abs()), "gradient {}: {} vs {}", j, lx[j], fd);
-        }
+        let lxx = checked_terminal_gradient(&cost, &x, h)?;
+        let mut ws = cost.workspace();
         let mut plain = task.cost();
         plain.target_velocity = None;
         let mut lx0 = vec![0.0; 14];
