@@ -241,6 +241,27 @@ fn bad_input_is_a_clear_error_and_leaves_no_file() {
         .output()
         .unwrap();
     assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("nope"));
+    // check-model shows the limits a task uses and warns of a q0 outside them,
+    // with bounded digits.
+    let out = ofc()
+        .args(["check-model", "configs/wam4.urdf", "--q0=0,-0.89,0,3.5"])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(text.contains("qd_solve"), "{text}");
+    assert!(
+        text.contains("warning: q0[3] = 3.5000 is outside j4_elbow's limits"),
+        "{text}"
+    );
+    assert!(
+        text.contains("q0 = [0.000000, -0.890000, 0.000000, 3.500000]"),
+        "{text}"
+    );
     let _ = std::fs::remove_file(&bad);
     let _ = std::fs::remove_file(&garbage);
 }

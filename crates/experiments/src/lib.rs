@@ -89,26 +89,43 @@ pub fn check_model(
     }
     let _ = writeln!(
         w,
-        "{:<22} {:>9} {:>9} {:>9} {:>9} {:>7} {:>7}",
-        "joint", "q_min", "q_max", "qd_max", "tau_max", "B", "b_c"
+        "{:<22} {:>9} {:>9} {:>9} {:>9} {:>9} {:>7} {:>7}",
+        "joint", "q_min", "q_max", "qd_max", "qd_solve", "tau_max", "B", "b_c"
     );
+    // What a task uses by default: the URDF's velocity limit capped at
+    // `[limits] velocity_cap` (ofc_costs::DEFAULT_VELOCITY_CAP).
+    let cap = ofc_costs::DEFAULT_VELOCITY_CAP;
     for (i, j) in model.joints.iter().enumerate() {
         let _ = writeln!(
             w,
-            "{:<22} {:>9.3} {:>9.3} {:>9.3} {:>9.3} {:>7.3} {:>7.3}",
+            "{:<22} {:>9.3} {:>9.3} {:>9.3} {:>9.3} {:>9.3} {:>7.3} {:>7.3}",
             j.name,
             model.q_min[i],
             model.q_max[i],
             model.qd_max[i],
+            model.qd_max[i].min(cap),
             model.tau_max[i],
             model.friction.viscous[i],
             model.friction.coulomb[i]
         );
     }
+    let _ = writeln!(
+        w,
+        "qd_solve: the velocity limits a task uses by default, the URDF's capped at [limits] velocity_cap = {cap} rad/s"
+    );
+    for (i, j) in model.joints.iter().enumerate() {
+        if !(model.q_min[i]..=model.q_max[i]).contains(&q[i]) {
+            let _ = writeln!(
+                w,
+                "warning: q0[{i}] = {:.4} is outside {}'s limits [{:.4}, {:.4}]: a task with hard limits refuses this start",
+                q[i], j.name, model.q_min[i], model.q_max[i]
+            );
+        }
+    }
     let _ = writeln!(w, "total moving mass: {:.5} kg", model.total_mass());
     wam_model::forward_kinematics(&model, &mut data, &q);
     let p = data.tool_position();
-    let _ = writeln!(w, "q0 = {q:?}");
+    let _ = writeln!(w, "q0 = [{}]", fmt_vec(&q, 6));
     let _ = writeln!(
         w,
         "tool position at q0: [{:.6}, {:.6}, {:.6}] m",
@@ -116,7 +133,7 @@ pub fn check_model(
     );
     for (name, t) in targets {
         let d = wam_model::spatial::distance(p, *t);
-        let _ = writeln!(w, "distance to target {name} {t:?}: {d:.4} m");
+        let _ = writeln!(w, "distance to target {name} [{}]: {d:.4} m", fmt_vec(t, 4));
     }
     let mut g = vec![0.0; n];
     wam_model::gravity(&model, &mut data, &q, &mut g);
