@@ -10,6 +10,19 @@ use crate::model::{Friction, Joint, JointKind, Model, Placement};
 use crate::spatial::SpatialInertia;
 use crate::{PAPER_STEEPNESS, STANDARD_GRAVITY};
 
+/// A joint's origin must be finite (on the chain and off it).
+fn check_origin(j: &urdf_rs::Joint) -> Result<(), ModelError> {
+    let o = &j.origin;
+    if o.xyz.0.iter().chain(o.rpy.0.iter()).any(|v| !v.is_finite()) {
+        return Err(ModelError::InvalidOrigin {
+            joint: j.name.clone(),
+            xyz: o.xyz.0,
+            rpy: o.rpy.0,
+        });
+    }
+    Ok(())
+}
+
 fn kind_name(t: &urdf_rs::JointType) -> String {
     format!("{t:?}").to_lowercase()
 }
@@ -279,14 +292,7 @@ pub(crate) fn build(
                 })
             }
         }
-        let o = &j.origin;
-        if o.xyz.0.iter().chain(o.rpy.0.iter()).any(|v| !v.is_finite()) {
-            return Err(ModelError::InvalidOrigin {
-                joint: j.name.clone(),
-                xyz: o.xyz.0,
-                rpy: o.rpy.0,
-            });
-        }
+        check_origin(j)?;
     }
 
     // Children of every link (for merging fixed subtrees and detecting branches).
@@ -320,14 +326,7 @@ pub(crate) fn build(
             if on_path.contains(j.name.as_str()) {
                 continue;
             }
-            let o = &j.origin;
-            if o.xyz.0.iter().chain(o.rpy.0.iter()).any(|v| !v.is_finite()) {
-                return Err(ModelError::InvalidOrigin {
-                    joint: j.name.clone(),
-                    xyz: o.xyz.0,
-                    rpy: o.rpy.0,
-                });
-            }
+            check_origin(j)?;
             if j.joint_type != urdf_rs::JointType::Fixed {
                 frozen.push(j.name.clone());
             }

@@ -522,22 +522,17 @@ impl<D: Dynamics, C: Cost, G: Constraints> PrimalDualSolver<D, C, G> {
         let cost = &p.cost;
         let (mut feasibility, mut complementarity) = (0.0f64, 0.0f64);
         for k in 0..=kk {
-            let m = cost.constraints.len(k);
+            let m = evaluate_at(
+                &cost.constraints,
+                &mut self.constraint_ws,
+                &mut self.c,
+                (x, u),
+                (nx, nu, kk),
+                k,
+            );
             if m == 0 {
                 continue;
             }
-            let uk = if k < kk {
-                &u[k * nu..(k + 1) * nu]
-            } else {
-                &[]
-            };
-            cost.constraints.evaluate(
-                &mut self.constraint_ws,
-                k,
-                &x[k * nx..(k + 1) * nx],
-                uk,
-                &mut self.c[..m],
-            );
             let slot = cost.slot(k);
             for (i, &ci) in self.c[..m].iter().enumerate() {
                 let lambda = (cost.multipliers[slot + i] + cost.penalties[slot + i] * ci).max(0.0);
@@ -566,22 +561,17 @@ impl<D: Dynamics, C: Cost, G: Constraints> PrimalDualSolver<D, C, G> {
         };
         let cost = &mut p.cost;
         for k in 0..=kk {
-            let m = cost.constraints.len(k);
+            let m = evaluate_at(
+                &cost.constraints,
+                &mut self.constraint_ws,
+                &mut self.c,
+                (x, u),
+                (nx, nu, kk),
+                k,
+            );
             if m == 0 {
                 continue;
             }
-            let uk = if k < kk {
-                &u[k * nu..(k + 1) * nu]
-            } else {
-                &[]
-            };
-            cost.constraints.evaluate(
-                &mut self.constraint_ws,
-                k,
-                &x[k * nx..(k + 1) * nx],
-                uk,
-                &mut self.c[..m],
-            );
             let slot = cost.slot(k);
             for i in 0..m {
                 let j = slot + i;
@@ -637,4 +627,26 @@ impl<D: Dynamics, C: Cost, G: Constraints> PrimalDualSolver<D, C, G> {
         self.sol.constraint_violation = violation;
         self.sol.timings.total_s = start.elapsed().as_secs_f64();
     }
+}
+
+/// c_k of the nominal (x, u) into `c` (knot-major, `dims` = (nx, nu, K); no
+/// control at k = K); returns the number of constraints at k.
+fn evaluate_at<G: Constraints>(
+    constraints: &G,
+    ws: &mut G::Workspace,
+    c: &mut [f64],
+    (x, u): (&[f64], &[f64]),
+    (nx, nu, kk): (usize, usize, usize),
+    k: usize,
+) -> usize {
+    let m = constraints.len(k);
+    if m > 0 {
+        let uk = if k < kk {
+            &u[k * nu..(k + 1) * nu]
+        } else {
+            &[]
+        };
+        constraints.evaluate(ws, k, &x[k * nx..(k + 1) * nx], uk, &mut c[..m]);
+    }
+    m
 }
