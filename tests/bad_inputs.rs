@@ -1090,6 +1090,18 @@ fn documented_limits_are_the_code_s() {
             "experiments::MAX_TRIALS",
             experiments::MAX_TRIALS.to_string(),
         ),
+        (
+            "ofc_costs::MAX_LIBRARY_BYTES",
+            ofc_costs::MAX_LIBRARY_BYTES.to_string(),
+        ),
+        (
+            "ofc_costs::MAX_LIBRARY_ENTRIES",
+            ofc_costs::MAX_LIBRARY_ENTRIES.to_string(),
+        ),
+        (
+            "experiments::library::MAX_TARGETS_BYTES",
+            experiments::library::MAX_TARGETS_BYTES.to_string(),
+        ),
     ];
     for (constant, value) in checks {
         let r = row(constant);

@@ -28,6 +28,9 @@ pub enum ExperimentError {
     /// A bad plant file.
     #[error(transparent)]
     Plant(#[from] plant_sim::PlantError),
+    /// An initialisation library's file, or a task it does not fit.
+    #[error(transparent)]
+    Library(#[from] ofc_costs::LibraryError),
     /// A bad experiment or policy file.
     #[error("{what}: {message}")]
     Invalid {

@@ -18,6 +18,7 @@ mod config;
 pub mod console;
 mod error;
 pub mod figures;
+pub mod library;
 pub mod mpc;
 pub mod output;
 mod policy_file;
@@ -37,7 +38,7 @@ pub use config::{
 };
 pub use error::{ExperimentError, EXIT_BROKEN_PIPE, EXIT_ERROR, EXIT_UNFIT};
 pub use ofc_policy::{PolicyFile, FORMAT as POLICY_FORMAT};
-pub use output::{refuse_existing, write_new, Outputs};
+pub use output::{refuse_existing, write_new, write_new_bytes, Outputs};
 pub use policy_file::{check_against, planning_model, policy_file};
 pub use report::{experiment_files, run_all};
 pub use runners::{mean_std, output_files, run, run_policy, run_trials, Section};

@@ -148,7 +148,7 @@ pub fn refuse_existing<'a>(
     Ok(())
 }
 
-/// Writes `text` to `path` through a temporary file, so that no partial file
+/// Writes `contents` to `path` through a temporary file, so that no partial file
 /// is left behind; refuses what [`Outputs::check`] refuses (checked again
 /// here, in case something appeared meanwhile). Without `force` the file is
 /// created exclusively (a hard link of the finished temporary file, which
@@ -156,6 +156,11 @@ pub fn refuse_existing<'a>(
 /// and the other is refused, never silently replaced. With `force` it
 /// replaces the file by a rename.
 pub fn write_new(path: &Path, text: &str, force: bool) -> Result<(), ExperimentError> {
+    write_new_bytes(path, text.as_bytes(), force)
+}
+
+/// [`write_new`] for bytes (a library file).
+pub fn write_new_bytes(path: &Path, contents: &[u8], force: bool) -> Result<(), ExperimentError> {
     check_one(path, force)?;
     if let Some(dir) = path.parent() {
         if !dir.as_os_str().is_empty() {
@@ -179,7 +184,7 @@ pub fn write_new(path: &Path, text: &str, force: bool) -> Result<(), ExperimentE
     {
         use std::io::Write;
         let mut f = f;
-        f.write_all(text.as_bytes())
+        f.write_all(contents)
             .and_then(|()| f.sync_all())
             .map_err(|e| ExperimentError::io(&tmp, e))?;
     }

@@ -36,7 +36,10 @@ pub mod terms;
 
 pub use arm::{Arm, ArmDynamics, ArmDynamicsWorkspace, ArmWorkspace, Derivatives, Integrator};
 pub use cost::{CostBreakdown, HoldTerms, ReachingCost, ReachingCostWorkspace, ViaTerm};
-pub use library::{InitLibrary, LibraryEntry};
+pub use library::{
+    InitLibrary, LibraryEntry, LibraryError, LibraryFingerprint, WarmStart, LIBRARY_FORMAT,
+    MAX_LIBRARY_BYTES, MAX_LIBRARY_ENTRIES,
+};
 pub use mpc::{MpcSettings, ReachMpc, MAX_LINE_SEARCH_STEPS};
 pub use task::{
     parse_toml, reach_of, read_toml, task_settings, ConstrainedSolverKind, HitError, HorizonConfig,

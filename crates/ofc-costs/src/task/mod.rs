@@ -236,14 +236,12 @@ impl Task {
 
     /// This task with its configuration changed by `edit` (another target, horizon,
     /// derivatives, solver settings…), validated like a task file. The URDF stays
-    /// the one this task loaded, wherever its file was.
+    /// the one this task loaded (its text, not read from disk again).
     pub fn variant(&self, edit: impl FnOnce(&mut TaskConfig)) -> Result<Self, TaskError> {
         let mut config = self.config.clone();
         edit(&mut config);
         config.robot.urdf = self.urdf_path.clone();
-        // The path is resolved already (absolute, or relative to the working
-        // directory, as `urdf_path` is), so it is joined to nothing.
-        Self::from_config(config, Path::new(""))
+        Self::from_parts(config, self.urdf_path.clone(), self.urdf_xml.clone())
     }
 
     /// Number of joints.
@@ -456,14 +454,28 @@ impl Task {
     /// iterations and timings count both solves, its cost history is the
     /// second's (the observer hears both, numbered from 1 each).
     pub fn solve(&self, observer: &mut dyn Observer) -> ReachResult {
-        let guess = self.initial_guess();
+        self.solve_warm(&self.initial_guess(), observer)
+    }
+
+    /// [`Self::solve`] from another initial control sequence (K·n): a warm
+    /// start from an [`crate::InitLibrary`]. With `[noise] start = "plan"`
+    /// the plan without noise terms starts from it.
+    ///
+    /// # Panics
+    /// If `guess` does not have K·n entries.
+    pub fn solve_warm(&self, guess: &[f64], observer: &mut dyn Observer) -> ReachResult {
+        assert_eq!(
+            guess.len(),
+            self.steps * self.nq(),
+            "a guess of K·n controls"
+        );
         if !self.solves_in_two_stages() {
-            return self.solve_from(&guess, observer).expect("validated inputs");
+            return self.solve_from(guess, observer).expect("validated inputs");
         }
         let plan = self
             .variant(|c| c.noise = None)
             .expect("the task without its noise is valid")
-            .solve_from(&guess, observer)
+            .solve_from(guess, observer)
             .expect("validated inputs");
         let mut r = self
             .solve_from(plan.solution.u_nominal(), observer)

@@ -1,7 +1,7 @@
 //! Turning a [`TaskConfig`] into a [`Task`]: every value checked, with an error
 //! naming the key and the value.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use wam_model::{Data, Model};
@@ -19,18 +19,33 @@ impl Task {
         } else {
             dir.join(&config.robot.urdf)
         };
+        let urdf_xml =
+            wam_model::read_text_file(&urdf_path, wam_model::MAX_URDF_BYTES).map_err(|source| {
+                TaskError::Model {
+                    path: urdf_path.clone(),
+                    source: wam_model::ModelError::Io {
+                        path: urdf_path.clone(),
+                        source,
+                    },
+                }
+            })?;
+        Self::from_parts(config, urdf_path, urdf_xml.into())
+    }
+
+    /// A task from its configuration and the URDF's text, already read (from
+    /// `urdf_path`, which only names it in messages): what [`Task::variant`]
+    /// and a task sent to another process use, so that the URDF is not read
+    /// from disk again.
+    pub fn from_parts(
+        config: TaskConfig,
+        urdf_path: PathBuf,
+        urdf_xml: Arc<str>,
+    ) -> Result<Self, TaskError> {
         let r = &config.robot;
         let model_error = |source| TaskError::Model {
             path: urdf_path.clone(),
             source,
         };
-        let urdf_xml =
-            wam_model::read_text_file(&urdf_path, wam_model::MAX_URDF_BYTES).map_err(|source| {
-                model_error(wam_model::ModelError::Io {
-                    path: urdf_path.clone(),
-                    source,
-                })
-            })?;
         let mut model =
             Model::from_urdf_str(&urdf_xml, r.base.as_deref(), &r.tip).map_err(|e| match e {
                 wam_model::ModelError::Parse { message, .. } => {
@@ -476,7 +491,7 @@ impl Task {
                 u_max,
             },
             settings,
-            urdf_xml: urdf_xml.into(),
+            urdf_xml,
             config,
         })
     }

@@ -1,9 +1,11 @@
 //! `ofc`: optimal feedback control (iLQG) for URDF robot arms, from the command line.
 //!
 //! ```text
-//! ofc solve TASK.toml -o policy.json [--plot plan.svg] [--force] [--allow-far] [--force-partial]
+//! ofc solve TASK.toml -o policy.json [--library LIB] [--plot plan.svg] [--force] [--allow-far] [--force-partial]
 //! ofc simulate policy.json [--task TASK.toml] [--plant PLANT.toml] [--trials N] [--plot trials.svg] [--json trials.json] [--force]
 //! ofc mpc TASK.toml [--plant PLANT.toml] [--trials N] [--knot-spacing M] [--iterations I] [--max-knots C] [--hold-knots H] [--line-search-steps N] [--json FILE] [--force]
+//! ofc library build TASK.toml (--grid X0:X1:N,Y0:Y1:N,Z0:Z1:N | --targets FILE) --out LIB [--jobs N] [--force]
+//! ofc library show LIB | ofc library merge LIB... --out LIB [--force]
 //! ofc run EXPERIMENT.toml [--out DIR] [--trials N] [--force]
 //! ofc run-all DIR [--out DIR] [--trials N] [--force]
 //! ofc bench [--json FILE] [--crocoddyl SUMMARY.json] [--force]
@@ -24,6 +26,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 use experiments::ExperimentError;
 
+mod library;
 mod mpc;
 mod other;
 mod simulate;
@@ -59,6 +62,10 @@ enum Command {
     /// Re-plan a task while the arm moves (model-predictive OFC) on the
     /// simulated plant; prints errors, energy and the re-plan times.
     Mpc(mpc::Args),
+    /// Build, show or merge initialisation libraries (warm starts for
+    /// `ofc solve --library`).
+    #[command(subcommand)]
+    Library(library::Command),
     /// Run one experiment and write its report into a folder.
     Run {
         /// The experiment file.
@@ -151,6 +158,7 @@ fn run(cli: Cli) -> Result<(), ExperimentError> {
         Command::Simulate(args) => simulate::simulate(args),
         Command::Suite(args) => suite::run(args),
         Command::Mpc(args) => mpc::run(args),
+        Command::Library(c) => library::run(c),
         Command::Run {
             experiment,
             out,

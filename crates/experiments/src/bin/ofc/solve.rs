@@ -40,6 +40,14 @@ pub struct Args {
     /// times, cost, the KKT residuals and the time to quality.
     #[arg(long)]
     json: Option<PathBuf>,
+    /// Warm-start from an initialisation library (`ofc library build`): of
+    /// its `--candidates` entries nearest the task, the one whose rollout
+    /// costs least here.
+    #[arg(long)]
+    library: Option<PathBuf>,
+    /// Entries of the library screened by their rollout cost.
+    #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u64).range(1..=1000))]
+    candidates: u64,
 }
 
 /// Time to quality: the cost within this of its final value…
@@ -102,9 +110,13 @@ pub fn solve(a: Args) -> Result<(), ExperimentError> {
             t.nq()
         ));
     }
+    let guess = match &a.library {
+        Some(lib) => crate::library::warm_start(lib, &t, a.candidates as usize)?,
+        None => t.initial_guess(),
+    };
     let mut recorder = ilqg::Recorder::default();
     let r = if a.quiet {
-        t.solve(&mut recorder)
+        t.solve_warm(&guess, &mut recorder)
     } else {
         experiments::console::note(format_args!("{}", t.solver_description()));
         if t.solves_in_two_stages() {
@@ -113,7 +125,7 @@ pub fn solve(a: Args) -> Result<(), ExperimentError> {
             ));
         }
         let mut both = (recorder, ilqg::TablePrinter::stderr());
-        let r = t.solve(&mut both);
+        let r = t.solve_warm(&guess, &mut both);
         recorder = both.0;
         r
     };
