@@ -36,9 +36,15 @@ class Task:
     def target(self) -> Array: ...
     @property
     def joint_names(self) -> list[str]: ...
-    def solve(self, verbose: bool = False) -> "Result":
+    def solve(
+        self, verbose: bool = False, library: Optional["Library"] = None, candidates: int = 4
+    ) -> "Result":
         """Solves the task with the GIL released; `verbose` prints the
-        iteration table to standard error."""
+        iteration table to standard error. `library` warm-starts it from the
+        entry of its `candidates` nearest whose rollout costs least here (an
+        `Error` if the library was built for another arm, horizon or dt)."""
+    def with_target(self, target: npt.ArrayLike) -> "Task":
+        """This task with its target moved (m), validated again."""
 
 class Result:
     """The plan: x̄ (K+1 × 2n), ū (K × n), gains L (K × n × 2n) of
@@ -73,6 +79,53 @@ class Result:
         backward_s, forward_s."""
     @property
     def policy(self) -> "Policy": ...
+    @property
+    def warm_start(self) -> Optional[int]:
+        """The library entry the solve started from, or None."""
+
+class Failure:
+    """A task of `solve_many` that gave no Result (invalid, or its worker
+    raised or died)."""
+    def __init__(self, index: int, message: str) -> None: ...
+    index: int
+    message: str
+    @property
+    def status(self) -> str:
+        """Always "Error"."""
+    @property
+    def converged(self) -> bool:
+        """Always False."""
+
+def solve_many(
+    tasks: "list[Union[Task, dict[str, Any]]]", executor: Any = None, progress: bool = True
+) -> "list[Union[Result, Failure]]":
+    """Solves the tasks on `executor` (any `concurrent.futures.Executor`; by
+    default a process pool over the local cores; a Dask client's
+    `get_executor()`), results in input order; a failed task is a `Failure`."""
+
+class Library:
+    """An initialisation library (paper Sec. IV-C), `ofc-library/1`."""
+    @staticmethod
+    def build(
+        task: Task, targets: npt.ArrayLike, executor: Any = None, progress: bool = True
+    ) -> "Library":
+        """Solves `task` at every target (N × 3, m) and keeps the plans that
+        reach theirs; on every local core, or through `solve_many` on `executor`."""
+    @staticmethod
+    def load(path: StrPath) -> "Library": ...
+    def save(self, path: StrPath, force: bool = False) -> None: ...
+    def to_bytes(self) -> bytes: ...
+    @staticmethod
+    def from_bytes(data: bytes) -> "Library": ...
+    def merge(self, other: "Library") -> "Library":
+        """This library with `other`'s entries after its own (same arm, K, dt)."""
+    @property
+    def targets(self) -> Array: ...
+    @property
+    def iterations(self) -> list[int]: ...
+    @property
+    def skipped(self) -> list[tuple[tuple[float, float, float], str]]: ...
+    def __len__(self) -> int: ...
 
 class Policy:
     """A feedback policy in the `ofc-policy/2` format (self-contained)."""

@@ -7,6 +7,7 @@
 
 use std::path::{Path, PathBuf};
 
+mod batch;
 mod mpc;
 use mpc::PyMpc;
 
@@ -103,7 +104,7 @@ fn gains_to_array3<'py>(py: Python<'py>, gains: &[Vec<Vec<f64>>]) -> Bound<'py, 
 /// (relative paths, e.g. the URDF, resolve against `base_dir`, default the
 /// current directory); `Task.from_toml(path)` reads a task file.
 #[pyclass(name = "Task", module = "ofc", frozen)]
-struct PyTask {
+pub(crate) struct PyTask {
     pub(crate) task: ofc_costs::Task,
 }
 
@@ -172,22 +173,52 @@ impl PyTask {
     /// augmented-Lagrangian solver) from its configured initial guess, with
     /// the GIL released. `verbose=True` prints the iteration table to
     /// standard error, as `ofc solve` does. Returns a `Result`.
-    #[pyo3(signature = (verbose = false))]
-    fn solve(&self, py: Python<'_>, verbose: bool) -> PyResult<PyResult_> {
+    ///
+    /// `library=` an `ofc.Library` warm-starts the solve from the entry of
+    /// its `candidates` nearest whose rollout costs least here (the result's
+    /// `warm_start` names it); a library built for another arm, horizon or
+    /// time step is an `ofc.Error` naming the difference.
+    #[pyo3(signature = (verbose = false, library = None, candidates = 4))]
+    fn solve(
+        &self,
+        py: Python<'_>,
+        verbose: bool,
+        library: Option<&batch::PyLibrary>,
+        candidates: usize,
+    ) -> PyResult<PyResult_> {
         let task = &self.task;
+        let (guess, warm_start) = match library {
+            Some(lib) => {
+                let w = lib.warm_start(task, candidates)?;
+                (w.u, Some(w.index))
+            }
+            None => (task.initial_guess(), None),
+        };
         let (r, stats) = py.detach(|| {
             if verbose {
                 let mut both = (ilqg::Recorder::default(), ilqg::TablePrinter::stderr());
-                let r = task.solve(&mut both);
+                let r = task.solve_warm(&guess, &mut both);
                 (r, both.0.iterations)
             } else {
                 let mut rec = ilqg::Recorder::default();
-                let r = task.solve(&mut rec);
+                let r = task.solve_warm(&guess, &mut rec);
                 (r, rec.iterations)
             }
         });
-        let policy = experiments::policy_file(task, &r.policy);
-        Ok(PyResult_ { r, stats, policy })
+        Ok(PyResult_::new(task, &r, stats, warm_start))
+    }
+
+    /// This task with its target moved to `target` (m; a pose target keeps
+    /// its orientation), validated again.
+    fn with_target(&self, target: [f64; 3]) -> PyResult<Self> {
+        let task = experiments::library::retarget(&self.task, target).map_err(err)?;
+        Ok(Self { task })
+    }
+
+    /// Pickles as its configuration and the URDF's text: a worker process
+    /// rebuilds it without reading the URDF from disk.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        batch::reduce_task(py, &self.task)
     }
 
     fn __repr__(&self) -> String {
@@ -205,81 +236,120 @@ impl PyTask {
 /// feedback gains of u = ū + L (x − x̄) (paper eq. 7-8), how the solve ended,
 /// and the policy to run.
 #[pyclass(name = "Result", module = "ofc", frozen)]
-struct PyResult_ {
-    r: ofc_costs::ReachResult,
-    stats: Vec<ilqg::IterStats>,
-    policy: ofc_policy::PolicyFile,
+pub(crate) struct PyResult_ {
+    pub(crate) summary: batch::ResultSummary,
+    pub(crate) policy: ofc_policy::PolicyFile,
+}
+
+impl PyResult_ {
+    /// The result of a solve of `task`, with the entry of a library it
+    /// started from, if any.
+    pub(crate) fn new(
+        task: &ofc_costs::Task,
+        r: &ofc_costs::ReachResult,
+        stats: Vec<ilqg::IterStats>,
+        warm_start: Option<usize>,
+    ) -> Self {
+        let s = &r.solution;
+        Self {
+            summary: batch::ResultSummary {
+                cost: s.cost,
+                status: format!("{:?}", s.status),
+                converged: s.status.is_converged(),
+                iterations: s.iterations,
+                solve_s: s.timings.total_s,
+                error_mm: r.error_mm,
+                limit_violation: (r.max_position_violation, r.max_velocity_violation),
+                issues: r.issues.iter().map(|i| i.to_string()).collect(),
+                warm_start,
+                stats,
+            },
+            policy: experiments::policy_file(task, &r.policy),
+        }
+    }
 }
 
 #[pymethods]
 impl PyResult_ {
+    /// The library entry the solve started from (`solve(library=…)`), or None.
+    #[getter]
+    fn warm_start(&self) -> Option<usize> {
+        self.summary.warm_start
+    }
+
+    /// Pickles compactly: the scalars and the policy's header as JSON, x̄, ū
+    /// and L as raw little-endian float64.
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyTuple>> {
+        batch::reduce_result(py, self)
+    }
+
     /// x̄: (K+1) × 2n, rows (q, q̇).
     #[getter]
     fn x<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        let p = &self.r.policy;
+        let p = &self.policy;
         rows_to_array2(py, &p.x_nominal, p.x_nominal[0].len())
     }
 
     /// ū: K × n (N m).
     #[getter]
     fn u<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        let p = &self.r.policy;
+        let p = &self.policy;
         rows_to_array2(py, &p.u_nominal, p.u_min.len())
     }
 
     /// L: K × n × 2n.
     #[getter]
     fn gains<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray3<f64>> {
-        gains_to_array3(py, &self.r.policy.feedback_gains)
+        gains_to_array3(py, &self.policy.feedback_gains)
     }
 
     /// The final cost J.
     #[getter]
     fn cost(&self) -> f64 {
-        self.r.solution.cost
+        self.summary.cost
     }
 
     /// How the solve ended: "Converged", "IterationLimit", "TimeLimit",
     /// "LineSearchFailed", "Diverged", "ConstraintViolation"…
     #[getter]
     fn status(&self) -> String {
-        format!("{:?}", self.r.solution.status)
+        self.summary.status.clone()
     }
 
     /// Whether the solve converged.
     #[getter]
     fn converged(&self) -> bool {
-        self.r.solution.status.is_converged()
+        self.summary.converged
     }
 
     /// Iterations (backward passes) performed.
     #[getter]
     fn iterations(&self) -> usize {
-        self.r.solution.iterations
+        self.summary.iterations
     }
 
     /// The solve's own wall time (s), as `ofc solve` reports it.
     #[getter]
     fn solve_s(&self) -> f64 {
-        self.r.solution.timings.total_s
+        self.summary.solve_s
     }
 
     /// |r(q̄_K) − r_target| of the plan (mm).
     #[getter]
     fn error_mm(&self) -> f64 {
-        self.r.error_mm
+        self.summary.error_mm
     }
 
     /// The largest joint-angle (rad) and velocity (rad/s) limit violation along x̄.
     #[getter]
     fn limit_violation(&self) -> (f64, f64) {
-        (self.r.max_position_violation, self.r.max_velocity_violation)
+        self.summary.limit_violation
     }
 
     /// What makes this plan unfit to run (empty when nothing does).
     #[getter]
     fn issues(&self) -> Vec<String> {
-        self.r.issues.iter().map(|i| i.to_string()).collect()
+        self.summary.issues.clone()
     }
 
     /// Per iteration: a dict with iteration, cost, expected_reduction,
@@ -290,7 +360,8 @@ impl PyResult_ {
     /// computed).
     #[getter]
     fn stats<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
-        self.stats
+        self.summary
+            .stats
             .iter()
             .map(|s| {
                 let d = PyDict::new(py);
@@ -323,11 +394,8 @@ impl PyResult_ {
 
     fn __repr__(&self) -> String {
         format!(
-            "Result(status={:?}, iterations={}, cost={}, error_mm={:.3})",
-            self.r.solution.status,
-            self.r.solution.iterations,
-            self.r.solution.cost,
-            self.r.error_mm
+            "Result(status={}, iterations={}, cost={}, error_mm={:.3})",
+            self.summary.status, self.summary.iterations, self.summary.cost, self.summary.error_mm
         )
     }
 }
@@ -576,6 +644,7 @@ fn ofc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyMpc>()?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(check_model, m)?)?;
+    batch::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }
