@@ -683,6 +683,42 @@ fn cases() -> Vec<Case> {
             says: &["elbow"],
         },
         Case {
+            name: "a policy planned on another URDF (a heavier link)",
+            setup: |d| {
+                write_policy(d, "p.json", |_| {});
+                let u = std::fs::read_to_string(format!("{}/wam4.urdf", configs())).unwrap();
+                write(d, "arm.urdf", &u.replacen("10.7677", "12.0", 1));
+                write_task(d, |t| {
+                    t.replace(&format!("{}/wam4.urdf", configs()), "arm.urdf")
+                });
+            },
+            args: &["simulate", "p.json", "--task", "task.toml"],
+            code: 1,
+            says: &["the URDF differs", "first different at line"],
+        },
+        Case {
+            name: "a policy with other torque limits",
+            setup: |d| {
+                write_policy(d, "p.json", |_| {});
+                write_task(d, |t| {
+                    t.replace("[limits]", "[limits]\nu_max = [50.0, 50.0, 50.0, 50.0]")
+                });
+            },
+            args: &["simulate", "p.json", "--task", "task.toml"],
+            code: 1,
+            says: &["torque limits differs"],
+        },
+        Case {
+            name: "a policy for another tip",
+            setup: |d| {
+                write_policy(d, "p.json", |v| v["tip_link"] = "wrist".into());
+                write_task(d, |t| t);
+            },
+            args: &["simulate", "p.json", "--task", "task.toml"],
+            code: 1,
+            says: &["tip link"],
+        },
+        Case {
             name: "an endless policy",
             setup: no_setup,
             args: &["simulate", "/dev/zero"],

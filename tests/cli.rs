@@ -429,7 +429,10 @@ fn a_library_is_built_shown_merged_and_warm_starts_a_solve() {
     assert!(out.status.success(), "{err}");
     assert!(err.contains("[2/2] target"), "progress per target: {err}");
     let said = String::from_utf8_lossy(&out.stdout);
-    assert!(said.contains("2 entries of 2 targets (0 skipped)"), "{said}");
+    assert!(
+        said.contains("2 entries of 2 targets (0 skipped)"),
+        "{said}"
+    );
     // Refused without --force, and the file is kept.
     let before = std::fs::read(&a).unwrap();
     let again = build("0.5:0.6:2,0:0:1,0.25:0.25:1", &a, &[]);
@@ -439,31 +442,56 @@ fn a_library_is_built_shown_merged_and_warm_starts_a_solve() {
     // A target out of reach is skipped and named.
     let out = build("0.55:0.55:1,0:0:1,0.3:3:2", &b, &[]);
     let said = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    assert!(said.contains("1 skipped") && said.contains("skipped (0.55, 0, 3)"), "{said}");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        said.contains("1 skipped") && said.contains("skipped (0.55, 0, 3)"),
+        "{said}"
+    );
     let out = ofc()
         .args(["library", "merge", a.to_str().unwrap(), b.to_str().unwrap()])
         .args(["--out", m.to_str().unwrap()])
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let out = ofc()
         .args(["library", "show", m.to_str().unwrap()])
         .output()
         .unwrap();
     let shown = String::from_utf8_lossy(&out.stdout);
-    assert!(shown.contains("3 entries") && shown.contains("K = 160"), "{shown}");
+    assert!(
+        shown.contains("3 entries") && shown.contains("K = 160"),
+        "{shown}"
+    );
     // The warm start names its entry; a library of another horizon is refused.
     let policy = tmp("lib-policy.json");
     let err = solve_warnings(&task, &policy, &["--library", m.to_str().unwrap()]);
     assert!(err.contains("warm start: entry"), "{err}");
     let k200 = short_task("lib-k200.toml", |t| t.replace("steps = 160", "steps = 200"));
-    let out = solve(&k200, &policy, &["--force", "--library", m.to_str().unwrap()]);
+    let out = solve(
+        &k200,
+        &policy,
+        &["--force", "--library", m.to_str().unwrap()],
+    );
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success());
-    assert!(err.contains("K = 160 in the library, 200 in the task"), "{err}");
+    assert!(
+        err.contains("K = 160 in the library, 200 in the task"),
+        "{err}"
+    );
     // Not a library: a clear error.
-    let out = solve(&task, &policy, &["--force", "--library", task.to_str().unwrap()]);
+    let out = solve(
+        &task,
+        &policy,
+        &["--force", "--library", task.to_str().unwrap()],
+    );
     assert!(String::from_utf8_lossy(&out.stderr).contains("not an ofc-library/1 file"));
     for p in [a, b, m, policy, task, k200] {
         let _ = std::fs::remove_file(p);

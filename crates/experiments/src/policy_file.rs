@@ -155,6 +155,24 @@ pub fn check_against(
             task.config.solver.substeps.to_string(),
         );
     }
+    if pf.tip_link != task.config.robot.tip {
+        return mismatch(
+            "tip link",
+            format!("{:?}", pf.tip_link),
+            format!("{:?}", task.config.robot.tip),
+        );
+    }
+    let limit =
+        |v: &[f64]| -> Vec<Option<f64>> { v.iter().map(|x| x.is_finite().then_some(*x)).collect() };
+    let neg = |v: &[Option<f64>]| -> Vec<Option<f64>> { v.iter().map(|x| x.map(|x| -x)).collect() };
+    let u_max = limit(&task.limits.u_max);
+    if pf.u_max != u_max || pf.u_min != neg(&u_max) {
+        return mismatch(
+            "torque limits",
+            format!("{:?} to {:?}", pf.u_min, pf.u_max),
+            format!("±{:?}", u_max),
+        );
+    }
     if pf.friction != task.model.friction.enabled {
         return mismatch(
             "friction",
@@ -164,6 +182,43 @@ pub fn check_against(
     }
     if let Some(pm) = &pf.planning_model {
         let m = &task.model;
+        if pm.urdf_xml != *task.urdf_xml {
+            let at = pm
+                .urdf_xml
+                .lines()
+                .zip(task.urdf_xml.lines())
+                .position(|(a, b)| a != b)
+                .unwrap_or(
+                    pm.urdf_xml
+                        .lines()
+                        .count()
+                        .min(task.urdf_xml.lines().count()),
+                );
+            return mismatch(
+                "the URDF",
+                format!("{} bytes", pm.urdf_xml.len()),
+                format!(
+                    "{} bytes ({}), first different at line {}",
+                    task.urdf_xml.len(),
+                    task.urdf_path.display(),
+                    at + 1
+                ),
+            );
+        }
+        if pm.base_link != task.config.robot.base {
+            return mismatch(
+                "base link",
+                format!("{:?}", pm.base_link),
+                format!("{:?}", task.config.robot.base),
+            );
+        }
+        if !close_all(&pm.gravity, &m.gravity) {
+            return mismatch(
+                "gravity",
+                format!("{:?}", pm.gravity),
+                format!("{:?}", m.gravity),
+            );
+        }
         for (field, a, b) in [
             ("viscous friction", &pm.viscous, &m.friction.viscous),
             ("Coulomb friction", &pm.coulomb, &m.friction.coulomb),

@@ -50,16 +50,11 @@ impl PyMpc {
                 plant_sim::MAX_HOLD_S
             )));
         }
+        // The plan must be the task's: every field that defines the robot,
+        // the start, the target and the grid (as `ofc simulate --task`).
+        experiments::check_against(&plan.pf, "Mpc: the plan", &task.task, "the task")
+            .map_err(err)?;
         let offline = plan.affine.clone();
-        if offline.horizon() != task.task.steps || plan.pf.dt != task.task.dt {
-            return Err(err(format!(
-                "Mpc: the plan has K = {} at dt = {} s, the task K = {} at dt = {} s",
-                offline.horizon(),
-                plan.pf.dt,
-                task.task.steps,
-                task.task.dt
-            )));
-        }
         let mut settings = task.task.config.mpc.clone();
         if let Some(m) = knot_spacing {
             settings.knot_spacing = m;

@@ -147,6 +147,10 @@ def test_mpc_replans_on_its_grid(wam4):
         mpc.step(0.0, np.zeros(3))
     mpc.reset()
     assert mpc.replans == 0
+    # A plan of another task (another target) is refused, naming what differs.
+    other = task.with_target([0.55, 0.1, 0.25])
+    with pytest.raises(ofc.Error, match="target position differs"):
+        ofc.Mpc(other, r.policy)
 
 
 def test_the_gil_is_released_during_a_solve():
