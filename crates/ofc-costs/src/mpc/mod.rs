@@ -352,6 +352,11 @@ impl Level {
     /// gains, held over longer steps, make the closed-loop rollout unstable
     /// (costs of 1e7 where the open loop starts at 1e4 on the WAM7), and the
     /// solve from there ends in other optima (a wrist turned by 2π).
+    ///
+    /// On a coarser grid the resampled offline controls can drive the arm
+    /// away open loop (a light wrist spins up over 20 ms steps: the Panda's
+    /// rollout is not finite); the grid's plan is then solved from the task's
+    /// own initial guess instead, and kept if it passes the same checks.
     fn new(
         task: &Task,
         offline: &AffinePolicy,
@@ -360,23 +365,32 @@ impl Level {
         key: &str,
     ) -> Result<Self, TaskError> {
         let knots = task.steps / m;
-        let (grid, warm) = if m == 1 {
-            (task.clone(), Warm::Policy(offline))
+        let value = if m == 1 || key == "mpc.knot_spacing" {
+            m
         } else {
-            let k_s = task.config.weights.k_s;
-            let grid = task.variant(|c| {
-                c.horizon.steps = knots;
-                if k_s > 0 {
-                    c.weights.k_s = ((k_s as f64 / m as f64).round() as usize).max(1);
-                }
-            })?;
-            let u = offline.resample(task.dt, grid.dt, knots).u_nominal.concat();
-            (grid, Warm::Controls(u))
+            settings.max_knots
         };
-        let solved = Planner::solved(&grid, None, None, warm, (key, m))?;
-        if m > 1 {
-            check_replay(task, offline, &solved.1, m, key)?;
+        if m == 1 {
+            let solved = Planner::solved(task, None, None, Warm::Policy(offline), (key, value))?;
+            return Ok(Self::from_solved(m, solved, &task.settings, settings));
         }
+        let k_s = task.config.weights.k_s;
+        let grid = task.variant(|c| {
+            c.horizon.steps = knots;
+            if k_s > 0 {
+                c.weights.k_s = ((k_s as f64 / m as f64).round() as usize).max(1);
+            }
+        })?;
+        let resampled = offline.resample(task.dt, grid.dt, knots).u_nominal.concat();
+        let attempt = |u: Vec<f64>| {
+            let solved = Planner::solved(&grid, None, None, Warm::Controls(u), (key, value))?;
+            check_replay(task, offline, &solved.1, m, (key, value))?;
+            Ok::<_, TaskError>(solved)
+        };
+        let solved = match attempt(resampled) {
+            Ok(s) => s,
+            Err(first) => attempt(grid.initial_guess()).map_err(|_| first)?,
+        };
         Ok(Self::from_solved(m, solved, &grid.settings, settings))
     }
 
@@ -632,8 +646,13 @@ fn check_grid(sol: &ilqg::Solution, dt: f64, key: &str, value: usize) -> Result<
             key: key.into(),
             value: value.to_string(),
             reason: format!(
-                "the re-plan grid's problem (dt = {dt} s) diverged ({:?}): use finer re-plan knots",
-                sol.status
+                "the re-plan grid's problem (knots of dt = {dt} s) diverged ({:?}), from the offline plan's controls and from the task's initial guess: use finer re-plan knots{}",
+                sol.status,
+                if key == "mpc.max_knots" {
+                    " (a larger mpc.max_knots makes the coarse grid finer)"
+                } else {
+                    ""
+                }
             ),
         });
     }
@@ -651,7 +670,7 @@ fn check_replay(
     offline: &AffinePolicy,
     plan: &KnotPlan,
     m: usize,
-    key: &str,
+    (key, value): (&str, usize),
 ) -> Result<(), TaskError> {
     use ilqg::Step;
     let mut fine = offline.clone();
@@ -677,7 +696,7 @@ fn check_replay(
     if replayed.is_nan() || replayed > allowed {
         return Err(TaskError::Invalid {
             key: key.into(),
-            value: m.to_string(),
+            value: value.to_string(),
             reason: format!(
                 "the plan on the re-plan grid ({m}-tick knots, {} ms), run on the task's own {} ms grid, ends {replayed:.1} mm from the target, beyond the offline plan's {own:.1} mm plus the [target] tolerance: the grid is too coarse for this arm; use finer re-plan knots",
                 1e3 * task.dt * m as f64,
