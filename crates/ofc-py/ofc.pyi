@@ -37,7 +37,7 @@ class Task:
     @property
     def joint_names(self) -> list[str]: ...
     def solve(
-        self, verbose: bool = False, library: Optional["Library"] = None, candidates: int = 4
+        self, verbose: bool = False, library: Optional["Library"] = None, candidates: int = 8
     ) -> "Result":
         """Solves the task with the GIL released; `verbose` prints the
         iteration table to standard error. `library` warm-starts it from the

@@ -163,7 +163,7 @@ impl PyFailure {
 /// What a worker runs: one task's solve, from its configured start.
 #[pyfunction]
 fn _solve_task(py: Python<'_>, task: &PyTask) -> PyResult<PyResult_> {
-    task.solve(py, false, None, 4)
+    task.solve(py, false, None, 8)
 }
 
 /// The batch's tasks: `ofc.Task`s, or dicts of a task file's contents

@@ -178,7 +178,7 @@ impl PyTask {
     /// its `candidates` nearest whose rollout costs least here (the result's
     /// `warm_start` names it); a library built for another arm, horizon or
     /// time step is an `ofc.Error` naming the difference.
-    #[pyo3(signature = (verbose = false, library = None, candidates = 4))]
+    #[pyo3(signature = (verbose = false, library = None, candidates = 8))]
     fn solve(
         &self,
         py: Python<'_>,

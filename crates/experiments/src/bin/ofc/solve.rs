@@ -46,7 +46,7 @@ pub struct Args {
     #[arg(long)]
     library: Option<PathBuf>,
     /// Entries of the library screened by their rollout cost.
-    #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u64).range(1..=1000))]
+    #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u64).range(1..=1000))]
     candidates: u64,
 }
 
