@@ -448,7 +448,7 @@ fn a_library_is_built_shown_merged_and_warm_starts_a_solve() {
         String::from_utf8_lossy(&out.stderr)
     );
     assert!(
-        said.contains("1 skipped") && said.contains("skipped (0.55, 0, 3)"),
+        said.contains("1 skipped") && said.contains("skipped (0.5500, 0.0000, 3.0000)"),
         "{said}"
     );
     let out = ofc()

@@ -111,7 +111,12 @@ pub fn run(command: Command) -> Result<(), ExperimentError> {
                 num(b.solve_seconds, 1)
             );
             for (p, why) in &b.skipped {
-                say!("skipped ({}, {}, {}): {why}", p[0], p[1], p[2]);
+                say!(
+                    "skipped ({}, {}, {}): {why}",
+                    num(p[0], 4),
+                    num(p[1], 4),
+                    num(p[2], 4)
+                );
             }
             Ok(())
         }
