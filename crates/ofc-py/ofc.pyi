@@ -150,7 +150,7 @@ class Policy:
     def u(self) -> Array: ...
     @property
     def gains(self) -> Array: ...
-    def control(self, k: int, x: Array) -> Array:
+    def control(self, k: int, x: npt.ArrayLike) -> Array:
         """u = clamp(ū_k + L_k (x − x̄_k))."""
 
 class Mpc:
@@ -169,7 +169,7 @@ class Mpc:
         max_knots: int | None = None,
         hold_s: float = 0.0,
     ) -> None: ...
-    def step(self, t: float, x: Array) -> Array: ...
+    def step(self, t: float, x: npt.ArrayLike) -> Array: ...
     def reset(self) -> None: ...
     @property
     def last_solve_s(self) -> float: ...
@@ -185,5 +185,5 @@ def simulate(
     """Runs the policy on the simulated plant, one dict per trial: seed,
     error_mm, energy, reach_start, reach_end, t (S), x (S × 2n), u (S × n)."""
 
-def check_model(urdf: StrPath, tip: str = "tool", q0: Optional[list[float]] = None) -> str:
+def check_model(urdf: StrPath, tip: str = "tool", q0: Optional[npt.ArrayLike] = None) -> str:
     """The model check of `ofc check-model`, as text."""

@@ -350,13 +350,15 @@ impl PyLibrary {
 /// Targets as a list of [x, y, z]: a NumPy array (N × 3) or any sequence of
 /// 3-sequences.
 fn targets_of(targets: &Bound<'_, PyAny>) -> PyResult<Vec<[f64; 3]>> {
-    let list = if targets.hasattr("tolist")? {
-        targets.call_method0("tolist")?
-    } else {
-        targets.clone()
-    };
-    list.extract()
-        .map_err(|_| err("targets: an N × 3 array, or a sequence of [x, y, z] (m)"))
+    targets
+        .try_iter()
+        .map_err(|_| err("targets: an N × 3 array, or a sequence of [x, y, z] (m)"))?
+        .enumerate()
+        .map(|(i, t)| {
+            let v = crate::vector_of(&t?, &format!("targets[{i}]"), 3)?;
+            Ok([v[0], v[1], v[2]])
+        })
+        .collect()
 }
 
 #[pymethods]

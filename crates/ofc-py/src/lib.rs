@@ -29,6 +29,47 @@ fn err(e: impl std::fmt::Display) -> PyErr {
     Error::new_err(e.to_string())
 }
 
+/// A vector of float64 from any array-like argument: a contiguous float64
+/// array (no conversion), or a list, a tuple, a NumPy array of another real
+/// dtype or a non-contiguous one (converted through `numpy.asarray`). Anything
+/// else, another number of dimensions, or a value that is not finite is an
+/// `ofc.Error` naming `name`.
+pub(crate) fn vector(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<f64>> {
+    let v = match obj.extract::<PyReadonlyArray1<'_, f64>>() {
+        Ok(a) if a.as_slice().is_ok() => a.as_slice().expect("contiguous").to_vec(),
+        _ => {
+            let np = obj.py().import("numpy")?;
+            let a = np
+                .call_method1("asarray", (obj, "float64"))
+                .map_err(|e| err(format!("{name}: not an array of numbers ({e})")))?;
+            let ndim: usize = a.getattr("ndim")?.extract()?;
+            if ndim != 1 {
+                let shape = a.getattr("shape")?.str()?.to_string();
+                return Err(err(format!(
+                    "{name}: a 1-D array of numbers, got shape {shape}"
+                )));
+            }
+            a.call_method0("tolist")?.extract()?
+        }
+    };
+    if let Some(x) = v.iter().find(|x| !x.is_finite()) {
+        return Err(err(format!("{name}: contains {x}")));
+    }
+    Ok(v)
+}
+
+/// [`vector`] of exactly `len` entries.
+pub(crate) fn vector_of(obj: &Bound<'_, PyAny>, name: &str, len: usize) -> PyResult<Vec<f64>> {
+    let v = vector(obj, name)?;
+    if v.len() != len {
+        return Err(err(format!(
+            "{name}: expected {len} entries, got {}",
+            v.len()
+        )));
+    }
+    Ok(v)
+}
+
 /// A Python value (dict, list, str, int, float, bool) as a TOML value.
 fn to_toml(v: &Bound<'_, PyAny>, key: &str) -> PyResult<toml::Value> {
     if v.is_instance_of::<PyBool>() {
@@ -210,8 +251,9 @@ impl PyTask {
 
     /// This task with its target moved to `target` (m; a pose target keeps
     /// its orientation), validated again.
-    fn with_target(&self, target: [f64; 3]) -> PyResult<Self> {
-        let task = experiments::library::retarget(&self.task, target).map_err(err)?;
+    fn with_target(&self, target: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let t = vector_of(target, "with_target: target", 3)?;
+        let task = experiments::library::retarget(&self.task, [t[0], t[1], t[2]]).map_err(err)?;
         Ok(Self { task })
     }
 
@@ -492,20 +534,18 @@ impl PyPolicy {
         &self,
         py: Python<'py>,
         k: usize,
-        x: PyReadonlyArray1<'py, f64>,
+        x: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let x = x.as_slice().map_err(err)?;
         let n = self.pf.joint_names.len();
-        if k >= self.pf.horizon() || x.len() != 2 * n {
+        if k >= self.pf.horizon() {
             return Err(err(format!(
-                "control: k = {k} must be below K = {} and x must have 2n = {} entries (got {})",
-                self.pf.horizon(),
-                2 * n,
-                x.len()
+                "control: k = {k} must be below K = {}",
+                self.pf.horizon()
             )));
         }
+        let x = vector_of(x, "control: x (2n entries: q, then q̇)", 2 * n)?;
         let mut u = vec![0.0; n];
-        self.affine.control(k, x, &mut u);
+        self.affine.control(k, &x, &mut u);
         Ok(Array1::from(u).into_pyarray(py))
     }
 
@@ -629,8 +669,12 @@ fn episode_dict<'py>(
 /// limits, masses, the tool's reach, and whether the chain loads.
 #[pyfunction]
 #[pyo3(signature = (urdf, tip = "tool", q0 = None))]
-fn check_model(urdf: PathBuf, tip: &str, q0: Option<Vec<f64>>) -> PyResult<String> {
-    experiments::check_model(Path::new(&urdf), tip, &q0.unwrap_or_default(), &[]).map_err(err)
+fn check_model(urdf: PathBuf, tip: &str, q0: Option<&Bound<'_, PyAny>>) -> PyResult<String> {
+    let q0 = match q0 {
+        Some(q) => vector(q, "check_model: q0")?,
+        None => vec![],
+    };
+    experiments::check_model(Path::new(&urdf), tip, &q0, &[]).map_err(err)
 }
 
 /// Optimal feedback control (iLQG) for robot arms, after Mitrovic et al.,

@@ -3,7 +3,7 @@
 //! GIL released during every re-plan.
 
 use numpy::ndarray::Array1;
-use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1};
+use numpy::{IntoPyArray, PyArray1};
 use pyo3::prelude::*;
 
 use crate::{err, PyPolicy, PyTask};
@@ -95,17 +95,13 @@ impl PyMpc {
         &mut self,
         py: Python<'py>,
         t: f64,
-        x: PyReadonlyArray1<'py, f64>,
+        x: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let x = x.as_slice().map_err(err)?.to_vec();
         let n = self.plan.u_min.len();
-        if x.len() != 2 * n || !x.iter().all(|v| v.is_finite()) || !t.is_finite() {
-            return Err(err(format!(
-                "Mpc.step: x must have 2n = {} finite entries (got {}), t finite (got {t})",
-                2 * n,
-                x.len()
-            )));
+        if !t.is_finite() {
+            return Err(err(format!("Mpc.step: t = {t} must be finite")));
         }
+        let x = crate::vector_of(x, "Mpc.step: x (2n entries: q, then q̇)", 2 * n)?;
         let kk = self.plan.horizon();
         let k = ((t / self.dt).round().max(0.0) as usize).min(kk - 1);
         let (mpc, plan) = (&mut self.mpc, &mut self.plan);

@@ -143,7 +143,7 @@ def test_mpc_replans_on_its_grid(wam4):
     with pytest.raises(ofc.Error, match="hold_s"):
         ofc.Mpc(task, r.policy, hold_s=-1.0)
     assert mpc.last_solve_s > 0
-    with pytest.raises(ofc.Error, match="2n = 8"):
+    with pytest.raises(ofc.Error, match="expected 8 entries, got 3"):
         mpc.step(0.0, np.zeros(3))
     mpc.reset()
     assert mpc.replans == 0
@@ -195,3 +195,35 @@ def test_the_example_runs(tmp_path):
     )
     assert p.returncode == 0, p.stderr
     assert "mm" in p.stdout
+
+
+def test_array_arguments_are_converted_or_named(wam4):
+    """Lists, tuples, float32 and non-contiguous arrays are converted; anything
+    else is an ofc.Error naming the argument (issue #28)."""
+    task, r = wam4
+    p = r.policy
+    x0 = task.x0
+    u = p.control(0, x0)
+    wide = np.zeros((len(x0), 2))
+    wide[:, 0] = x0
+    for x in [list(x0), tuple(x0), x0.astype(np.float32), wide[:, 0]]:
+        assert np.allclose(p.control(0, x), u, atol=1e-3)
+    with pytest.raises(ofc.Error, match="control: x.*expected 8 entries, got 3"):
+        p.control(0, [1.0, 2.0, 3.0])
+    with pytest.raises(ofc.Error, match="control: x.*1-D"):
+        p.control(0, np.zeros((2, 8)))
+    with pytest.raises(ofc.Error, match="control: x.*not an array of numbers"):
+        p.control(0, ["a"] * 8)
+    with pytest.raises(ofc.Error, match="contains NaN"):
+        p.control(0, [float("nan")] * 8)
+    mpc = ofc.Mpc(task, p, knot_spacing=5, iterations=1, max_knots=1000)
+    assert mpc.step(0.0, list(x0)).shape == (4,)
+    with pytest.raises(ofc.Error, match="Mpc.step: x"):
+        mpc.step(0.0, [0.0])
+    assert repr(task.with_target((0.55, 0.0, 0.25))) == repr(task)
+    with pytest.raises(ofc.Error, match="with_target: target: expected 3 entries"):
+        task.with_target([0.5, 0.0])
+    with pytest.raises(ofc.Error, match=r"targets\[1\]: expected 3 entries"):
+        ofc.Library.build(task, [[0.55, 0.0, 0.25], [1.0]], progress=False)
+    with pytest.raises(ofc.Error, match="check_model: q0"):
+        ofc.check_model("configs/wam4.urdf", q0="abc")
