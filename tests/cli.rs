@@ -497,3 +497,42 @@ fn a_library_is_built_shown_merged_and_warm_starts_a_solve() {
         let _ = std::fs::remove_file(p);
     }
 }
+
+#[test]
+fn simulate_with_the_task_measures_via_points_and_hits() {
+    for (base, says) in [
+        ("wam4_via", "via point 3 at 1.200 s:"),
+        ("wam4_hit", "hit: tool velocity at T"),
+    ] {
+        let task = task_copy(&format!("{base}.toml"), base, |t| {
+            t.replace("steps = 800", "steps = 160")
+        });
+        let policy = tmp(&format!("{base}.json"));
+        solve_warnings(&task, &policy, &[]);
+        let json = tmp(&format!("{base}-trials.json"));
+        let out = ofc()
+            .args(["simulate", policy.to_str().unwrap(), "--task"])
+            .args([task.to_str().unwrap(), "--trials", "2", "--force"])
+            .args(["--json", json.to_str().unwrap()])
+            .output()
+            .unwrap();
+        let said = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(said.contains(says), "{said}");
+        let trials: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+        let key = if base == "wam4_via" {
+            "via_errors_mm"
+        } else {
+            "hit"
+        };
+        assert!(!trials[0][key].is_null(), "{trials}");
+        for p in [task, policy, json] {
+            let _ = std::fs::remove_file(p);
+        }
+    }
+}

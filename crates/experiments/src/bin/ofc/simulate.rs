@@ -55,6 +55,12 @@ struct Trial {
     largest_deviation: f64,
     /// How far the executed reach leaves a joint's position limits (rad).
     limit_excursion: f64,
+    /// With `--task`: |r(q_k) − r_via| at each via point's knot (mm).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    via_errors_mm: Vec<f64>,
+    /// With `--task` of a hit: the tool velocity at T and its error.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    hit: Option<ofc_costs::HitError>,
 }
 
 pub fn simulate(a: Args) -> Result<(), ExperimentError> {
@@ -139,6 +145,16 @@ pub fn simulate(a: Args) -> Result<(), ExperimentError> {
                 }
             }
         }
+        // What the task is for besides its target: the via points at their
+        // knots, a hit's tool velocity at T (the task's own measures, on the
+        // executed trial).
+        let (via_errors_mm, hit) = match &task {
+            Some(t) => (
+                t.via_errors_mm(|k| &ep.state(ep.reach_start + k)[..n]),
+                t.hit_error(ep.state(ep.reach_start + kk)),
+            ),
+            None => (vec![], None),
+        };
         trials.push(Trial {
             trial: i + 1,
             seed,
@@ -147,6 +163,8 @@ pub fn simulate(a: Args) -> Result<(), ExperimentError> {
             final_speed: ep.final_velocity(),
             largest_deviation: largest,
             limit_excursion: beyond,
+            via_errors_mm,
+            hit,
         });
         if kept.len() < PLOTTED_TRIALS && a.plot.is_some() {
             kept.push(ep);
@@ -175,6 +193,30 @@ pub fn simulate(a: Args) -> Result<(), ExperimentError> {
         num(deviation.0, 3),
         model.joints[deviation.1].name
     );
+    if let Some(t) = &task {
+        for (i, v) in t.via_points.iter().enumerate() {
+            let e: Vec<f64> = trials.iter().map(|tr| tr.via_errors_mm[i]).collect();
+            let (m, s) = experiments::mean_std(&e);
+            say!(
+                "via point {} at {} s: {} ± {} mm from it",
+                i + 1,
+                num(v.knot as f64 * t.dt, 3),
+                num(m, 3),
+                num(s, 3)
+            );
+        }
+        if t.config.target.velocity.is_some() {
+            let hits: Vec<ofc_costs::HitError> = trials.iter().filter_map(|tr| tr.hit).collect();
+            let (m, s) = experiments::mean_std(&hits.iter().map(|h| h.error).collect::<Vec<_>>());
+            let (a, _) = experiments::mean_std(&hits.iter().map(|h| h.angle).collect::<Vec<_>>());
+            say!(
+                "hit: tool velocity at T {} ± {} m/s from the task's, {} rad off in direction",
+                num(m, 3),
+                num(s, 3),
+                num(a, 3)
+            );
+        }
+    }
     if excursion.0 > 0.0 {
         let (d, j, trial, t) = excursion;
         let m = &model;
