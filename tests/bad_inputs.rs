@@ -782,6 +782,17 @@ fn cases() -> Vec<Case> {
             says: &["mpc.iterations", "0"],
         },
         Case {
+            name: "a line search of millions of step lengths",
+            setup: |d| {
+                write_task(d, |t| {
+                    t + "\n[solver.settings]\nstep_factor = 0.999999\nmin_step = 1e-300\n"
+                })
+            },
+            args: &["solve", "task.toml", "-o", "p.json"],
+            code: 1,
+            says: &["min_step", "1e-300", "at most 100"],
+        },
+        Case {
             name: "an MPC line search of more steps than the solver's range",
             setup: |d| write_task(d, |t| t + "\n[mpc]\nline_search_steps = 12\n"),
             args: &["mpc", "task.toml", "--trials", "1"],
@@ -1114,6 +1125,10 @@ fn documented_limits_are_the_code_s() {
             ofc_policy::MAX_SUBSTEPS.to_string(),
         ),
         ("ilqg::MAX_ITERATIONS", ilqg::MAX_ITERATIONS.to_string()),
+        (
+            "ilqg::MAX_LINE_SEARCH_TRIALS",
+            ilqg::MAX_LINE_SEARCH_TRIALS.to_string(),
+        ),
         (
             "plant_sim::MAX_PLANT_SUBSTEPS",
             plant_sim::MAX_PLANT_SUBSTEPS.to_string(),

@@ -228,7 +228,7 @@ pub use problem::{ControlBounds, ControlNoise, Problem, ProblemError};
 pub use resample::{resample_controls, Interpolation};
 pub use settings::{
     BoundsStrategy, ConstraintSettingsError, NoiseWeights, Regularization, Settings, SettingsError,
-    Stopping, MAX_ITERATIONS,
+    Stopping, MAX_ITERATIONS, MAX_LINE_SEARCH_TRIALS,
 };
 pub use solver::{FeedbackLaw, Solution, Solver, Status, Timings};
 pub use substeps::{Substeps, SubstepsWorkspace};

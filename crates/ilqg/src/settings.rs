@@ -193,6 +193,12 @@ impl Default for Settings {
 /// The most iterations a solve may be given (`Settings::max_iterations`).
 pub const MAX_ITERATIONS: usize = 1_000_000;
 
+/// The most step lengths one line search may try: 1 + ln(min_step)/ln(step_factor)
+/// (the defaults give 10). A β near 1 with a tiny `min_step` would otherwise
+/// try millions of rollouts per iteration, between two checks of
+/// `time_limit_s`.
+pub const MAX_LINE_SEARCH_TRIALS: usize = 100;
+
 /// A setting out of its range.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("solver setting {field} = {value}: {requirement}")]
@@ -277,6 +283,14 @@ impl Settings {
         }
         if !(self.min_step > 0.0 && self.min_step <= 1.0) {
             return err("min_step", self.min_step, "must be in (0, 1]");
+        }
+        let trials = 1.0 + (self.min_step.ln() / self.step_factor.ln()).floor();
+        if trials > MAX_LINE_SEARCH_TRIALS as f64 {
+            return err(
+                "min_step",
+                self.min_step,
+                "with this step_factor gives more than 100 line-search step lengths (1 + ln(min_step)/ln(step_factor) must be at most 100)",
+            );
         }
         if !(self.armijo >= 0.0 && self.armijo < 1.0) {
             return err("armijo", self.armijo, "must be in [0, 1)");
