@@ -40,10 +40,7 @@ fn mpc_reaches_within_3_mm_on_a_heavier_wam7() {
         &mut fixed,
         &mut OfcController { policy: &r.policy },
         &task.q0,
-        task.steps,
-        plant.period(),
-        plant.hold_before,
-        plant.hold_after,
+        plant.phases(task.steps),
     );
     let fixed_mm = ep.final_error_mm(task.target_position);
     let mut mpc_mm = vec![];
@@ -134,10 +131,7 @@ fn the_push_moves_the_arm() {
             &mut p,
             &mut OfcController { policy: &r.policy },
             &task.q0,
-            task.steps,
-            cfg.period(),
-            cfg.hold_before,
-            cfg.hold_after,
+            cfg.phases(task.steps),
         )
     };
     let (a, b) = (run(&PlantConfig::default()), run(&pushed));

@@ -100,9 +100,14 @@ pub fn build_library(
                         ),
                         Err(why) => format!("skipped: {why}"),
                     };
+                    let elapsed = t0.elapsed().as_secs_f64();
+                    let left = elapsed / k as f64 * (n - k) as f64;
                     note(format_args!(
-                        "[{k}/{n}] target ({}, {}, {}): {what}",
-                        p[0], p[1], p[2]
+                        "[{k}/{n}] target ({}, {}, {}): {what}; {} s left",
+                        p[0],
+                        p[1],
+                        p[2],
+                        num(left, 0)
                     ));
                 }
                 s

@@ -78,10 +78,7 @@ pub fn mpc_trials(
             &mut p,
             &mut c,
             &task.q0,
-            task.steps,
-            plant.period(),
-            plant.hold_before,
-            plant.hold_after,
+            plant.phases(task.steps),
         );
         timing.solve_s.extend_from_slice(&c.stats.solve_s);
         timing.missed_deadlines += c.stats.missed_deadlines;

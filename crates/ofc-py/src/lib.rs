@@ -618,10 +618,7 @@ fn simulate<'py>(
                     &mut p,
                     &mut plant_sim::OfcController { policy: affine },
                     &q0,
-                    pf.horizon(),
-                    plant.period(),
-                    plant.hold_before,
-                    plant.hold_after,
+                    plant.phases(pf.horizon()),
                 );
                 (s, ep)
             })

@@ -27,10 +27,11 @@ fn bench(c: &mut Criterion) {
                 &mut plant,
                 &mut ctrl,
                 &task.q0,
-                800,
-                cfg.period(),
-                0.0,
-                0.0,
+                plant_sim::Phases {
+                    hold_before: 0.0,
+                    hold_after: 0.0,
+                    ..cfg.phases(800)
+                },
             )
             .final_error_mm(task.target_position)
         })

@@ -180,6 +180,17 @@ impl PlantConfig {
         self.dt.unwrap_or(0.002)
     }
 
+    /// The phases of an episode of this plant around a reach of
+    /// `reach_steps` periods ([`crate::run_episode`]).
+    pub fn phases(&self, reach_steps: usize) -> crate::Phases {
+        crate::Phases {
+            reach_steps,
+            dt: self.period(),
+            hold_before: self.hold_before,
+            hold_after: self.hold_after,
+        }
+    }
+
     /// Control periods of the hold after the reach, as
     /// [`crate::run_episode`] counts them.
     pub fn hold_after_steps(&self) -> usize {

@@ -37,6 +37,20 @@ pub fn steps_in(seconds: f64, dt: f64) -> usize {
     (seconds / dt).round() as usize
 }
 
+/// The phases of an episode at one control period: a hold, the reach, a hold
+/// (`PlantConfig::phases` gives a plant file's).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Phases {
+    /// The reach's control periods (the policy's K).
+    pub reach_steps: usize,
+    /// The control period (s).
+    pub dt: f64,
+    /// The hold before the reach (s).
+    pub hold_before: f64,
+    /// The hold after it (s).
+    pub hold_after: f64,
+}
+
 /// Runs hold (u = g_model(q0)) – reach (the controller, `reach_steps` periods) –
 /// hold (u = g_model at the measured final posture, or the controller's steps
 /// `reach_steps..` if it [`Controller::holds`]) on `plant`, starting at rest at
@@ -46,11 +60,14 @@ pub fn run_episode(
     plant: &mut Plant,
     controller: &mut dyn Controller,
     q0: &[f64],
-    reach_steps: usize,
-    dt: f64,
-    hold_before: f64,
-    hold_after: f64,
+    phases: Phases,
 ) -> Episode {
+    let Phases {
+        reach_steps,
+        dt,
+        hold_before,
+        hold_after,
+    } = phases;
     let n = planning.nq();
     let (nb, na) = (steps_in(hold_before, dt), steps_in(hold_after, dt));
     let total = nb + reach_steps + na;

@@ -25,7 +25,7 @@
 //! let q0 = vec![0.0, -0.89, 0.0, 2.0];
 //! let traj = MinJerk { q0: q0.clone(), qf: vec![0.0, 0.43, 0.0, 1.96], duration: 1.6, dt: 0.002 };
 //! let mut pd = MinJerkPd::pd(traj, vec![2000.0; 4], vec![500.0; 4], model.tau_max.clone());
-//! let ep = run_episode(&model, &mut plant, &mut pd, &q0, 800, cfg.period(), cfg.hold_before, cfg.hold_after);
+//! let ep = run_episode(&model, &mut plant, &mut pd, &q0, cfg.phases(800));
 //! assert!(ep.final_error_mm([0.55, 0.0, 0.25]) < 50.0);
 //! # Ok::<(), wam_model::ModelError>(())
 //! ```
@@ -46,7 +46,7 @@ pub use controllers::{
     largest_velocity_gain, max_diagonal_gains, Controller, MinJerkPd, OfcController,
     OpenLoopController,
 };
-pub use episode::{run_episode, steps_in, Episode};
+pub use episode::{run_episode, steps_in, Episode, Phases};
 pub use intervention::{intervention_split, InterventionSplit};
 pub use minjerk::MinJerk;
 pub use mpc::{quantile, MpcController, MpcStats};

@@ -55,10 +55,11 @@ fn ideal_plant_with_the_planners_integrator_replays_the_plan_exactly() {
         &mut plant,
         &mut c,
         &task.q0,
-        task.steps,
-        cfg.period(),
-        0.0,
-        0.0,
+        plant_sim::Phases {
+            hold_before: 0.0,
+            hold_after: 0.0,
+            ..cfg.phases(task.steps)
+        },
     );
     for k in 0..=task.steps {
         let (a, b) = (ep.state(k), &policy.x_nominal[k]);
@@ -89,10 +90,11 @@ fn replay_error(integrator: PlantIntegrator, substeps: usize, reference: &[Vec<f
         &mut plant,
         &mut c,
         &task.q0,
-        task.steps,
-        cfg.period(),
-        0.0,
-        0.0,
+        plant_sim::Phases {
+            hold_before: 0.0,
+            hold_after: 0.0,
+            ..cfg.phases(task.steps)
+        },
     );
     (0..=task.steps)
         .map(|k| {
@@ -121,10 +123,11 @@ fn finer_integration_converges_at_the_expected_order() {
         &mut plant,
         &mut c,
         &task.q0,
-        task.steps,
-        cfg.period(),
-        0.0,
-        0.0,
+        plant_sim::Phases {
+            hold_before: 0.0,
+            hold_after: 0.0,
+            ..cfg.phases(task.steps)
+        },
     );
     let reference: Vec<Vec<f64>> = (0..=task.steps).map(|k| ep.state(k).to_vec()).collect();
     let (e8, e16) = (
@@ -182,10 +185,11 @@ fn passive_plant_conserves_energy_without_friction_and_loses_it_with() {
             &mut plant,
             &mut Passive,
             &q0,
-            500,
-            cfg.period(),
-            0.0,
-            0.0,
+            plant_sim::Phases {
+                hold_before: 0.0,
+                hold_after: 0.0,
+                ..cfg.phases(500)
+            },
         );
         let model = Plant::sample(&task.model, &cfg, 0).model().clone();
         let energies: Vec<f64> = (0..=500)
@@ -219,10 +223,7 @@ fn same_seed_same_log_different_seed_different_log() {
             &mut plant,
             &mut c,
             &task.q0,
-            task.steps,
-            cfg.period(),
-            cfg.hold_before,
-            cfg.hold_after,
+            cfg.phases(task.steps),
         )
     };
     let (a, b, c) = (run(11), run(11), run(12));
@@ -240,8 +241,8 @@ proptest! {
         let cfg = PlantConfig { dt: Some(task.dt), ..PlantConfig::default() };
         let mut p1 = Plant::sample(&task.model, &cfg, seed);
         let mut p2 = Plant::sample(&task.model, &cfg, seed);
-        let closed = run_episode(&task.model, &mut p1, &mut OfcController { policy }, &task.q0, task.steps, cfg.period(), cfg.hold_before, 0.0);
-        let open = run_episode(&task.model, &mut p2, &mut OpenLoopController { policy }, &task.q0, task.steps, cfg.period(), cfg.hold_before, 0.0);
+        let closed = run_episode(&task.model, &mut p1, &mut OfcController { policy }, &task.q0, plant_sim::Phases { hold_after: 0.0, ..cfg.phases(task.steps) });
+        let open = run_episode(&task.model, &mut p2, &mut OpenLoopController { policy }, &task.q0, plant_sim::Phases { hold_after: 0.0, ..cfg.phases(task.steps) });
         let (ec, eo) = (closed.final_error_mm(task.target_position), open.final_error_mm(task.target_position));
         prop_assert!(ec < eo, "closed loop {} mm vs open loop {} mm", ec, eo);
     }
@@ -320,10 +321,11 @@ fn factory_gain_pd_is_stiff_against_an_obstacle_and_ofc_is_not() {
         &mut p1,
         &mut OfcController { policy },
         &task.q0,
-        task.steps,
-        cfg.period(),
-        0.0,
-        0.0,
+        plant_sim::Phases {
+            hold_before: 0.0,
+            hold_after: 0.0,
+            ..cfg.phases(task.steps)
+        },
     );
     // P = 2000 with D = 40: the paper's D = 500 makes the sampled loop unstable (docs/plant-sim.md).
     let mut pd = MinJerkPd::pd(
@@ -338,10 +340,11 @@ fn factory_gain_pd_is_stiff_against_an_obstacle_and_ofc_is_not() {
         &mut p2,
         &mut pd,
         &task.q0,
-        task.steps,
-        cfg.period(),
-        0.0,
-        0.0,
+        plant_sim::Phases {
+            hold_before: 0.0,
+            hold_after: 0.0,
+            ..cfg.phases(task.steps)
+        },
     );
     let (f_ofc, _) = ofc.peak_contact();
     let (f_pd, _) = stiff.peak_contact();
@@ -376,10 +379,7 @@ fn the_default_plants_integration_error_on_a_reach_is_below_a_tenth_of_a_millime
                 &mut plant,
                 &mut c,
                 &task.q0,
-                task.steps,
-                cfg.period(),
-                cfg.hold_before,
-                cfg.hold_after,
+                cfg.phases(task.steps),
             );
             ep.tool[ep.reach_end]
         };

@@ -98,10 +98,7 @@ pub fn run_trials<'a>(
                 &mut p,
                 c.as_mut(),
                 &task.q0,
-                task.steps,
-                plant.period(),
-                plant.hold_before,
-                plant.hold_after,
+                plant.phases(task.steps),
             )
         })
         .collect()

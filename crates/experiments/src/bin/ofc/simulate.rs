@@ -111,10 +111,7 @@ pub fn simulate(a: Args) -> Result<(), ExperimentError> {
             &mut p,
             &mut OfcController { policy: &policy },
             &q0,
-            kk,
-            plant.period(),
-            plant.hold_before,
-            plant.hold_after,
+            plant.phases(kk),
         );
         if let Some(tick) = ep.first_non_finite() {
             return Err(ExperimentError::Invalid {
