@@ -215,12 +215,7 @@ pub fn run_bench(
                 root.join(format!("configs/tasks/{robot}_{target}.toml")),
             )?;
             let r = task.solve(&mut ());
-            lib.insert_solved(
-                &task,
-                r.solution.u_nominal(),
-                r.solution.cost,
-                r.solution.iterations,
-            )?;
+            lib.insert_result(&task, &r)?;
         }
         for (name, p) in [
             ("new1", [0.55, 0.15, 0.25]),
@@ -291,12 +286,7 @@ pub fn dense_library(root: &Path, robot: &str) -> Result<Vec<BenchRow>, Experime
                 let d = [i as f64, j as f64, k as f64];
                 let task = task_at(std::array::from_fn(|a| centre[a] + h * d[a]), None)?;
                 let r = task.solve(&mut ());
-                lib.insert_solved(
-                    &task,
-                    r.solution.u_nominal(),
-                    r.solution.cost,
-                    r.solution.iterations,
-                )?;
+                lib.insert_result(&task, &r)?;
             }
         }
     }

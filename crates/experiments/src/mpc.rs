@@ -3,6 +3,7 @@
 //! honest clock, `MpcController`).
 
 use ilqg::AffinePolicy;
+pub use ofc_costs::with_hold;
 use ofc_costs::{MpcSettings, ReachMpc, Task};
 use plant_sim::{run_episode, Episode, MpcController, Plant, PlantConfig};
 
@@ -88,22 +89,4 @@ pub fn mpc_trials(
         each(i, &ep);
     }
     Ok(timing)
-}
-
-/// `plan` followed by `ticks` more of its last law (ū_{K−1}, L_{K−1} about
-/// x̄_K): the hold's plan before its first re-plan (what `ReachMpc::replan`
-/// writes the receding hold into).
-pub fn with_hold(plan: &AffinePolicy, ticks: usize) -> AffinePolicy {
-    let mut p = plan.clone();
-    let (x, u, l) = (
-        plan.x_nominal[plan.horizon()].clone(),
-        plan.u_nominal[plan.horizon() - 1].clone(),
-        plan.feedback_gains[plan.horizon() - 1].clone(),
-    );
-    for _ in 0..ticks {
-        p.x_nominal.push(x.clone());
-        p.u_nominal.push(u.clone());
-        p.feedback_gains.push(l.clone());
-    }
-    p
 }

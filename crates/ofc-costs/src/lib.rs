@@ -40,7 +40,7 @@ pub use library::{
     InitLibrary, LibraryEntry, LibraryError, LibraryFingerprint, WarmStart, LIBRARY_FORMAT,
     MAX_LIBRARY_BYTES, MAX_LIBRARY_ENTRIES,
 };
-pub use mpc::{MpcSettings, ReachMpc, MAX_LINE_SEARCH_STEPS};
+pub use mpc::{with_hold, MpcSettings, ReachMpc, MAX_LINE_SEARCH_STEPS};
 pub use task::{
     parse_toml, reach_of, read_toml, task_settings, ConstrainedSolverKind, HitError, HorizonConfig,
     InitialGuess, LimitKind, LimitViolation, Limits, LimitsConfig, LimitsMode, NoiseConfig,

@@ -22,13 +22,7 @@ fn nearest_neighbour_warm_start_saves_iterations() {
         let task = task(t);
         let r = task.solve(&mut ());
         assert!(r.converged());
-        lib.insert_solved(
-            &task,
-            r.solution.u_nominal(),
-            r.solution.cost,
-            r.solution.iterations,
-        )
-        .unwrap();
+        lib.insert_result(&task, &r).unwrap();
     }
     let query = task([0.53, 0.05, 0.27]);
     let (entry, d) = lib.nearest(&query).unwrap();
@@ -68,13 +62,7 @@ fn screening_passes_over_a_nearer_entry_that_costs_more() {
     let mut lib = InitLibrary::default();
     let solved = task([0.55, 0.0, 0.25]);
     let r = solved.solve(&mut ());
-    lib.insert_solved(
-        &solved,
-        r.solution.u_nominal(),
-        r.solution.cost,
-        r.solution.iterations,
-    )
-    .unwrap();
+    lib.insert_result(&solved, &r).unwrap();
     // A nearer entry whose controls are poor (zero torque: the arm falls).
     let near = task([0.53, 0.05, 0.27]);
     lib.insert(&near, &vec![0.0; r.solution.u_nominal().len()])

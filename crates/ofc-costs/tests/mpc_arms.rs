@@ -21,22 +21,9 @@ fn the_panda_example_replans_with_the_default_grid() {
         "the default uses a coarse grid"
     );
     let mut mpc = ReachMpc::new(&t, &r.policy, settings).expect("the default grid works");
-    let mut out = r.policy.clone();
-    // Hold room for the receding hold's ticks after the reach.
-    let mut out = {
-        let hold = mpc.settings().hold_knots * mpc.settings().knot_spacing;
-        let (x, u, l) = (
-            out.x_nominal[out.horizon()].clone(),
-            out.u_nominal[out.horizon() - 1].clone(),
-            out.feedback_gains[out.horizon() - 1].clone(),
-        );
-        for _ in 0..hold {
-            out.x_nominal.push(x.clone());
-            out.u_nominal.push(u.clone());
-            out.feedback_gains.push(l.clone());
-        }
-        out
-    };
+    // Room for the receding hold's ticks after the reach.
+    let hold = mpc.settings().hold_knots * mpc.settings().knot_spacing;
+    let mut out = ofc_costs::with_hold(&r.policy, hold);
     assert!(
         mpc.replan(0, &t.x0(), &mut out),
         "the first re-plan is solved"

@@ -77,7 +77,7 @@ impl PyMpc {
         let mpc = py
             .detach(|| ofc_costs::ReachMpc::new(t, off, settings))
             .map_err(err)?;
-        let offline = experiments::mpc::with_hold(&offline, hold_ticks);
+        let offline = ofc_costs::with_hold(&offline, hold_ticks);
         Ok(Self {
             mpc,
             plan: offline.clone(),

@@ -83,6 +83,16 @@ impl InitLibrary {
         self.insert_solved(task, u, cost, 0)
     }
 
+    /// Stores the plan `r` of a solve of `task` ([`Self::insert_solved`]).
+    pub fn insert_result(
+        &mut self,
+        task: &Task,
+        r: &crate::ReachResult,
+    ) -> Result<usize, LibraryError> {
+        let s = &r.solution;
+        self.insert_solved(task, s.u_nominal(), s.cost, s.iterations)
+    }
+
     /// Stores the plan of a solve of `task`: its controls `u` (K·n), its
     /// cost and the iterations it took; returns the entry's index. A task
     /// the library does not fit ([`LibraryFingerprint::refusals`]), controls
