@@ -13,7 +13,7 @@ use crate::linalg::{cholesky_in_place, cholesky_inverse, cholesky_solve_in_place
 use crate::model::{joint_transform, JointKind, Model};
 use crate::spatial::{
     add3, add6, axpy6, cross3, cross_force, cross_motion, dot3, dot6, mat3_mul, mat3_vec, mat6_vec,
-    mat6t_vec, Mat6, Vec6,
+    mat6t_vec, Mat6, Vec3, Vec6,
 };
 
 #[inline(always)]
@@ -85,6 +85,33 @@ pub fn jacobian_from_kinematics(data: &Data, jac: &mut [f64]) {
         let col = &mut jac[6 * j..6 * j + 6];
         col[..3].copy_from_slice(&v);
         col[3..].copy_from_slice(&w);
+    }
+}
+
+/// The base-frame position of the point `offset` (m, in the frame of the
+/// chain link `link`), from the kinematics already in `data`.
+pub fn link_point(data: &Data, link: &crate::model::ChainLink, offset: Vec3) -> Vec3 {
+    let local = add3(mat3_vec(&link.placement.rot, offset), link.placement.pos);
+    match link.body {
+        Some(i) => add3(mat3_vec(&data.body_rot[i], local), data.body_pos[i]),
+        None => local,
+    }
+}
+
+/// The 3×n linear Jacobian (column-major) of a point `p` (base frame) moving
+/// with the chain link `link`, from the kinematics already in `data`: column j
+/// is `ω_j × (p − p_j)` (revolute) or `a_j` (prismatic) for the joints that
+/// move the link, 0 for the others.
+pub fn link_point_jacobian(data: &Data, link: &crate::model::ChainLink, p: Vec3, jac: &mut [f64]) {
+    check(data.n, "point jacobian", jac.len(), 3 * data.n);
+    jac.fill(0.0);
+    let Some(body) = link.body else {
+        return;
+    };
+    for (j, s) in data.s.iter().enumerate().take(body + 1) {
+        let w = [s[0], s[1], s[2]];
+        let v = add3([s[3], s[4], s[5]], cross3(w, p));
+        jac[3 * j..3 * j + 3].copy_from_slice(&v);
     }
 }
 

@@ -56,9 +56,9 @@ mod urdf;
 
 pub use algorithms::{
     aba, forward_dynamics, forward_dynamics_derivatives, forward_kinematics, friction_derivative,
-    friction_torque, gravity, jacobian_from_kinematics, kinetic_energy, mass_matrix,
-    nonlinear_effects, potential_energy, rnea, rnea_derivatives, tool_jacobian,
-    ForwardDynamicsDerivatives,
+    friction_torque, gravity, jacobian_from_kinematics, kinetic_energy, link_point,
+    link_point_jacobian, mass_matrix, nonlinear_effects, potential_energy, rnea, rnea_derivatives,
+    tool_jacobian, ForwardDynamicsDerivatives,
 };
 pub use data::Data;
 pub use error::ModelError;
@@ -66,6 +66,8 @@ pub use implicit::{
     implicit_derivatives_at_solution, implicit_forward_dynamics,
     implicit_forward_dynamics_derivatives,
 };
-pub use model::{Friction, Joint, JointKind, Model, Placement, PAPER_STEEPNESS, STANDARD_GRAVITY};
+pub use model::{
+    ChainLink, Friction, Joint, JointKind, Model, Placement, PAPER_STEEPNESS, STANDARD_GRAVITY,
+};
 pub use text_file::{read_text_file, MAX_URDF_BYTES};
 pub use urdf::{MAX_CHAIN_JOINTS, MAX_URDF_JOINTS, MAX_XML_DEPTH};

@@ -130,9 +130,29 @@ pub struct Model {
     /// fingers…), frozen at their zero position: their links are fixed mass on
     /// the chain body they hang from, as in a reduced model.
     pub frozen_joints: Vec<String>,
+    /// The links from the base to the tip, in chain order, each with the body
+    /// it is rigidly attached to and its placement in that body's frame (what
+    /// a point on a named link, a collision sphere, is expressed through).
+    pub chain_links: Vec<ChainLink>,
+}
+
+/// A link of the chain from the base to the tip.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ChainLink {
+    /// The URDF link name.
+    pub name: String,
+    /// The body it moves with (`None`: fixed to the base).
+    pub body: Option<usize>,
+    /// Its frame in that body's frame (or in the base frame).
+    pub placement: Placement,
 }
 
 impl Model {
+    /// The chain link named `name`, if it is on the chain from base to tip.
+    pub fn chain_link(&self, name: &str) -> Option<&ChainLink> {
+        self.chain_links.iter().find(|l| l.name == name)
+    }
+
     /// Number of joints (= degrees of freedom).
     pub fn nq(&self) -> usize {
         self.joints.len()

@@ -6,7 +6,7 @@
 use std::collections::HashMap;
 
 use crate::error::ModelError;
-use crate::model::{Friction, Joint, JointKind, Model, Placement};
+use crate::model::{ChainLink, Friction, Joint, JointKind, Model, Placement};
 use crate::spatial::SpatialInertia;
 use crate::{PAPER_STEEPNESS, STANDARD_GRAVITY};
 
@@ -343,7 +343,14 @@ pub(crate) fn build(
     let (mut viscous, mut coulomb) = (vec![], vec![]);
     // Transform from the current body frame (or base) to the frame reached so far.
     let mut pending = Placement::IDENTITY;
+    let mut chain_links: Vec<ChainLink> = Vec::new();
     for j in &path {
+        // Where j's parent link sits: on the current body, at `pending`.
+        chain_links.push(ChainLink {
+            name: j.parent.link.clone(),
+            body: joints.len().checked_sub(1),
+            placement: pending,
+        });
         let origin = Placement::from_xyz_rpy(j.origin.xyz.0, j.origin.rpy.0);
         // The parent link of j is either the base or a link already folded into
         // the current body through `pending`.
@@ -472,6 +479,11 @@ pub(crate) fn build(
         .inertia
         .add_assign(&sub.transformed(&pending.rot, pending.pos));
 
+    chain_links.push(ChainLink {
+        name: tip.to_string(),
+        body: Some(joints.len() - 1),
+        placement: pending,
+    });
     let n = joints.len();
     let model = Model {
         robot_name: robot.name.clone(),
@@ -492,6 +504,7 @@ pub(crate) fn build(
         armature: vec![0.0; n],
         gravity: [0.0, 0.0, -STANDARD_GRAVITY],
         frozen_joints: frozen,
+        chain_links,
     };
     // A singular mass matrix means some joint moves nothing.
     let mut data = crate::Data::new(&model);

@@ -204,6 +204,50 @@ fn check_energy_balance(
     Ok(())
 }
 
+/// A point on every chain link (the tip's origin among them): its position is
+/// the tool point at the tip, and its Jacobian is the central difference of
+/// its position (the collision spheres of ofc-costs stand on these two).
+fn check_link_points(model: &Model, q: &[f64], offset: [f64; 3]) -> Result<(), TestCaseError> {
+    let n = model.nq();
+    let mut data = Data::new(model);
+    wam_model::forward_kinematics(model, &mut data, q);
+    let tip = model.chain_links.last().unwrap();
+    let p_tip = wam_model::link_point(&data, tip, [0.0; 3]);
+    for (a, b) in p_tip.iter().zip(data.tool_position()) {
+        prop_assert!(
+            (a - b).abs() < 1e-12,
+            "tip {p_tip:?} vs tool {:?}",
+            data.tool_position()
+        );
+    }
+    let h = 1e-6;
+    let mut jac = vec![0.0; 3 * n];
+    for link in &model.chain_links {
+        wam_model::forward_kinematics(model, &mut data, q);
+        let p = wam_model::link_point(&data, link, offset);
+        wam_model::link_point_jacobian(&data, link, p, &mut jac);
+        for j in 0..n {
+            let mut qp = q.to_vec();
+            qp[j] += h;
+            wam_model::forward_kinematics(model, &mut data, &qp);
+            let pp = wam_model::link_point(&data, link, offset);
+            qp[j] -= 2.0 * h;
+            wam_model::forward_kinematics(model, &mut data, &qp);
+            let pm = wam_model::link_point(&data, link, offset);
+            for i in 0..3 {
+                let fd = (pp[i] - pm[i]) / (2.0 * h);
+                prop_assert!(
+                    (jac[3 * j + i] - fd).abs() < 1e-7,
+                    "{}: ∂p{i}/∂q{j} {} vs {fd}",
+                    link.name,
+                    jac[3 * j + i]
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(48))]
 
@@ -235,6 +279,15 @@ proptest! {
     #[test]
     fn analytic_derivatives_match_central_differences_wam7((q, qd, u) in state(7)) {
         check_derivatives_by_finite_differences(&wam(7), &q, &qd, &u)?;
+    }
+
+    #[test]
+    fn link_point_jacobians_match_central_differences(
+        (q, _, _) in state(7),
+        offset in prop::array::uniform3(-0.2..0.2f64),
+    ) {
+        check_link_points(&wam(4), &q[..4], offset)?;
+        check_link_points(&wam(7), &q, offset)?;
     }
 }
 
