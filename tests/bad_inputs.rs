@@ -1079,6 +1079,18 @@ fn documented_limits_are_the_code_s() {
             ofc_costs::MAX_VIA_POINTS.to_string(),
         ),
         (
+            "ofc_costs::MAX_THROW_SPEED",
+            format!("{} m/s", ofc_costs::MAX_THROW_SPEED),
+        ),
+        (
+            "ofc_costs::MAX_OBSTACLES",
+            ofc_costs::MAX_OBSTACLES.to_string(),
+        ),
+        (
+            "ofc_costs::MAX_COLLISION_SPHERES",
+            ofc_costs::MAX_COLLISION_SPHERES.to_string(),
+        ),
+        (
             "ofc_policy::DT_RANGE",
             format!(
                 "{:e} s to {} s",

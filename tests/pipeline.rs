@@ -146,8 +146,8 @@ fn reduced_pipeline_writes_a_complete_sane_report() {
     let files = experiments::experiment_files(&configs.join("experiments")).unwrap();
     assert_eq!(
         files.len(),
-        13,
-        "one experiment file per table/figure, robustness, via points and a hit"
+        15,
+        "one experiment file per table/figure, robustness, via points, a hit, a throw and an obstacle"
     );
     experiments::run_all(&files, &out, None, false).unwrap();
     let report = experiments::check::Report::load(&out).unwrap();

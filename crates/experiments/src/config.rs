@@ -38,6 +38,12 @@ pub enum Kind {
     /// Beyond reaching: hitting, the tool velocity at T on the plan and on
     /// the plant.
     Hit,
+    /// Beyond reaching: throwing, the ballistic landing from the release state
+    /// on the plan and on the plant.
+    Throw,
+    /// Beyond reaching: a reach around obstacles, the clearance on the plan
+    /// and on the plant.
+    Obstacle,
 }
 
 /// One task of an experiment, with the paper's figures for it.

@@ -2,11 +2,13 @@
 //!
 //! `v* = w_p |r(q_K) − r_tar|² + w_v |q̇_K|² [+ w_o |log(R_tarᵀ R(q_K))|²]
 //!      + dt Σ_{k=0}^{K−1} ( w_e |u_k|² + P(q_k) + V(q̇_k) + w*_v(k) |q̇_k|² )
-//!      [+ Σ_via w_i |r(q_{k_i}) − r_i|²] [+ w_hit |Jₚ(q_K) q̇_K − v_tar|²]`,
+//!      [+ Σ_via w_i |r(q_{k_i}) − r_i|²] [+ w_hit |Jₚ(q_K) q̇_K − v_tar|²]
+//!      [+ w_throw |l_xy(r(q_{k_r}), Jₚ q̇_{k_r}) − l_tar|²]`,
 //!
 //! the last sum over the via points (the paper's outlook, Sec. V): point
-//! costs at their knots, like the target's at K, not multiplied by dt; the
-//! last term a hit's tool velocity at T.
+//! costs at their knots, like the target's at K, not multiplied by dt; then a
+//! hit's tool velocity at T, and a throw's ballistic landing point
+//! ([`crate::throw`]) from the tool's state at the release knot k_r.
 //!
 //! **Sum bounds.** The paper writes Σ_{k=0}^{K}; a K-step problem has controls
 //! u_0 … u_{K−1} only, so the running sum stops at K−1 (as in Crocoddyl and the
@@ -21,9 +23,11 @@ use ilqg::faer::MatMut;
 use ilqg::{Cost, StageDerivatives};
 use wam_model::{Data, Model};
 
+use crate::collision::{CollisionsWorkspace, ObstacleBarrier};
 use crate::terms::{
     LimitBarrier, SoftStartStop, SquaredNorm, TargetOrientation, TargetPosition, TargetVelocity,
 };
+use crate::throw::ThrowLanding;
 
 /// The composite reaching cost. A term whose weight is 0 (or that is `None`) is off.
 #[derive(Clone, Debug)]
@@ -58,6 +62,20 @@ pub struct ReachingCost {
     pub hold: Option<HoldTerms>,
     /// Via points: `w |r(q_k) − r_via|²` at their (absolute) knots, sorted.
     pub via_points: Vec<ViaTerm>,
+    /// A throw: the landing's miss at the release knot.
+    pub throw: Option<ThrowTerm>,
+    /// Obstacles under the paper's soft limits: dt Σ_k w Σ max(0, margin − d)²
+    /// (under hard limits they are constraints, not costs).
+    pub obstacle_barrier: Option<ObstacleBarrier>,
+}
+
+/// A throw's term at the (absolute) release knot `knot`.
+#[derive(Clone, Debug)]
+pub struct ThrowTerm {
+    /// The release knot (1 ≤ knot ≤ K − 1).
+    pub knot: usize,
+    /// Its weight, landing point and gravity.
+    pub landing: ThrowLanding,
 }
 
 /// A via point's term: the tool at `position.target` at the absolute knot
@@ -107,6 +125,12 @@ pub struct CostBreakdown {
     /// Σ_via w |r(q_k) − r_via|².
     #[serde(default)]
     pub via_points: f64,
+    /// w_throw |l_xy − l_tar|² at the release knot.
+    #[serde(default)]
+    pub throw_landing: f64,
+    /// dt Σ w Σ max(0, margin − d)², the obstacles' barrier.
+    #[serde(default)]
+    pub obstacle_barrier: f64,
     /// The sum.
     pub total: f64,
 }
@@ -118,6 +142,10 @@ pub struct ReachingCostWorkspace {
     jac: Vec<f64>,
     je: Vec<f64>,
     dv_dq: Vec<f64>,
+    collisions: Option<CollisionsWorkspace>,
+    /// Clearances and their gradients (pairs, pairs × n).
+    clearance: Vec<f64>,
+    clearance_grad: Vec<f64>,
 }
 
 impl ReachingCost {
@@ -150,6 +178,8 @@ impl ReachingCost {
             knot_offset: 0,
             hold: None,
             via_points: Vec::new(),
+            throw: None,
+            obstacle_barrier: None,
             model,
         }
     }
@@ -166,6 +196,17 @@ impl ReachingCost {
             .binary_search_by_key(&abs, |v| v.knot)
             .ok()
             .map(|i| &self.via_points[i])
+    }
+
+    fn obstacle_pairs(&self) -> usize {
+        (self.obstacle_barrier.as_ref()).map_or(0, |b| b.collisions.pairs())
+    }
+
+    /// The throw, if its release is at the problem's knot k.
+    fn throw_at(&self, k: usize) -> Option<&ThrowTerm> {
+        self.throw
+            .as_ref()
+            .filter(|t| t.knot == k + self.knot_offset)
     }
 
     /// The running cost split by term at knot k (without dt).
@@ -192,11 +233,24 @@ impl ReachingCost {
             b.velocity_barrier += self.dt * p[2];
             b.soft_start_stop += self.dt * p[3];
         }
+        if let Some(ob) = &self.obstacle_barrier {
+            let mut ws = ob.collisions.new_workspace();
+            let mut c = vec![0.0; ob.collisions.pairs()];
+            for k in 0..kk {
+                b.obstacle_barrier +=
+                    self.dt * ob.value(&mut ws, &mut c, &x[2 * n * k..2 * n * k + n]);
+            }
+        }
         let mut data = Data::new(&self.model);
+        let mut jac = vec![0.0; 6 * n];
         for k in 0..kk {
             if let Some(v) = self.via_at(k) {
                 wam_model::forward_kinematics(&self.model, &mut data, &x[2 * n * k..2 * n * k + n]);
                 b.via_points += v.position.value(data.tool_position());
+            }
+            if let Some(t) = self.throw_at(k) {
+                let xk = &x[2 * n * k..2 * n * (k + 1)];
+                b.throw_landing += throw_value(&self.model, &mut data, &mut jac, t, xk);
             }
         }
         let (q, qd) = x[2 * n * kk..2 * n * (kk + 1)].split_at(n);
@@ -208,7 +262,6 @@ impl ReachingCost {
             b.target_orientation = t.value(&data.tool_rotation());
         }
         if let Some(t) = &self.target_velocity {
-            let mut jac = vec![0.0; 6 * n];
             wam_model::tool_jacobian(&self.model, &mut data, q, &mut jac);
             b.target_velocity = t.value(crate::terms::tool_velocity(&jac, qd));
         }
@@ -227,7 +280,9 @@ impl ReachingCost {
             + b.position_barrier
             + b.velocity_barrier
             + b.soft_start_stop
-            + b.via_points;
+            + b.via_points
+            + b.throw_landing
+            + b.obstacle_barrier;
         b
     }
 }
@@ -242,6 +297,9 @@ impl Cost for ReachingCost {
             jac: vec![0.0; 6 * n],
             je: vec![0.0; 3 * n],
             dv_dq: vec![0.0; 3 * n],
+            collisions: (self.obstacle_barrier.as_ref()).map(|b| b.collisions.new_workspace()),
+            clearance: vec![0.0; self.obstacle_pairs()],
+            clearance_grad: vec![0.0; self.obstacle_pairs() * n],
         }
     }
 
@@ -257,6 +315,8 @@ impl Cost for ReachingCost {
             self.target_position.as_ref().map_or(0.0, |t| t.weight),
             self.target_orientation.as_ref().map_or(0.0, |t| t.weight),
             self.target_velocity.as_ref().map_or(0.0, |t| t.weight),
+            self.throw.as_ref().map_or(0.0, |t| t.landing.weight),
+            self.obstacle_barrier.as_ref().map_or(0.0, |b| b.weight),
         ];
         weights.iter().all(|&w| w >= 0.0)
             && self.via_points.iter().all(|v| v.position.weight >= 0.0)
@@ -271,6 +331,11 @@ impl Cost for ReachingCost {
                 v.position.value(ws.data.tool_position())
             }
             None => 0.0,
+        } + self.throw_at(k).map_or(0.0, |t| {
+            throw_value(&self.model, &mut ws.data, &mut ws.jac, t, x)
+        }) + match (&self.obstacle_barrier, ws.collisions.as_mut()) {
+            (Some(b), Some(cws)) => self.dt * b.value(cws, &mut ws.clearance, q),
+            _ => 0.0,
         };
         let Some(h) = &self.hold else {
             return self.dt * self.running_parts(k, q, qd, u).iter().sum::<f64>() + via;
@@ -334,6 +399,16 @@ impl Cost for ReachingCost {
                 lxx.rb_mut().submatrix_mut(n, n, n, n),
             );
         }
+        if let (Some(b), Some(cws)) = (&self.obstacle_barrier, ws.collisions.as_mut()) {
+            v += b.add_derivatives(
+                cws,
+                &mut ws.clearance,
+                &mut ws.clearance_grad,
+                q,
+                &mut lx[..n],
+                lxx.rb_mut().submatrix_mut(0, 0, n, n),
+            );
+        }
         // × dt, the one place where the running cost meets the time step.
         let dt = self.dt;
         for g in lx.iter_mut().chain(lu.iter_mut()) {
@@ -349,8 +424,15 @@ impl Cost for ReachingCost {
                 ws.data.tool_position(),
                 &ws.jac,
                 &mut lx[..n],
-                lxx.submatrix_mut(0, 0, n, n),
+                lxx.rb_mut().submatrix_mut(0, 0, n, n),
             );
+        }
+        if let Some(t) = self.throw_at(k) {
+            wam_model::tool_jacobian(&self.model, &mut ws.data, q, &mut ws.jac);
+            crate::terms::tool_velocity_q_derivative(&ws.jac, qd, &mut ws.dv_dq);
+            v +=
+                t.landing
+                    .add_derivatives(ws.data.tool_position(), &ws.jac, qd, &ws.dv_dq, lx, lxx);
         }
         v
     }
@@ -443,6 +525,15 @@ impl Cost for ReachingCost {
         }
         v
     }
+}
+
+/// The throw's term at the state x = (q, q̇) of its release knot.
+/// `jac`: a 6n buffer.
+fn throw_value(model: &Model, data: &mut Data, jac: &mut [f64], t: &ThrowTerm, x: &[f64]) -> f64 {
+    let n = model.nq();
+    wam_model::tool_jacobian(model, data, &x[..n], jac);
+    let v = crate::terms::tool_velocity(jac, &x[n..2 * n]);
+    t.landing.value(data.tool_position(), v)
 }
 
 fn scale(mut m: MatMut<'_, f64>, s: f64) {

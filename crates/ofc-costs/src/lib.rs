@@ -4,7 +4,8 @@
 //! for any URDF arm: the cost terms of eq. 3 and 12–15 ([`terms`]), composed into
 //! an `ilqg` [`Cost`](ilqg::Cost) ([`ReachingCost`]), the arm as an `ilqg` system
 //! ([`ArmDynamics`]: x = (q, q̇), u = torques, eq. 11 with the friction of eq. 10,
-//! analytic or finite-difference derivatives), and TOML tasks ([`Task`]).
+//! analytic or finite-difference derivatives), and TOML tasks ([`Task`]): reaches,
+//! via points, hits, throws ([`throw`]) and obstacles ([`collision`]).
 //!
 //! ```
 //! use ofc_costs::Task;
@@ -27,24 +28,28 @@
 //! ```
 
 mod arm;
+pub mod collision;
 mod cost;
 mod library;
 mod mpc;
 pub mod orientation;
 mod task;
 pub mod terms;
+pub mod throw;
 
 pub use arm::{Arm, ArmDynamics, ArmDynamicsWorkspace, ArmWorkspace, Derivatives, Integrator};
-pub use cost::{CostBreakdown, HoldTerms, ReachingCost, ReachingCostWorkspace, ViaTerm};
+pub use cost::{CostBreakdown, HoldTerms, ReachingCost, ReachingCostWorkspace, ThrowTerm, ViaTerm};
 pub use library::{
     InitLibrary, LibraryEntry, LibraryError, LibraryFingerprint, WarmStart, LIBRARY_FORMAT,
     MAX_LIBRARY_BYTES, MAX_LIBRARY_ENTRIES,
 };
 pub use mpc::{with_hold, MpcSettings, ReachMpc, MAX_LINE_SEARCH_STEPS};
 pub use task::{
-    parse_toml, reach_of, read_toml, task_settings, ConstrainedSolverKind, HitError, HorizonConfig,
-    InitialGuess, LimitKind, LimitViolation, Limits, LimitsConfig, LimitsMode, NoiseConfig,
-    NoiseStart, PlanIssue, ReachResult, RobotConfig, SolverConfig, StartConfig, TargetConfig, Task,
-    TaskConfig, TaskError, ViaConfig, ViaPoint, Weights, DEFAULT_VELOCITY_CAP, DT_RANGE,
-    MAX_CONFIG_BYTES, MAX_HIT_SPEED, MAX_STEPS, MAX_SUBSTEPS, MAX_VIA_POINTS, MAX_WEIGHT,
+    parse_toml, reach_of, read_toml, task_settings, Clearance, CollisionConfig,
+    ConstrainedSolverKind, HitError, HorizonConfig, InitialGuess, LimitKind, LimitViolation,
+    Limits, LimitsConfig, LimitsMode, NoiseConfig, NoiseStart, ObstacleConfig, PlanIssue,
+    ReachResult, RobotConfig, SolverConfig, StartConfig, TargetConfig, Task, TaskConfig, TaskError,
+    Throw, ThrowConfig, ThrowError, ViaConfig, ViaPoint, Weights, DEFAULT_VELOCITY_CAP, DT_RANGE,
+    MAX_COLLISION_SPHERES, MAX_CONFIG_BYTES, MAX_HIT_SPEED, MAX_OBSTACLES, MAX_STEPS, MAX_SUBSTEPS,
+    MAX_THROW_SPEED, MAX_VIA_POINTS, MAX_WEIGHT,
 };

@@ -285,3 +285,61 @@ fn a_plan_hits_with_the_asked_velocity() {
         r.max_velocity_violation
     );
 }
+
+/// A throw (docs/ofc-costs.md, "Throwing"): the plan's release lands within
+/// the tolerance, the arm comes to rest at the target inside the hard limits,
+/// and the landing is the ballistic flight from the release state.
+#[test]
+fn a_plan_throws_to_its_landing_point() {
+    let configs = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs");
+    let text = std::fs::read_to_string(configs.join("tasks/wam4_throw.toml"))
+        .unwrap()
+        .replace("steps = 800", "steps = 200");
+    let t = Task::from_toml_str(&text, &configs.join("tasks")).unwrap();
+    let th = t.throw().unwrap().clone();
+    assert_eq!(th.knot, 125);
+    let r = t.solve(&mut ());
+    assert!(r.converged(), "{:?}", r.solution.status);
+    assert!(r.issues.is_empty(), "{:?}", r.issues);
+    let e = r.throw.unwrap();
+    assert!(e.error_mm < 30.0, "{e:?}");
+    let l = e.landing.unwrap();
+    let (p, v) = (e.release_position, e.release_velocity);
+    let z = p[2] + v[2] * l.time - 0.5 * th.gravity * l.time * l.time;
+    assert!((z - th.landing[2]).abs() < 1e-9, "{z}");
+    assert!(r.cost.throw_landing > 0.0 && r.cost.throw_landing < r.cost.total);
+    assert!(r.error_mm < 10.0 && r.max_position_violation < 1e-4);
+}
+
+/// Obstacles (docs/ofc-costs.md, "Obstacles"): around a sphere across the
+/// straight path the plan keeps the margin at every knot, where the same reach
+/// without it goes through it; a sphere far from the arm leaves the plan
+/// bit-identical. (K = 200, dt = 8 ms.)
+#[test]
+fn a_plan_goes_around_an_obstacle() {
+    let configs = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs");
+    let text = std::fs::read_to_string(configs.join("tasks/wam4_obstacle.toml"))
+        .unwrap()
+        .replace("steps = 800", "steps = 200");
+    let t = Task::from_toml_str(&text, &configs.join("tasks")).unwrap();
+    let r = t.solve(&mut ());
+    assert!(r.converged(), "{:?}", r.solution.status);
+    assert!(r.issues.is_empty(), "{:?}", r.issues);
+    let c = r.clearance.unwrap();
+    assert!(c.smallest_mm > 19.9, "{c:?}");
+    let n = t.nq();
+    let plain = t.variant(|c| c.obstacle.clear()).unwrap();
+    let r0 = plain.solve(&mut ());
+    let through = t
+        .clearance(|k| &r0.solution.x(k)[..n], 0..=t.steps)
+        .unwrap();
+    assert!(through.smallest_mm < 0.0, "{through:?}");
+    let far = t
+        .variant(|c| {
+            c.obstacle[0].center = [5.0, 5.0, 5.0];
+        })
+        .unwrap();
+    let rf = far.solve(&mut ());
+    assert_eq!(rf.solution.u_nominal(), r0.solution.u_nominal());
+    assert_eq!(rf.solution.iterations, r0.solution.iterations);
+}

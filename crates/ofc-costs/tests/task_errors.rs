@@ -127,6 +127,122 @@ fn bad_via_points_are_named() {
     assert!(e.contains("via[1].t") && e.contains("time order"), "{e}");
 }
 
+/// `[throw]`: a release strictly inside the horizon, a landing that some
+/// flight from the arm's reach at most MAX_THROW_SPEED reaches, not with a hit,
+/// and a weight and tolerance in range.
+#[test]
+fn bad_throws_are_named() {
+    let throw = |body: &str| format!("{BASE}\n[throw]\n{body}\n");
+    let ok = Task::from_toml_str(
+        &throw("t_release = 1.0\nlanding = [1.5, 0.0, 0.0]"),
+        &configs(),
+    )
+    .unwrap();
+    let th = ok.throw().unwrap();
+    assert_eq!(th.knot, 500);
+    assert_eq!((th.weight, th.tolerance), (50000.0, 0.03));
+    assert!((th.gravity - 9.81).abs() < 0.01, "{}", th.gravity);
+    for (body, key) in [
+        (
+            "t_release = 1.6\nlanding = [1.5, 0.0, 0.0]",
+            "throw.t_release",
+        ),
+        (
+            "t_release = -0.1\nlanding = [1.5, 0.0, 0.0]",
+            "throw.t_release",
+        ),
+        (
+            "t_release = nan\nlanding = [1.5, 0.0, 0.0]",
+            "throw.t_release",
+        ),
+        (
+            "t_release = 1.0\nlanding = [1.5, nan, 0.0]",
+            "throw.landing",
+        ),
+        // 30 m away, or 6 m above the arm: no flight at 10 m/s gets there.
+        (
+            "t_release = 1.0\nlanding = [30.0, 0.0, 0.0]",
+            "throw.landing",
+        ),
+        (
+            "t_release = 1.0\nlanding = [0.5, 0.0, 7.0]",
+            "throw.landing",
+        ),
+        (
+            "t_release = 1.0\nlanding = [1.5, 0.0, 0.0]\nweight = -1.0",
+            "throw.weight",
+        ),
+        (
+            "t_release = 1.0\nlanding = [1.5, 0.0, 0.0]\ntolerance = 0.0",
+            "throw.tolerance",
+        ),
+        (
+            "t_release = 1.0\nlanding = [1.5, 0.0, 0.0]\nspeed = 3",
+            "speed",
+        ),
+        ("landing = [1.5, 0.0, 0.0]", "t_release"),
+    ] {
+        let e = err(&throw(body));
+        assert!(e.contains(key), "{body}: {e}");
+    }
+    let both = throw("t_release = 1.0\nlanding = [1.5, 0.0, 0.0]").replace(
+        "position = [0.55, 0.0, 0.25]",
+        "position = [0.55, 0.0, 0.25]\nvelocity = [1.0, 0.0, 0.0]",
+    );
+    let e = err(&both);
+    assert!(e.contains("throw") && e.contains("not both"), "{e}");
+}
+
+/// `[[obstacle]]` and `[collision]`: finite centres and radii in range,
+/// spheres on chain links, and neither the start's spheres nor the target
+/// inside an obstacle's margin.
+#[test]
+fn bad_obstacles_are_named() {
+    let with = |body: &str| format!("{BASE}\n{body}\n");
+    let ok = Task::from_toml_str(
+        &with("[[obstacle]]\ncenter = [0.25, 0.0, 0.42]\nradius = 0.08"),
+        &configs(),
+    )
+    .unwrap();
+    let col = ok.collisions.as_ref().unwrap();
+    assert_eq!(col.obstacles().len(), 1);
+    assert!(col.spheres().len() > 5, "{:?}", col.spheres());
+    assert_eq!(col.spheres().last().unwrap().link, "tool");
+    for (body, key) in [
+        ("[[obstacle]]\ncenter = [0.25, nan, 0.42]\nradius = 0.08", "obstacle[0].center"),
+        ("[[obstacle]]\ncenter = [0.25, 0.0, 0.42]\nradius = 0.0", "obstacle[0].radius"),
+        ("[[obstacle]]\ncenter = [0.25, 0.0, 0.42]\nradius = -1.0", "obstacle[0].radius"),
+        // Around the target.
+        ("[[obstacle]]\ncenter = [0.55, 0.0, 0.3]\nradius = 0.1", "obstacle[0].center"),
+        // Over the arm at q0 (the elbow).
+        ("[[obstacle]]\ncenter = [0.0, 0.0, 0.6]\nradius = 0.1", "obstacle[0]"),
+        ("[[obstacle]]\ncenter = [0.25, 0.0, 0.42]\nradius = 0.08\nsize = 1", "size"),
+        (
+            "[[obstacle]]\ncenter = [0.25, 0.0, 0.42]\nradius = 0.08\n[collision]\nmargin = -0.1",
+            "collision.margin",
+        ),
+        (
+            "[[obstacle]]\ncenter = [0.25, 0.0, 0.42]\nradius = 0.08\n[collision]\ndefault_radius = 0.0",
+            "collision.default_radius",
+        ),
+        (
+            "[[obstacle]]\ncenter = [0.25, 0.0, 0.42]\nradius = 0.08\n[[collision.sphere]]\nlink = \"wheel\"\nradius = 0.05",
+            "collision.sphere[0].link",
+        ),
+        (
+            "[[obstacle]]\ncenter = [0.25, 0.0, 0.42]\nradius = 0.08\n[[collision.sphere]]\nlink = \"tool\"\nradius = nan",
+            "collision.sphere[0].radius",
+        ),
+    ] {
+        let e = err(&with(body));
+        assert!(e.contains(key), "{body}: {e}");
+    }
+    let e = err(&with(
+        "[[obstacle]]\ncenter = [0.0, 0.0, 0.6]\nradius = 0.1",
+    ));
+    assert!(e.contains("at the start q0") && e.contains("margin"), "{e}");
+}
+
 /// `[target] velocity` (a hit): finite, at most MAX_HIT_SPEED, a positive
 /// tolerance, and `w_hit` in the weights' range.
 #[test]

@@ -297,6 +297,121 @@ proptest! {
         prop_assert_eq!(cost.running(&mut ws, k, &x, &u), plain.running(&mut ws, k, &x, &u));
     }
 
+    /// A throw's term at its release knot: the value is the cost's plus
+    /// w |l_xy − l_tar|² (not × dt), the gradient matches central differences,
+    /// and the term adds Gauss–Newton's 2 w GᵀG to the state block, G the
+    /// landing's derivative along x = (q, q̇) from central differences of the
+    /// ballistic landing map; one knot later it adds nothing.
+    #[test]
+    fn throw_derivatives_match_central_differences((x, u, k) in state_near_limits()) {
+        let task = full_task();
+        let plain = task.cost();
+        let mut cost = plain.clone();
+        // Small: flights of 10 m/s land metres away, and central differences
+        // of a large cost lose digits.
+        let w = 10.0;
+        let landing = ofc_costs::throw::ThrowLanding { weight: w, target: [1.5, 0.2, -0.1], gravity: 9.81 };
+        cost.throw = Some(ofc_costs::ThrowTerm { knot: k, landing: landing.clone() });
+        let h = 1e-6;
+        prop_assume!(!near_kink(&cost, &x, 10.0 * h));
+        let with = checked_running_gradient(&cost, &x, &u, k, h)?;
+        let without = checked_running_gradient(&plain, &x, &u, k, h)?;
+        let model = cost.model();
+        let residual = |x: &[f64]| {
+            let mut d = wam_model::Data::new(model);
+            let mut jac = vec![0.0; 42];
+            wam_model::tool_jacobian(model, &mut d, &x[..7], &mut jac);
+            let v = ofc_costs::terms::tool_velocity(&jac, &x[7..]);
+            landing.residual(d.tool_position(), v).0
+        };
+        let e = residual(&x);
+        let mut ws = cost.workspace();
+        let (a, b) = (cost.running(&mut ws, k, &x, &u), plain.running(&mut ws, k, &x, &u));
+        let term = w * (e[0] * e[0] + e[1] * e[1]);
+        prop_assert!((a - b - term).abs() < 1e-9 * (1.0 + term));
+        let g: Vec<[f64; 2]> = (0..14)
+            .map(|j| {
+                let (mut xp, mut xm) = (x.clone(), x.clone());
+                xp[j] += h;
+                xm[j] -= h;
+                let (ep, em) = (residual(&xp), residual(&xm));
+                [(ep[0] - em[0]) / (2.0 * h), (ep[1] - em[1]) / (2.0 * h)]
+            })
+            .collect();
+        for i in 0..14 {
+            for j in 0..14 {
+                let gn = 2.0 * w * (g[i][0] * g[j][0] + g[i][1] * g[j][1]);
+                let added = with.lxx[(i, j)] - without.lxx[(i, j)];
+                prop_assert!((added - gn).abs() < 1e-4 * (1.0 + gn.abs()), "({}, {}): {} vs {}", i, j, added, gn);
+            }
+        }
+        cost.throw.as_mut().unwrap().knot += 1;
+        prop_assert_eq!(cost.running(&mut ws, k, &x, &u), plain.running(&mut ws, k, &x, &u));
+    }
+
+    /// Obstacles: each pair's clearance gradient (through the point Jacobian
+    /// of a sphere on its link) against central differences of the clearance,
+    /// the hard-limit constraints' rows against them, and the paper-mode
+    /// barrier's gradient through the whole running cost.
+    #[test]
+    fn obstacle_clearance_derivatives_match_central_differences((x, u, k) in state_near_limits()) {
+        let task = full_task();
+        let model = task.model.clone();
+        let spheres = ofc_costs::collision::Collisions::default_spheres(&model, 0.06);
+        let obstacles = vec![
+            ofc_costs::collision::Obstacle { center: [0.3, 0.1, 0.4], radius: 0.1 },
+            ofc_costs::collision::Obstacle { center: [-0.2, -0.3, 0.8], radius: 0.05 },
+        ];
+        let col = ofc_costs::collision::Collisions::new(model.clone(), &spheres, obstacles, 0.02);
+        let (m, n) = (col.pairs(), 7);
+        let mut ws = col.new_workspace();
+        let (mut c, mut g) = (vec![0.0; m], vec![0.0; m * n]);
+        col.clearances(&mut ws, &x[..n], &mut c, Some(&mut g));
+        let h = 1e-6;
+        for j in 0..n {
+            let (mut qp, mut qm) = (x[..n].to_vec(), x[..n].to_vec());
+            qp[j] += h;
+            qm[j] -= h;
+            let (mut cp, mut cm) = (vec![0.0; m], vec![0.0; m]);
+            col.clearances(&mut ws, &qp, &mut cp, None);
+            col.clearances(&mut ws, &qm, &mut cm, None);
+            for r in 0..m {
+                let fd = (cp[r] - cm[r]) / (2.0 * h);
+                prop_assert!((fd - g[r * n + j]).abs() < 1e-6, "pair {} joint {}: {} vs {}", r, j, g[r * n + j], fd);
+            }
+        }
+        // The constraint rows: margin − d, −∇d in q, 0 in q̇ and u.
+        let limits = ilqg::StateBox::new(14, &[0, 9], &[-1.0, -2.0], &[1.0, 2.0]).unwrap();
+        let tc = ofc_costs::collision::TaskConstraints {
+            limits: limits.clone(),
+            collisions: Some(col.clone()),
+        };
+        use ilqg::Constraints;
+        let kk = k.max(1);
+        let len = tc.len(kk);
+        let nb = limits.len(kk);
+        prop_assert_eq!(len, nb + m);
+        let mut cws = tc.workspace();
+        let (mut cc, mut cx, mut cu) = (vec![0.0; len], ilqg::faer::Mat::<f64>::zeros(len, 14), ilqg::faer::Mat::<f64>::zeros(len, 7));
+        tc.jacobians(&mut cws, kk, &x, &u, &mut cc, cx.as_mut(), cu.as_mut());
+        for r in 0..m {
+            prop_assert!((cc[nb + r] - (0.02 - c[r])).abs() < 1e-15);
+            for j in 0..14 {
+                let expected = if j < n { -g[r * n + j] } else { 0.0 };
+                prop_assert_eq!(cx[(nb + r, j)], expected);
+            }
+            for j in 0..7 {
+                prop_assert_eq!(cu[(nb + r, j)], 0.0);
+            }
+        }
+        prop_assert_eq!(tc.len(0), 0);
+        // The barrier under the paper's limits, through the running cost.
+        let mut cost = task.cost();
+        cost.obstacle_barrier = Some(ofc_costs::collision::ObstacleBarrier { weight: 1e3, collisions: col });
+        prop_assume!(!near_kink(&cost, &x, 10.0 * h));
+        checked_running_gradient(&cost, &x, &u, k, h)?;
+    }
+
     /// A hit's terminal term: ∂(Jₚ q̇)/∂q (the analytic formula of
     /// `tool_velocity_q_derivative`) against central differences of the tool
     /// velocity, on the WAM7 and on the Panda (a tree with frozen fingers); the

@@ -28,6 +28,14 @@ pub(crate) struct ResultSummary {
     pub(crate) issues: Vec<String>,
     pub(crate) warm_start: Option<usize>,
     pub(crate) stats: Vec<ilqg::IterStats>,
+    /// What the task is for besides its target: each via point's distance,
+    /// a throw's landing error, the smallest obstacle clearance (mm).
+    #[serde(default)]
+    pub(crate) via_errors_mm: Vec<f64>,
+    #[serde(default)]
+    pub(crate) landing_error_mm: Option<f64>,
+    #[serde(default)]
+    pub(crate) clearance_mm: Option<f64>,
 }
 
 /// `Task.__reduce__`: its configuration (TOML), the URDF's path (for

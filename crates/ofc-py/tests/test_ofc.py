@@ -197,6 +197,17 @@ def test_the_example_runs(tmp_path):
     assert "mm" in p.stdout
 
 
+def test_the_beyond_reaching_example_runs():
+    p = subprocess.run(
+        [sys.executable, str(ROOT / "crates/ofc-py/examples/beyond_reaching.py"), "--steps", "320", "--trials", "2"],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert p.returncode == 0, p.stderr
+    assert "lands" in p.stdout and "keeps" in p.stdout, p.stdout
+
+
 def test_array_arguments_are_converted_or_named(wam4):
     """Lists, tuples, float32 and non-contiguous arrays are converted; anything
     else is an ofc.Error naming the argument (issue #28)."""

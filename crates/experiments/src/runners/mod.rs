@@ -24,11 +24,13 @@ mod hit;
 mod intervention;
 mod kkt_rule;
 mod min_jerk;
+mod obstacle;
 mod orientation;
 mod reaching;
 mod robustness;
 mod spread;
 mod steepness;
+mod throw;
 mod via;
 
 /// One experiment's part of the report.
@@ -317,7 +319,7 @@ pub fn output_files(exp: &Experiment) -> Vec<String> {
         Kind::Computation | Kind::Intervention => vec![],
         Kind::Steepness => figures(&["steepness"]),
         Kind::Hit => std::iter::once(csv_name(name)).chain(rows()).collect(),
-        Kind::Via => figures(&["path"])
+        Kind::Via | Kind::Throw | Kind::Obstacle => figures(&["path"])
             .into_iter()
             .chain([csv_name(name)])
             .chain(rows())
@@ -350,6 +352,8 @@ pub fn run(exp: &Experiment, trials: Option<usize>) -> Section {
         Kind::Robustness => robustness::robustness(exp, trials),
         Kind::Via => via::via(exp, trials),
         Kind::Hit => hit::hit(exp, trials),
+        Kind::Throw => throw::throw(exp, trials),
+        Kind::Obstacle => obstacle::obstacle(exp, trials),
     };
     sec.name = exp.config.name.clone();
     sec.title = exp.config.title.clone();

@@ -127,7 +127,11 @@ pub(super) fn via(exp: &Experiment, trials: usize) -> Section {
 
 /// The x–y and x–z projections of the plan's tool path and the first trials',
 /// with a + at each via point and a × at the target.
-fn tool_path_panels(task: &Task, r: &ReachResult, eps: &[Episode]) -> Vec<(String, Vec<Series>)> {
+pub(super) fn tool_path_panels(
+    task: &Task,
+    r: &ReachResult,
+    eps: &[Episode],
+) -> Vec<(String, Vec<Series>)> {
     let n = task.nq();
     let mut data = Data::new(&task.model);
     let plan: Vec<[f64; 3]> = (0..=task.steps)
@@ -136,27 +140,6 @@ fn tool_path_panels(task: &Task, r: &ReachResult, eps: &[Episode]) -> Vec<(Strin
             data.tool_position()
         })
         .collect();
-    let size = 0.015;
-    let marker = |p: [f64; 3], axis: usize, diagonal: bool, color: usize| {
-        let (x, y) = (p[0], p[axis]);
-        let (a, b) = if diagonal {
-            (
-                vec![(x - size, y - size), (x + size, y + size)],
-                vec![(x - size, y + size), (x + size, y - size)],
-            )
-        } else {
-            (
-                vec![(x - size, y), (x + size, y)],
-                vec![(x, y - size), (x, y + size)],
-            )
-        };
-        [a, b].map(|points| Series {
-            label: String::new(),
-            points,
-            color,
-            dashed: false,
-        })
-    };
     [(1, "y [m]"), (2, "z [m]")]
         .into_iter()
         .map(|(axis, label)| {
@@ -187,4 +170,28 @@ fn tool_path_panels(task: &Task, r: &ReachResult, eps: &[Episode]) -> Vec<(Strin
             (label.to_string(), series)
         })
         .collect()
+}
+
+/// A marker at `p` in the x–`axis` projection: + (or × if `diagonal`), two
+/// strokes of colour `color`.
+pub(super) fn marker(p: [f64; 3], axis: usize, diagonal: bool, color: usize) -> [Series; 2] {
+    let size = 0.015;
+    let (x, y) = (p[0], p[axis]);
+    let (a, b) = if diagonal {
+        (
+            vec![(x - size, y - size), (x + size, y + size)],
+            vec![(x - size, y + size), (x + size, y - size)],
+        )
+    } else {
+        (
+            vec![(x - size, y), (x + size, y)],
+            vec![(x, y - size), (x, y + size)],
+        )
+    };
+    [a, b].map(|points| Series {
+        label: String::new(),
+        points,
+        color,
+        dashed: false,
+    })
 }

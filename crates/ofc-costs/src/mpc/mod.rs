@@ -17,11 +17,11 @@
 
 use ilqg::{
     AffinePolicy, AugmentedCost, ConstrainedProblem, Problem, ProblemError, Settings, Solver,
-    StateBox,
 };
 use serde::{Deserialize, Serialize};
 
 use crate::arm::ArmDynamics;
+use crate::collision::TaskConstraints;
 use crate::cost::{HoldTerms, ReachingCost};
 use crate::task::{Task, TaskError};
 
@@ -201,12 +201,12 @@ impl std::fmt::Debug for ReachMpc {
 
 enum Planner {
     Soft {
-        problem: Problem<ArmDynamics, ReachingCost>,
+        problem: Box<Problem<ArmDynamics, ReachingCost>>,
         solver: Box<Solver<ArmDynamics, ReachingCost>>,
     },
     Hard {
-        problem: ConstrainedProblem<ArmDynamics, ReachingCost, StateBox>,
-        solver: Box<Solver<ArmDynamics, AugmentedCost<ReachingCost, StateBox>>>,
+        problem: Box<ConstrainedProblem<ArmDynamics, ReachingCost, TaskConstraints>>,
+        solver: Box<Solver<ArmDynamics, AugmentedCost<ReachingCost, TaskConstraints>>>,
     },
 }
 
@@ -256,6 +256,7 @@ impl Planner {
                 .map_err(bad)?;
                 check_grid(sol, t.dt, key, value)?;
                 let (plan, mu) = (KnotPlan::from_solution(sol), sol.mu);
+                let problem = Box::new(problem);
                 Ok((Planner::Soft { problem, solver }, plan, mu))
             }
             Some(mut problem) => {
@@ -269,6 +270,7 @@ impl Planner {
                 check_grid(&sol, t.dt, key, value)?;
                 let (plan, mu) = (KnotPlan::from_solution(&sol), sol.mu);
                 let solver = Box::new(Solver::new(problem.inner(), base).map_err(bad)?);
+                let problem = Box::new(problem);
                 Ok((Planner::Hard { problem, solver }, plan, mu))
             }
         }

@@ -400,6 +400,81 @@ pub struct TaskConfig {
     /// Sec. V); none by default.
     #[serde(default)]
     pub via: Vec<ViaConfig>,
+    /// `[throw]`: let go of an object at `t_release` so that it lands on a
+    /// point (the paper's outlook, Sec. V); none by default.
+    #[serde(default)]
+    pub throw: Option<ThrowConfig>,
+    /// `[[obstacle]]`: spheres the arm keeps clear of; none by default.
+    #[serde(default)]
+    pub obstacle: Vec<ObstacleConfig>,
+    /// `[collision]`: the arm's collision spheres and the clearance kept.
+    #[serde(default)]
+    pub collision: CollisionConfig,
+}
+
+/// One `[[obstacle]]`: a sphere fixed in the base frame.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObstacleConfig {
+    /// Its centre (m, base frame).
+    pub center: [f64; 3],
+    /// Its radius (m).
+    pub radius: f64,
+}
+
+/// `[collision]`: how the arm is kept clear of `[[obstacle]]`s
+/// (docs/ofc-costs.md, "Obstacles").
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CollisionConfig {
+    /// The clearance every collision sphere keeps from every obstacle (m).
+    /// Default 0.02.
+    pub margin: f64,
+    /// The radius of the spheres derived from the URDF's link frames when
+    /// `sphere` is empty (m). Default 0.06.
+    pub default_radius: f64,
+    /// The barrier weight under `[limits] mode = "paper"`:
+    /// `dt Σ_k w Σ_pairs max(0, margin − d)²` (1/(m² s)). Default 1e6.
+    pub weight: f64,
+    /// `[[collision.sphere]]`: the arm's collision spheres; empty: derived
+    /// from the URDF's link frames.
+    pub sphere: Vec<crate::collision::CollisionSphere>,
+}
+
+impl Default for CollisionConfig {
+    fn default() -> Self {
+        Self {
+            margin: 0.02,
+            default_radius: 0.06,
+            weight: 1e6,
+            sphere: Vec::new(),
+        }
+    }
+}
+
+/// `[throw]`: the object leaves the tool point at `t_release` with the tool's
+/// velocity and flies ballistically (no drag) to the plane z = `landing[2]`;
+/// the point cost `w |l_xy − landing_xy|²` at the release knot
+/// (docs/ofc-costs.md, "Throwing"). `[target]` is where the tool comes to
+/// rest after the release (the follow-through), at T.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ThrowConfig {
+    /// The release time (s), strictly inside the horizon.
+    pub t_release: f64,
+    /// The landing point (m, base frame); its z is the landing plane's height.
+    pub landing: [f64; 3],
+    /// The weight w (1/m²). Default: `[weights] w_p`, the target's.
+    #[serde(default)]
+    pub weight: Option<f64>,
+    /// How far from `landing` the planned flight may land and still count as
+    /// a hit of the spot (m). Default 0.03.
+    #[serde(default = "default_throw_tolerance")]
+    pub tolerance: f64,
+}
+
+fn default_throw_tolerance() -> f64 {
+    0.03
 }
 
 /// One `[[via]]` entry: the tool at `position` at time `t`, a point cost

@@ -15,22 +15,26 @@ use serde::{Deserialize, Serialize};
 use wam_model::{Data, Model, ModelError};
 
 use crate::arm::ArmDynamics;
+use crate::collision::TaskConstraints;
 use crate::cost::ReachingCost;
 use crate::terms::{
     LimitBarrier, SoftStartStop, SquaredNorm, TargetOrientation, TargetPosition, TargetVelocity,
 };
 
 mod config;
+mod outlook;
 mod report;
 mod stability;
 mod validate;
 
 pub use config::{
-    task_settings, ConstrainedSolverKind, HorizonConfig, InitialGuess, LimitsConfig, LimitsMode,
-    NoiseConfig, NoiseStart, RobotConfig, SolverConfig, StartConfig, TargetConfig, TaskConfig,
-    ViaConfig, Weights,
+    task_settings, CollisionConfig, ConstrainedSolverKind, HorizonConfig, InitialGuess,
+    LimitsConfig, LimitsMode, NoiseConfig, NoiseStart, ObstacleConfig, RobotConfig, SolverConfig,
+    StartConfig, TargetConfig, TaskConfig, ThrowConfig, ViaConfig, Weights,
 };
-pub use report::{HitError, LimitKind, LimitViolation, PlanIssue, ReachResult};
+pub use report::{
+    Clearance, HitError, LimitKind, LimitViolation, PlanIssue, ReachResult, ThrowError,
+};
 pub use validate::reach_of;
 
 /// The most integrator sub-steps per knot a task may ask for (`[solver]
@@ -54,6 +58,16 @@ pub const MAX_VIA_POINTS: usize = 100;
 /// The fastest hit `[target] velocity` may ask for (m/s): beyond what an
 /// arm's tool reaches (the WAM's is about 3 m/s at its joint speed caps).
 pub const MAX_HIT_SPEED: f64 = 10.0;
+
+/// The fastest release a `[throw]` is validated against (m/s): a landing that
+/// no flight from the arm's reach at this speed reaches is refused.
+pub const MAX_THROW_SPEED: f64 = 10.0;
+
+/// The most `[[obstacle]]`s a task may have.
+pub const MAX_OBSTACLES: usize = 100;
+
+/// The most `[[collision.sphere]]`s a task may have.
+pub const MAX_COLLISION_SPHERES: usize = 200;
 
 /// The largest task, plant or experiment file read (bytes).
 pub const MAX_CONFIG_BYTES: u64 = 1024 * 1024;
@@ -204,6 +218,27 @@ pub struct Task {
     pub urdf_xml: Arc<str>,
     /// The via points (`[[via]]`), in time order, at their knots.
     pub via_points: Vec<ViaPoint>,
+    /// The throw (`[throw]`), if the task throws.
+    pub throw: Option<Throw>,
+    /// The obstacles and the arm's collision spheres (`[[obstacle]]`,
+    /// `[collision]`), if there are obstacles.
+    pub collisions: Option<crate::collision::Collisions>,
+}
+
+/// A validated throw: the object leaves the tool at knot `knot` and should
+/// land on `landing` (docs/ofc-costs.md, "Throwing").
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Throw {
+    /// The release knot k_r = round(t_release / dt), 1 ≤ k_r ≤ K − 1.
+    pub knot: usize,
+    /// The landing point aimed at (m); its z is the landing plane's height.
+    pub landing: [f64; 3],
+    /// w (1/m²).
+    pub weight: f64,
+    /// The distance (m) within which the planned flight counts as landing there.
+    pub tolerance: f64,
+    /// g (m/s²) along −z of the base frame, the robot's.
+    pub gravity: f64,
 }
 
 /// A validated via point: the tool at `position` at knot `knot`.
@@ -330,6 +365,28 @@ impl Task {
                 },
             })
             .collect();
+        // Obstacles are constraints under hard limits, a barrier otherwise.
+        c.obstacle_barrier = match (&self.collisions, barriers) {
+            (Some(col), true) if self.config.collision.weight > 0.0 => {
+                Some(crate::collision::ObstacleBarrier {
+                    weight: self.config.collision.weight,
+                    collisions: col.clone(),
+                })
+            }
+            _ => None,
+        };
+        c.throw = self
+            .throw
+            .as_ref()
+            .filter(|t| t.weight > 0.0)
+            .map(|t| crate::cost::ThrowTerm {
+                knot: t.knot,
+                landing: crate::throw::ThrowLanding {
+                    weight: t.weight,
+                    target: t.landing,
+                    gravity: t.gravity,
+                },
+            });
         c
     }
 
@@ -398,9 +455,14 @@ impl Task {
     /// subject to [`Self::hard_limits`]).
     pub fn constrained_problem(
         &self,
-    ) -> Option<ConstrainedProblem<ArmDynamics, ReachingCost, StateBox>> {
-        self.hard_limits()
-            .map(|b| ConstrainedProblem::new(self.problem(), b))
+    ) -> Option<ConstrainedProblem<ArmDynamics, ReachingCost, TaskConstraints>> {
+        self.hard_limits().map(|limits| {
+            let constraints = TaskConstraints {
+                limits,
+                collisions: self.collisions.clone(),
+            };
+            ConstrainedProblem::new(self.problem(), constraints)
+        })
     }
 
     /// Which solver runs, under which limit mode and stopping rule, in one
@@ -491,7 +553,7 @@ impl Task {
     /// constrained` names, leaving its final multipliers in `cp`.
     pub fn solve_constrained(
         &self,
-        cp: &mut ConstrainedProblem<ArmDynamics, ReachingCost, StateBox>,
+        cp: &mut ConstrainedProblem<ArmDynamics, ReachingCost, TaskConstraints>,
         guess: &[f64],
         observer: &mut dyn Observer,
     ) -> Result<ilqg::Solution, ilqg::ProblemError> {

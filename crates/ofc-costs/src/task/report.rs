@@ -42,6 +42,10 @@ pub struct ReachResult {
     /// |r(q_k) − r_via| at each via point's knot (mm), in `Task::via_points`'s
     /// order; empty without via points.
     pub via_errors_mm: Vec<f64>,
+    /// For a throw (`[throw]`): where the plan's release lands, [`ThrowError`].
+    pub throw: Option<ThrowError>,
+    /// With obstacles: the smallest clearance along the plan, [`Clearance`].
+    pub clearance: Option<Clearance>,
     /// What makes this plan unfit to run, if anything; empty for a converged
     /// plan that reaches its target.
     pub issues: Vec<PlanIssue>,
@@ -78,6 +82,35 @@ impl HitError {
             },
         }
     }
+}
+
+/// Where a throw's release state sends the object, against the landing
+/// point aimed at.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct ThrowError {
+    /// The tool's position at the release (m).
+    pub release_position: [f64; 3],
+    /// The tool's velocity at the release (m/s).
+    pub release_velocity: [f64; 3],
+    /// The ballistic landing; `None` if the flight never comes down to the
+    /// landing plane.
+    pub landing: Option<crate::throw::Landing>,
+    /// |l − l_tar| (mm); infinite without a landing.
+    pub error_mm: f64,
+}
+
+/// The smallest clearance between the arm's collision spheres and the
+/// obstacles along a trajectory.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Clearance {
+    /// |p_s − c_o| − r_s − r_o at its smallest (mm; < 0: they overlap).
+    pub smallest_mm: f64,
+    /// Where: the knot (or plant tick), the collision sphere and the obstacle.
+    pub knot: usize,
+    /// The collision sphere's index.
+    pub sphere: usize,
+    /// The obstacle's index in `[[obstacle]]`.
+    pub obstacle: usize,
 }
 
 /// Why a plan is unfit to run as it is.
@@ -129,6 +162,22 @@ pub enum PlanIssue {
         error_mm: f64,
         /// Its tolerance (mm).
         tolerance_mm: f64,
+    },
+    /// The plan's release sends the object farther from the landing point
+    /// than `[throw] tolerance`, or never down to its plane.
+    ThrowOff {
+        /// |l − l_tar| (mm), infinite without a landing.
+        error_mm: f64,
+        /// The tolerance (mm).
+        tolerance_mm: f64,
+    },
+    /// The plan keeps less than `[collision] margin` from an obstacle
+    /// (beyond the solver's feasibility tolerance).
+    TooClose {
+        /// Where and how close.
+        clearance: Clearance,
+        /// The margin (mm).
+        margin_mm: f64,
     },
     /// The torque limits cannot hold the arm against gravity at q0.
     CannotHoldGravity {
@@ -207,6 +256,32 @@ impl std::fmt::Display for PlanIssue {
                 "the plan passes via point {index} (t = {t:.3} s) {error_mm:.1} mm away, beyond its tolerance {tolerance_mm:.1} mm \
                  (raise via[{index}].weight, or move the point or its time)"
             ),
+            PlanIssue::TooClose {
+                clearance: c,
+                margin_mm,
+            } => write!(
+                f,
+                "the plan comes within {:.1} mm of obstacle[{}] (collision sphere {} at knot {}), closer than [collision] margin = {margin_mm:.1} mm \
+                 (with [limits] mode = \"paper\" raise [collision] weight, or give the arm a longer [horizon] duration to go around)",
+                c.smallest_mm, c.obstacle, c.sphere, c.knot
+            ),
+            PlanIssue::ThrowOff {
+                error_mm,
+                tolerance_mm,
+            } => {
+                if error_mm.is_finite() {
+                    write!(
+                        f,
+                        "the plan's throw lands {error_mm:.1} mm from [throw] landing, beyond [throw] tolerance = {tolerance_mm:.1} mm"
+                    )?;
+                } else {
+                    write!(f, "the plan's throw never comes down to the landing plane")?;
+                }
+                write!(
+                    f,
+                    " (raise [throw] weight, move the release time, or aim where a throw inside the limits lands)"
+                )
+            }
             PlanIssue::OrientationOff {
                 error_rad,
                 tolerance_rad,
@@ -319,6 +394,7 @@ impl Task {
             .map(|r| crate::orientation::angle_between(&r, &data.tool_rotation()));
         let via_errors_mm = self.via_errors_mm(|k| &solution.x(k)[..n]);
         let hit = self.hit_error(solution.x(kk));
+        let throw = (self.throw.as_ref()).and_then(|t| self.throw_error(solution.x(t.knot)));
         let mut issues = self.issues(&solution, error_mm, orientation_error_rad);
         for (i, (v, &e)) in self.via_points.iter().zip(&via_errors_mm).enumerate() {
             if e.is_nan() || e > 1e3 * v.tolerance {
@@ -339,7 +415,29 @@ impl Task {
                 });
             }
         }
+        if let (Some(e), Some(t)) = (&throw, &self.throw) {
+            if e.error_mm.is_nan() || e.error_mm > 1e3 * t.tolerance {
+                issues.push(PlanIssue::ThrowOff {
+                    error_mm: e.error_mm,
+                    tolerance_mm: 1e3 * t.tolerance,
+                });
+            }
+        }
+        let clearance = self.clearance(|k| &solution.x(k)[..n], 0..=kk);
+        if let Some(c) = &clearance {
+            let margin = self.config.collision.margin;
+            // The constrained solver's own tolerance on the violation.
+            let slack = 1e-4;
+            if c.smallest_mm.is_nan() || c.smallest_mm < 1e3 * (margin - slack) {
+                issues.push(PlanIssue::TooClose {
+                    clearance: *c,
+                    margin_mm: 1e3 * margin,
+                });
+            }
+        }
         ReachResult {
+            clearance,
+            throw,
             hit,
             via_errors_mm,
             orientation_error_rad,
@@ -385,6 +483,56 @@ impl Task {
             crate::terms::tool_velocity(&jac, &x[n..2 * n]),
             target,
         ))
+    }
+}
+
+impl Task {
+    /// Where an object let go at the state `x` = (q, q̇) lands, against
+    /// `[throw] landing` (a plan's release knot, or a plant's state there);
+    /// `None` if the task does not throw.
+    pub fn throw_error(&self, x: &[f64]) -> Option<ThrowError> {
+        let t = self.throw.as_ref()?;
+        let n = self.nq();
+        let mut data = Data::new(&self.model);
+        let mut jac = vec![0.0; 6 * n];
+        wam_model::tool_jacobian(&self.model, &mut data, &x[..n], &mut jac);
+        let p = data.tool_position();
+        let v = crate::terms::tool_velocity(&jac, &x[n..2 * n]);
+        let landing = crate::throw::landing(p, v, t.gravity, t.landing[2]);
+        Some(ThrowError {
+            release_position: p,
+            release_velocity: v,
+            error_mm: landing.map_or(f64::INFINITY, |l| {
+                1e3 * wam_model::spatial::distance(l.point, t.landing)
+            }),
+            landing,
+        })
+    }
+}
+
+impl Task {
+    /// With obstacles: the smallest clearance over the knots (or ticks)
+    /// `knots`, the joint angles at each given by `q_at`; `None` without.
+    pub fn clearance<'a>(
+        &self,
+        q_at: impl Fn(usize) -> &'a [f64],
+        knots: impl IntoIterator<Item = usize>,
+    ) -> Option<Clearance> {
+        let col = self.collisions.as_ref()?;
+        let mut ws = col.new_workspace();
+        let mut best: Option<Clearance> = None;
+        for k in knots {
+            let (d, sphere, obstacle) = col.smallest_clearance(&mut ws, q_at(k));
+            if best.is_none_or(|b| 1e3 * d < b.smallest_mm) {
+                best = Some(Clearance {
+                    smallest_mm: 1e3 * d,
+                    knot: k,
+                    sphere,
+                    obstacle,
+                });
+            }
+        }
+        best
     }
 }
 

@@ -7,8 +7,8 @@ use std::sync::Arc;
 use wam_model::{Data, Model};
 
 use super::{
-    invalid, Limits, LimitsMode, Task, TaskConfig, TaskError, ViaPoint, DEFAULT_VELOCITY_CAP,
-    DT_RANGE, MAX_HIT_SPEED, MAX_STEPS, MAX_SUBSTEPS, MAX_VIA_POINTS, MAX_WEIGHT,
+    invalid, Limits, LimitsMode, Task, TaskConfig, TaskError, DEFAULT_VELOCITY_CAP, DT_RANGE,
+    MAX_HIT_SPEED, MAX_STEPS, MAX_SUBSTEPS, MAX_WEIGHT,
 };
 
 impl Task {
@@ -396,89 +396,17 @@ impl Task {
             )
         })?;
 
-        // Via points.
-        if config.via.len() > MAX_VIA_POINTS {
-            return Err(invalid(
-                "via",
-                config.via.len(),
-                format!("at most {MAX_VIA_POINTS} via points"),
-            ));
-        }
-        let mut via_points = Vec::with_capacity(config.via.len());
-        for (i, v) in config.via.iter().enumerate() {
-            let key = |k: &str| format!("via[{i}].{k}");
-            if !(v.t.is_finite() && v.t > 0.0 && v.t < h.duration) {
-                return Err(invalid(
-                    &key("t"),
-                    v.t,
-                    format!("must be inside the horizon, 0 < t < {} s", h.duration),
-                ));
-            }
-            let knot = (v.t / dt).round() as usize;
-            if knot < 1 || knot >= h.steps {
-                return Err(invalid(
-                    &key("t"),
-                    v.t,
-                    format!(
-                        "falls on knot {knot}, not between 1 and K − 1 = {} (dt = {dt} s)",
-                        h.steps - 1
-                    ),
-                ));
-            }
-            if let Some(x) = v.position.iter().find(|x| !x.is_finite()) {
-                return Err(invalid(
-                    &key("position"),
-                    v.position,
-                    format!("contains {x}"),
-                ));
-            }
-            let (distance, reach) = reach_of(&model, v.position);
-            if distance > reach {
-                return Err(invalid(
-                    &key("position"),
-                    v.position,
-                    format!(
-                        "is out of reach: {distance:.3} m from the first joint, the arm reaches {reach:.3} m"
-                    ),
-                ));
-            }
-            let weight = v.weight.unwrap_or(w.w_p);
-            if !(weight.is_finite() && (0.0..=MAX_WEIGHT).contains(&weight)) {
-                return Err(invalid(
-                    &key("weight"),
-                    weight,
-                    format!("weights must be between 0 and {MAX_WEIGHT:e}"),
-                ));
-            }
-            let tolerance = v.tolerance.unwrap_or(config.target.tolerance);
-            if !(tolerance.is_finite() && tolerance > 0.0) {
-                return Err(invalid(
-                    &key("tolerance"),
-                    tolerance,
-                    "must be finite and > 0",
-                ));
-            }
-            if let Some(prev) = via_points.last().map(|p: &ViaPoint| p.knot) {
-                if knot <= prev {
-                    return Err(invalid(
-                        &key("t"),
-                        v.t,
-                        "via points must be in time order, each on its own knot",
-                    ));
-                }
-            }
-            via_points.push(ViaPoint {
-                knot,
-                position: v.position,
-                weight,
-                tolerance,
-            });
-        }
+        let via_points = super::outlook::via_points(&config, &model, dt)?;
+        let throw = super::outlook::throw(&config, &model, dt)?;
 
+        let model = Arc::new(model);
+        let collisions = super::outlook::collisions(&config, &model, &q0, target_position)?;
         Ok(Task {
             via_points,
+            throw,
+            collisions,
             urdf_path,
-            model: Arc::new(model),
+            model,
             q0,
             target_position,
             target_rotation,

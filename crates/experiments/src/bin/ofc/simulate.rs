@@ -61,6 +61,14 @@ struct Trial {
     /// With `--task` of a hit: the tool velocity at T and its error.
     #[serde(skip_serializing_if = "Option::is_none")]
     hit: Option<ofc_costs::HitError>,
+    /// With `--task` of a throw: the plant's release state and where the
+    /// object lands from it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    throw: Option<ofc_costs::ThrowError>,
+    /// With `--task` with obstacles: the smallest clearance over the trial's
+    /// reach (its tick counted from the reach's start).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    clearance: Option<ofc_costs::Clearance>,
 }
 
 pub fn simulate(a: Args) -> Result<(), ExperimentError> {
@@ -145,12 +153,20 @@ pub fn simulate(a: Args) -> Result<(), ExperimentError> {
         // What the task is for besides its target: the via points at their
         // knots, a hit's tool velocity at T (the task's own measures, on the
         // executed trial).
-        let (via_errors_mm, hit) = match &task {
+        let clearance = task.as_ref().and_then(|t| {
+            t.clearance(
+                |i| &ep.state(ep.reach_start + i)[..n],
+                0..=ep.reach_end - ep.reach_start,
+            )
+        });
+        let (via_errors_mm, hit, throw) = match &task {
             Some(t) => (
                 t.via_errors_mm(|k| &ep.state(ep.reach_start + k)[..n]),
                 t.hit_error(ep.state(ep.reach_start + kk)),
+                t.throw()
+                    .and_then(|th| t.throw_error(ep.state(ep.reach_start + th.knot))),
             ),
-            None => (vec![], None),
+            None => (vec![], None, None),
         };
         trials.push(Trial {
             trial: i + 1,
@@ -162,6 +178,8 @@ pub fn simulate(a: Args) -> Result<(), ExperimentError> {
             limit_excursion: beyond,
             via_errors_mm,
             hit,
+            throw,
+            clearance,
         });
         if kept.len() < PLOTTED_TRIALS && a.plot.is_some() {
             kept.push(ep);
@@ -211,6 +229,31 @@ pub fn simulate(a: Args) -> Result<(), ExperimentError> {
                 num(m, 3),
                 num(s, 3),
                 num(a, 3)
+            );
+        }
+        if t.collisions.is_some() {
+            let c: Vec<f64> = trials
+                .iter()
+                .filter_map(|tr| tr.clearance.map(|c| c.smallest_mm))
+                .collect();
+            let smallest = c.iter().copied().fold(f64::INFINITY, f64::min);
+            say!(
+                "obstacles: smallest clearance {} mm over all trials (mean of the trials' smallest {} mm; the plan keeps {} mm)",
+                num(smallest, 2),
+                num(experiments::mean_std(&c).0, 2),
+                num(1e3 * t.config.collision.margin, 1)
+            );
+        }
+        if t.throw().is_some() {
+            let errors: Vec<f64> = trials
+                .iter()
+                .filter_map(|tr| tr.throw.map(|e| e.error_mm))
+                .collect();
+            let (m, s) = experiments::mean_std(&errors);
+            say!(
+                "throw: lands {} ± {} mm from the landing point",
+                num(m, 1),
+                num(s, 1)
             );
         }
     }

@@ -71,6 +71,12 @@ struct SolveStats<'a> {
     via_errors_mm: &'a [f64],
     /// A hit's tool velocity at T and its error.
     hit: Option<ofc_costs::HitError>,
+    /// A throw's release state, its landing and the landing's error.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    throw: Option<ofc_costs::ThrowError>,
+    /// With obstacles: the smallest clearance along the plan.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    clearance: Option<ofc_costs::Clearance>,
     max_position_violation: f64,
     max_velocity_violation: f64,
     /// The KKT residuals of the last iteration's nominal.
@@ -162,6 +168,8 @@ pub fn solve(a: Args) -> Result<(), ExperimentError> {
             tool_error_mm: r.error_mm,
             via_errors_mm: &r.via_errors_mm,
             hit: r.hit,
+            throw: r.throw,
+            clearance: r.clearance,
             max_position_violation: r.max_position_violation,
             max_velocity_violation: r.max_velocity_violation,
             kkt: recorder.iterations.last().and_then(|s| s.kkt),
@@ -251,8 +259,23 @@ fn summary(
             )
         })
         .unwrap_or_default();
+    let throw = r.throw.map(|e| throw_summary(&e)).unwrap_or_default();
+    let clearance = r
+        .clearance
+        .map(|c| {
+            format!(
+                "; smallest obstacle clearance {} mm (sphere {} on {}, knot {})",
+                num(c.smallest_mm, 2),
+                c.sphere,
+                t.collisions
+                    .as_ref()
+                    .map_or("", |col| col.spheres()[c.sphere].link.as_str()),
+                c.knot
+            )
+        })
+        .unwrap_or_default();
     format!(
-        "{}: {:?} after {} iterations in {} ms; cost {}; tool error {} mm{orientation}{hit}{via}; max joint-limit violation {} {unit}, {} {unit}/s{quality}",
+        "{}: {:?} after {} iterations in {} ms; cost {}; tool error {} mm{orientation}{hit}{throw}{via}{clearance}; max joint-limit violation {} {unit}, {} {unit}/s{quality}",
         path.display(),
         s.status,
         s.iterations,
@@ -420,5 +443,25 @@ fn warn_limit_violations(t: &Task, violations: &[ofc_costs::LimitViolation]) {
             num(v.excess, 4),
             v.knot as f64 * t.dt,
         ));
+    }
+}
+
+/// "; release at … m/s, lands … mm from the landing point" for a throw.
+fn throw_summary(e: &ofc_costs::ThrowError) -> String {
+    let v = e.release_velocity;
+    let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+    match e.landing {
+        Some(l) => format!(
+            "; release at {} m/s, lands at ({}, {}) m after {} s, {} mm from the landing point",
+            num(speed, 3),
+            num(l.point[0], 3),
+            num(l.point[1], 3),
+            num(l.time, 3),
+            num(e.error_mm, 1)
+        ),
+        None => format!(
+            "; release at {} m/s, never comes down to the landing plane",
+            num(speed, 3)
+        ),
     }
 }

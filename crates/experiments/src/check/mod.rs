@@ -8,6 +8,8 @@
 //! pipeline test runs the reduced one); the claims and the committed numbers
 //! belong to the full report of the shipped configs.
 
+mod outlook;
+
 use std::collections::BTreeMap;
 use std::path::Path;
 
@@ -19,7 +21,7 @@ use crate::error::ExperimentError;
 pub type Headline = BTreeMap<String, BTreeMap<String, f64>>;
 
 /// The sections every report of the shipped experiments has, by title prefix.
-pub const SECTIONS: [&str; 13] = [
+pub const SECTIONS: [&str; 15] = [
     "Table II",
     "Table III",
     "Table IV",
@@ -33,11 +35,13 @@ pub const SECTIONS: [&str; 13] = [
     "Robustness beyond the paper",
     "Beyond reaching: via points",
     "Beyond reaching: a hit",
+    "Beyond reaching: a throw",
+    "Beyond reaching: around an obstacle",
 ];
 
 /// Files every report of the shipped experiments writes (policy files of
 /// rows every configuration keeps).
-pub const FILES: [&str; 15] = [
+pub const FILES: [&str; 17] = [
     "table2.csv",
     "table3.csv",
     "table4.csv",
@@ -50,6 +54,8 @@ pub const FILES: [&str; 15] = [
     "fig7_contact.svg",
     "fig3_steepness.svg",
     "via_path.svg",
+    "throw_path.svg",
+    "obstacle_path.svg",
     "headline.json",
     "policies/table2-t_center.json",
     "policies/table4-t_down.json",
@@ -376,32 +382,6 @@ pub fn claims(report: &Report) -> Vec<Finding> {
         mpc < 4.0 && mpc < fixed,
         format!("MPC {mpc} mm, fixed policy {fixed} mm"),
     );
-    for arm in ["wam7", "wam4"] {
-        let row = format!("{arm}, three via points");
-        let plan: Vec<f64> = (0..3)
-            .map(|i| h("via", &format!("{row}.via{i}.plan_mm")))
-            .collect();
-        let plant: Vec<f64> = (0..3)
-            .map(|i| h("via", &format!("{row}.via{i}.plant_mm")))
-            .collect();
-        claim(
-            &format!("Beyond reaching: the {arm} plan passes its three via points within 10 mm, and so does the plant within 15 mm"),
-            plan.iter().all(|e| *e < 10.0) && plant.iter().all(|e| *e < 15.0),
-            format!("plan {plan:?} mm, plant {plant:?} mm"),
-        );
-    }
-    for arm in ["wam7", "wam4"] {
-        let row = format!("{arm}, 1.5 m/s along +x");
-        let (v, e) = (
-            h("hit", &format!("{row}.velocity_error_m_s")),
-            h("hit", &format!("{row}.error_mm")),
-        );
-        claim(
-            &format!("Beyond reaching: the {arm} plant hits within 0.1 m/s and 15 mm"),
-            v < 0.1 && e < 15.0,
-            format!("{v} m/s, {e} mm"),
-        );
-    }
     let policy = report.dir.join("policies/table2-t_center.json");
     let knots = crate::PolicyFile::read(&policy).map_or(0, |p| p.x_nominal.len());
     claim(
@@ -409,6 +389,7 @@ pub fn claims(report: &Report) -> Vec<Finding> {
         knots == 801,
         format!("{knots} states"),
     );
+    out.extend(outlook::claims(report));
     out
 }
 

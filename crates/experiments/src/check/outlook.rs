@@ -1,0 +1,62 @@
+//! The claims of the report's "Beyond reaching" sections (the paper's
+//! outlook, Sec. V): via points, a hit, a throw and an obstacle.
+
+use super::{finding, Finding, Report};
+
+/// The claims of the "Beyond reaching" sections of the full report.
+pub(super) fn claims(report: &Report) -> Vec<Finding> {
+    let mut out = vec![];
+    let h = |s: &str, k: &str| report.get(s, k).unwrap_or(f64::NAN);
+    let mut claim =
+        |what: &str, passed: bool, detail: String| out.push(finding(what, passed, detail));
+    for arm in ["wam7", "wam4"] {
+        let row = format!("{arm}, three via points");
+        let plan: Vec<f64> = (0..3)
+            .map(|i| h("via", &format!("{row}.via{i}.plan_mm")))
+            .collect();
+        let plant: Vec<f64> = (0..3)
+            .map(|i| h("via", &format!("{row}.via{i}.plant_mm")))
+            .collect();
+        claim(
+            &format!("Beyond reaching: the {arm} plan passes its three via points within 10 mm, and so does the plant within 15 mm"),
+            plan.iter().all(|e| *e < 10.0) && plant.iter().all(|e| *e < 15.0),
+            format!("plan {plan:?} mm, plant {plant:?} mm"),
+        );
+    }
+    for arm in ["wam7", "wam4"] {
+        let row = format!("{arm}, 1.5 m/s along +x");
+        let (v, e) = (
+            h("hit", &format!("{row}.velocity_error_m_s")),
+            h("hit", &format!("{row}.error_mm")),
+        );
+        claim(
+            &format!("Beyond reaching: the {arm} plant hits within 0.1 m/s and 15 mm"),
+            v < 0.1 && e < 15.0,
+            format!("{v} m/s, {e} mm"),
+        );
+    }
+    for arm in ["wam7", "wam4"] {
+        let row = format!("{arm}, 1.5 m in front");
+        let (plan, plant) = (
+            h("throw", &format!("{row}.plan.landing_error_mm")),
+            h("throw", &format!("{row}.landing_error_mm")),
+        );
+        claim(
+            &format!("Beyond reaching: the {arm} throw lands within 30 mm of its point, planned and on the plant (mean of the trials)"),
+            plan < 30.0 && plant < 30.0,
+            format!("plan {plan} mm, plant {plant} mm"),
+        );
+        let row = format!("{arm}, centre reach around a sphere");
+        let (plain, plan, worst) = (
+            h("obstacle", &format!("{row}.plain.clearance_mm")),
+            h("obstacle", &format!("{row}.plan.clearance_mm")),
+            h("obstacle", &format!("{row}.clearance_worst_mm")),
+        );
+        claim(
+            &format!("Beyond reaching: the {arm} reach planned without the sphere goes through it; with it the plan keeps its 20 mm margin and every plant trial stays clear"),
+            plain < 0.0 && plan > 19.9 && worst > 0.0,
+            format!("without {plain} mm, plan {plan} mm, worst trial {worst} mm"),
+        );
+    }
+    out
+}

@@ -1,0 +1,154 @@
+//! Beyond reaching (the paper's outlook, Sec. V): throwing, an object let go
+//! at the release knot flies ballistically to a landing point; the plan's and
+//! the plant's landing error (from each trial's own release state), the
+//! follow-through's rest at T, and a tool-path figure with the flights.
+
+use super::*;
+
+pub(super) fn throw(exp: &Experiment, trials: usize) -> Section {
+    let mut sec = Section::default();
+    let name = &exp.config.name;
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
+        "| task | release [s] | landing [m] | plan: release speed [m/s] | landing error [mm] | plant: release speed [m/s] | landing error [mm] | rest error at T [mm] plan / plant | final speed [rad/s] plant | ILQG iterations | solve time [ms] | plan: limit excursion [rad / rad/s] |"
+    );
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let mut csv = String::from(
+        "experiment,row,trial,seed,landing_error_mm,release_speed_m_s,rest_error_mm\n",
+    );
+    let mut figure_panels = None;
+    for (tr, task) in &exp.tasks {
+        let Some(th) = task.throw() else {
+            panic!("{}: the throw experiment's task has no [throw]", tr.name);
+        };
+        let (r, solve_s) = solve(task, &tr.name);
+        let plant = check_rate(task, &exp.plant);
+        let eps = run_policy(task, &plant, trials, exp.config.seed, &r.policy);
+        let at_release: Vec<ofc_costs::ThrowError> = eps
+            .iter()
+            .filter_map(|ep| task.throw_error(ep.state(ep.reach_start + th.knot)))
+            .collect();
+        let speed = |e: &ofc_costs::ThrowError| norm(e.release_velocity);
+        let landing_err: Vec<f64> = at_release.iter().map(|e| e.error_mm).collect();
+        let speeds: Vec<f64> = at_release.iter().map(speed).collect();
+        let rest = final_errors_mm(task, &eps);
+        let final_speed: Vec<f64> = eps.iter().map(Episode::final_velocity).collect();
+        let plan = r.throw.expect("a throw task's plan reports its throw");
+        let _ = writeln!(
+            md,
+            "| {} | {:.3} | ({:.2}, {:.2}, {:.2}) | {:.3} | {:.1} | {} | {} | {:.2} / {} | {} | {} | {:.0} | {} / {} |",
+            tr.name,
+            th.knot as f64 * task.dt,
+            th.landing[0],
+            th.landing[1],
+            th.landing[2],
+            speed(&plan),
+            plan.error_mm,
+            pm(&speeds, 3),
+            pm(&landing_err, 1),
+            r.error_mm,
+            pm(&rest, 2),
+            pm(&final_speed, 3),
+            r.solution.iterations,
+            1e3 * solve_s,
+            crate::console::num(r.max_position_violation, 3),
+            crate::console::num(r.max_velocity_violation, 3),
+        );
+        for (i, ((e, s), q)) in landing_err.iter().zip(&speeds).zip(&rest).enumerate() {
+            let _ = writeln!(
+                csv,
+                "{name},{},{},{},{e:.6},{s:.6},{q:.6}",
+                tr.name,
+                i + 1,
+                exp.config.seed + i as u64,
+            );
+        }
+        let mut put = |k: &str, v: f64| {
+            sec.headline.insert(format!("{}.{k}", tr.name), v);
+        };
+        put("plan.landing_error_mm", plan.error_mm);
+        put("landing_error_mm", mean_std(&landing_err).0);
+        put(
+            "landing_error_max_mm",
+            landing_err.iter().fold(0.0, |a, &b| a.max(b)),
+        );
+        put("plan_error_mm", r.error_mm);
+        put("error_mm", mean_std(&rest).0);
+        put("iterations", r.solution.iterations as f64);
+        put("plan_position_violation_rad", r.max_position_violation);
+        put("plan_velocity_violation_rad_s", r.max_velocity_violation);
+        if figure_panels.is_none() {
+            let mut panels = via::tool_path_panels(task, &r, &eps);
+            let flights: Vec<(ofc_costs::ThrowError, bool)> = std::iter::once((plan, true))
+                .chain(at_release.iter().take(5).map(|e| (*e, false)))
+                .collect();
+            for (axis, (_, series)) in [1, 2].into_iter().zip(panels.iter_mut()) {
+                for (i, (e, planned)) in flights.iter().enumerate() {
+                    series.push(Series {
+                        label: match i {
+                            0 => "planned flight".into(),
+                            1 => "plant flights".into(),
+                            _ => String::new(),
+                        },
+                        points: flight(e, th.gravity)
+                            .iter()
+                            .map(|p| (p[0], p[axis]))
+                            .collect(),
+                        color: if *planned { 0 } else { 1 },
+                        dashed: *planned,
+                    });
+                }
+                series.extend(via::marker(th.landing, axis, true, 2));
+            }
+            figure_panels = Some(panels);
+        }
+        sec.files.push(policy_file(name, &tr.name, task, &r));
+    }
+    if let Some(panels) = figure_panels {
+        let (tr, _) = first_task(exp);
+        sec.files.push((
+            figure_name(name, "path"),
+            line_panels(
+                &format!(
+                    "{}: tool path and flight (plan dashed, plant trials solid; × target and landing point)",
+                    tr.name
+                ),
+                "x [m]",
+                &panels,
+            ),
+        ));
+        let _ = writeln!(
+            md,
+            "\n![tool path and flight]({})",
+            figure_name(name, "path")
+        );
+    }
+    sec.files.push((csv_name(name), csv));
+    let _ = writeln!(md, "\nRaw trials: [`{name}.csv`]({name}.csv).");
+    sec.markdown = md;
+    sec
+}
+
+fn norm(v: [f64; 3]) -> f64 {
+    (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
+}
+
+/// The ballistic flight from a release state to its landing (40 points;
+/// none without a landing).
+fn flight(e: &ofc_costs::ThrowError, g: f64) -> Vec<[f64; 3]> {
+    let Some(l) = e.landing else {
+        return vec![];
+    };
+    let (p, v) = (e.release_position, e.release_velocity);
+    (0..=40)
+        .map(|i| {
+            let t = l.time * i as f64 / 40.0;
+            [
+                p[0] + v[0] * t,
+                p[1] + v[1] * t,
+                p[2] + v[2] * t - 0.5 * g * t * t,
+            ]
+        })
+        .collect()
+}
