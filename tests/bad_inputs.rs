@@ -927,6 +927,20 @@ fn cases() -> Vec<Case> {
             code: 1,
             says: &["reaching.perturbed_starts", "21"],
         },
+        Case {
+            name: "a throw experiment over a plain reach",
+            setup: |d| write_experiment_with(d, "kind = \"reaching\"", "kind = \"throw\""),
+            args: &["run", "e.toml", "--out", "out"],
+            code: 1,
+            says: &["kind = \"throw\"", "[throw]", "t_center", "tasks.file"],
+        },
+        Case {
+            name: "an obstacle experiment over a plain reach",
+            setup: |d| write_experiment_with(d, "kind = \"reaching\"", "kind = \"obstacle\""),
+            args: &["run", "e.toml", "--out", "out"],
+            code: 1,
+            says: &["kind = \"obstacle\"", "[[obstacle]]", "t_center"],
+        },
         // Usage.
         Case {
             name: "an unknown command",

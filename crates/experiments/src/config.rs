@@ -425,6 +425,35 @@ impl Experiment {
             }
             plants.push((p.name.clone(), c));
         }
+        // A beyond-reaching kind measures what its tasks are for: each must
+        // have it (a task without it is an error here, not a runner's panic).
+        let needs = match config.kind {
+            Kind::Via => Some(("[[via]] points", "via")),
+            Kind::Hit => Some(("a [target] velocity", "hit")),
+            Kind::Throw => Some(("a [throw]", "throw")),
+            Kind::Obstacle => Some(("[[obstacle]] spheres", "obstacle")),
+            _ => None,
+        };
+        if let Some((what, kind)) = needs {
+            for (t, task) in &tasks {
+                let has = match config.kind {
+                    Kind::Via => !task.via_points.is_empty(),
+                    Kind::Hit => task.config.target.velocity.is_some(),
+                    Kind::Throw => task.throw().is_some(),
+                    _ => task.collisions.is_some(),
+                };
+                if !has {
+                    return Err(bad(
+                        "tasks.file",
+                        format!(
+                            "{}: kind = {kind:?} needs tasks with {what}, and task {:?} has none",
+                            t.file.display(),
+                            t.name
+                        ),
+                    ));
+                }
+            }
+        }
         if config.kind == Kind::Robustness && plants.is_empty() {
             return Err(bad(
                 "robustness.plants",

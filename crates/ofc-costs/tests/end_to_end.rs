@@ -253,6 +253,30 @@ fn a_plan_passes_its_via_points() {
     );
 }
 
+/// A via point of weight 0 changes nothing: its term adds exactly 0 to the
+/// cost and its derivatives, so the plan is bit-identical to the plan without
+/// it (docs/ofc-costs.md, "Via points").
+#[test]
+fn a_zero_weight_via_point_changes_nothing() {
+    let configs = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs");
+    let text = std::fs::read_to_string(configs.join("tasks/wam4_via.toml"))
+        .unwrap()
+        .replace("steps = 800", "steps = 120");
+    let t = Task::from_toml_str(&text, &configs.join("tasks")).unwrap();
+    let zero = t
+        .variant(|c| c.via.iter_mut().for_each(|v| v.weight = Some(0.0)))
+        .unwrap();
+    let plain = t.variant(|c| c.via.clear()).unwrap();
+    let (rz, rp) = (zero.solve(&mut ()), plain.solve(&mut ()));
+    assert!(rp.converged(), "{:?}", rp.solution.status);
+    assert_eq!(rz.solution.iterations, rp.solution.iterations);
+    assert_eq!(rz.solution.u_nominal(), rp.solution.u_nominal());
+    assert_eq!(rz.cost.via_points, 0.0);
+    // The weighted points do change it (the comparison can fail).
+    let r = t.solve(&mut ());
+    assert_ne!(r.solution.u_nominal(), rp.solution.u_nominal());
+}
+
 /// The distances of a plan of another task from `t`'s via points (mm).
 fn plain_errors(t: &Task, r: &ReachResult) -> Vec<f64> {
     let n = t.nq();

@@ -9,7 +9,7 @@ pub(super) fn claims(report: &Report) -> Vec<Finding> {
     let h = |s: &str, k: &str| report.get(s, k).unwrap_or(f64::NAN);
     let mut claim =
         |what: &str, passed: bool, detail: String| out.push(finding(what, passed, detail));
-    for arm in ["wam7", "wam4"] {
+    for arm in ["wam7", "wam4", "panda"] {
         let row = format!("{arm}, three via points");
         let plan: Vec<f64> = (0..3)
             .map(|i| h("via", &format!("{row}.via{i}.plan_mm")))
@@ -46,15 +46,27 @@ pub(super) fn claims(report: &Report) -> Vec<Finding> {
             plan < 30.0 && plant < 30.0,
             format!("plan {plan} mm, plant {plant} mm"),
         );
-        let row = format!("{arm}, centre reach around a sphere");
+    }
+    // The Panda's plain reach only grazes its sphere (docs/ofc-costs.md,
+    // "Obstacles"): its claim is the margin, not the plain plan's depth.
+    for (arm, row, through) in [
+        ("wam7", "wam7, centre reach around a sphere", true),
+        ("wam4", "wam4, centre reach around a sphere", true),
+        ("panda", "panda, reach around a sphere", false),
+    ] {
         let (plain, plan, worst) = (
             h("obstacle", &format!("{row}.plain.clearance_mm")),
             h("obstacle", &format!("{row}.plan.clearance_mm")),
             h("obstacle", &format!("{row}.clearance_worst_mm")),
         );
+        let goes_through = if through {
+            "the reach planned without the sphere goes through it; with it "
+        } else {
+            ""
+        };
         claim(
-            &format!("Beyond reaching: the {arm} reach planned without the sphere goes through it; with it the plan keeps its 20 mm margin and every plant trial stays clear"),
-            plain < 0.0 && plan > 19.9 && worst > 0.0,
+            &format!("Beyond reaching: on the {arm} {goes_through}the plan keeps its 20 mm margin from the sphere and every plant trial stays clear"),
+            (!through || plain < 0.0) && plan > 19.9 && worst > 0.0,
             format!("without {plain} mm, plan {plan} mm, worst trial {worst} mm"),
         );
     }

@@ -17,8 +17,8 @@ pub(super) fn obstacle(exp: &Experiment, trials: usize) -> Section {
     let mut figure_panels = None;
     for (tr, task) in &exp.tasks {
         let Some(col) = &task.collisions else {
-            panic!(
-                "{}: the obstacle experiment's task has no [[obstacle]]",
+            unreachable!(
+                "{}: an obstacle experiment's tasks are checked at load",
                 tr.name
             );
         };

@@ -20,7 +20,10 @@ pub(super) fn throw(exp: &Experiment, trials: usize) -> Section {
     let mut figure_panels = None;
     for (tr, task) in &exp.tasks {
         let Some(th) = task.throw() else {
-            panic!("{}: the throw experiment's task has no [throw]", tr.name);
+            unreachable!(
+                "{}: a throw experiment's tasks are checked at load",
+                tr.name
+            );
         };
         let (r, solve_s) = solve(task, &tr.name);
         let plant = check_rate(task, &exp.plant);
