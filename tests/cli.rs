@@ -412,6 +412,35 @@ fn mpc_runs_a_task_and_reports_its_compute() {
     let _ = std::fs::remove_file(&task);
 }
 
+/// `ofc mpc` on a via-point task: the re-plans keep the via points, the
+/// receding hold after the reach drops them (it once refused the hold's
+/// window: "via[0].t = 0.4: must be inside the horizon"), and both MPC and
+/// the fixed policy are measured at every point.
+#[test]
+fn mpc_measures_what_a_task_is_for() {
+    let task = task_copy("mpc-via.toml", "wam4_via", |t| {
+        t.replace("steps = 800", "steps = 160") + "\n[mpc]\nknot_spacing = 2\n"
+    });
+    let out = ofc()
+        .args(["mpc", task.to_str().unwrap(), "--trials", "1"])
+        .output()
+        .unwrap();
+    let (so, se) = (
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr),
+    );
+    assert!(out.status.success(), "{se}");
+    let (mpc, fixed) = so
+        .split_once("the fixed policy on the same plants:\n")
+        .unwrap_or_else(|| panic!("{so}"));
+    for part in [mpc.split_once("under MPC:").map_or("", |p| p.1), fixed] {
+        for i in 1..=3 {
+            assert!(part.contains(&format!("via point {i} at ")), "{so}");
+        }
+    }
+    let _ = std::fs::remove_file(&task);
+}
+
 #[test]
 fn a_library_is_built_shown_merged_and_warm_starts_a_solve() {
     let task = short_task("lib-task.toml", |t| t);

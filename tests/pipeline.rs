@@ -56,11 +56,22 @@ fn set(t: &mut Table, section: &str, key: &str, v: Value) {
 fn reduced_configs(dir: &Path) -> PathBuf {
     let configs = dir.join("configs");
     copy_dir(&root().join("configs"), &configs);
+    // The shipped examples (the report's Panda rows) load their URDFs from
+    // the test fixtures, beside configs/.
+    copy_dir(
+        &root().join("tests/fixtures/robots"),
+        &dir.join("tests/fixtures/robots"),
+    );
     for sub in ["tasks", "bench", "examples"] {
         for f in toml_files(&configs.join(sub)) {
             let mut t = read_table(&f);
             if t.contains_key("horizon") {
                 set(&mut t, "horizon", "steps", Value::Integer(STEPS));
+            } else if t.contains_key("robot") {
+                // A task on the default horizon (1.6 s, 800 steps).
+                let mut h = Table::new();
+                h.insert("steps".into(), Value::Integer(STEPS));
+                t.insert("horizon".into(), Value::Table(h));
             }
             write_table(&f, &t);
         }

@@ -2,6 +2,9 @@
 
 use plotters::prelude::*;
 
+mod tool_path;
+pub use tool_path::tool_path_panels;
+
 /// One line of a chart.
 #[derive(Debug)]
 pub struct Series {
@@ -31,6 +34,12 @@ fn palette(i: usize) -> RGBColor {
 
 /// Small multiples: one line chart per panel, stacked, as an SVG document.
 pub fn line_panels(title: &str, x_label: &str, panels: &[(String, Vec<Series>)]) -> String {
+    let refs: Vec<_> = panels.iter().map(|(y, s)| (x_label, y, s)).collect();
+    panels_svg(title, &refs)
+}
+
+/// [`line_panels`] with each panel's own x label: (x label, y label, series).
+fn panels_svg(title: &str, panels: &[(&str, &String, &Vec<Series>)]) -> String {
     let mut svg = String::new();
     let height = 40 + 220 * panels.len() as u32;
     {
@@ -38,9 +47,9 @@ pub fn line_panels(title: &str, x_label: &str, panels: &[(String, Vec<Series>)])
         let _ = root.fill(&WHITE);
         let root = root.titled(title, ("sans-serif", 20)).unwrap_or(root);
         let areas = root.split_evenly((panels.len(), 1));
-        for (area, (y_label, series)) in areas.iter().zip(panels) {
+        for (area, &(x_label, y_label, series)) in areas.iter().zip(panels) {
             let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
-            for s in series {
+            for s in series.iter() {
                 for &(x, y) in &s.points {
                     if x.is_finite() && y.is_finite() {
                         x0 = x0.min(x);
@@ -198,26 +207,46 @@ pub fn plan_figure(task: &ofc_costs::Task, result: &ofc_costs::ReachResult) -> S
         "−L(i,i) [N m/rad]".into(),
         per_joint(&|k, j| -s.feedback_gain(k)[(j, j)], kk),
     ));
-    line_panels(
-        &format!(
-            "Plan: {:?} after {} iterations, cost {:.4}, tool error {:.2} mm",
-            s.status, s.iterations, result.cost.total, result.error_mm
-        ),
-        "t [s]",
-        &panels,
-    )
+    let title = format!(
+        "Plan: {:?} after {} iterations, cost {:.4}, tool error {:.2} mm",
+        s.status, s.iterations, result.cost.total, result.error_mm
+    );
+    with_tool_path(&title, panels, task, &result.policy.x_nominal, &[])
+}
+
+/// `panels` over t [s], followed for a task with via points, a hit, a throw
+/// or obstacles by its tool path over x [m] ([`tool_path_panels`]).
+fn with_tool_path(
+    title: &str,
+    panels: Vec<(String, Vec<Series>)>,
+    task: &ofc_costs::Task,
+    x_nominal: &[Vec<f64>],
+    episodes: &[plant_sim::Episode],
+) -> String {
+    let path = if crate::measures::has_measures(task) {
+        tool_path_panels(task, x_nominal, episodes)
+    } else {
+        vec![]
+    };
+    let all: Vec<_> = (panels.iter().map(|(y, s)| ("t [s]", y, s)))
+        .chain(path.iter().map(|(y, s)| ("x [m]", y, s)))
+        .collect();
+    panels_svg(title, &all)
 }
 
 /// Executed trials against their plan, for Fig. 5 and `ofc simulate --plot`:
 /// one panel per joint, the plan's q̄(t) dashed and each trial's q(t) over the
 /// reach solid.
+/// For a task with via points, a hit, a throw or obstacles, the tool path
+/// follows ([`tool_path_panels`]).
 pub fn trials_figure(
     title: &str,
     task: &ofc_costs::Task,
     policy: &ilqg::AffinePolicy,
     episodes: &[plant_sim::Episode],
 ) -> String {
-    trials_figure_for(title, &task.model, task.dt, policy, episodes)
+    let panels = trial_panels(&task.model, task.dt, policy, episodes);
+    with_tool_path(title, panels, task, &policy.x_nominal, episodes)
 }
 
 /// [`trials_figure`] for a model and control period (a policy without a task).
@@ -228,9 +257,19 @@ pub fn trials_figure_for(
     policy: &ilqg::AffinePolicy,
     episodes: &[plant_sim::Episode],
 ) -> String {
+    line_panels(title, "t [s]", &trial_panels(model, dt, policy, episodes))
+}
+
+/// The panels of [`trials_figure_for`].
+fn trial_panels(
+    model: &wam_model::Model,
+    dt: f64,
+    policy: &ilqg::AffinePolicy,
+    episodes: &[plant_sim::Episode],
+) -> Vec<(String, Vec<Series>)> {
     let kk = policy.horizon();
     let t = |k: usize| k as f64 * dt;
-    let panels: Vec<_> = (0..model.nq())
+    (0..model.nq())
         .map(|j| {
             let mut series = vec![Series {
                 label: "ILQG plan".into(),
@@ -254,6 +293,5 @@ pub fn trials_figure_for(
             }
             (format!("{} q [rad]", model.joints[j].name), series)
         })
-        .collect();
-    line_panels(title, "t [s]", &panels)
+        .collect()
 }

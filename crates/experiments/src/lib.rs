@@ -19,6 +19,7 @@ pub mod console;
 mod error;
 pub mod figures;
 pub mod library;
+pub mod measures;
 pub mod mpc;
 pub mod output;
 mod policy_file;

@@ -70,5 +70,46 @@ pub(super) fn claims(report: &Report) -> Vec<Finding> {
             format!("without {plain} mm, plan {plan} mm, worst trial {worst} mm"),
         );
     }
+    // Under MPC (re-planned on the plant, timing-dependent: loose bounds).
+    // No claim for the throw: its release is re-planned on the coarse grid
+    // and lands ~10 cm off on the WAM7 (docs/ofc-costs.md, "Beyond reaching
+    // under MPC"); the report shows it.
+    let mpc = [
+        ("via", "wam7, three via points"),
+        ("hit", "wam7, 1.5 m/s along +x"),
+        ("obstacle", "wam7, centre reach around a sphere"),
+    ];
+    for (section, row) in mpc {
+        let key = |k: &str| format!("{row}.mpc.{k}");
+        let (what, passed, detail) = match section {
+            "via" => {
+                let e: Vec<f64> = (0..3)
+                    .map(|i| h(section, &key(&format!("via{i}_mm"))))
+                    .collect();
+                (
+                    "passes its via points within 15 mm",
+                    e.iter().all(|e| *e < 15.0),
+                    format!("{e:?} mm"),
+                )
+            }
+            "hit" => {
+                let v = h(section, &key("hit_velocity_error_m_s"));
+                ("hits within 0.1 m/s", v < 0.1, format!("{v} m/s"))
+            }
+            _ => {
+                let c = h(section, &key("clearance_worst_mm"));
+                (
+                    "stays clear of the sphere on every trial",
+                    c > 0.0,
+                    format!("worst trial {c} mm"),
+                )
+            }
+        };
+        claim(
+            &format!("Beyond reaching under MPC: the wam7 {what}"),
+            passed,
+            detail,
+        );
+    }
     out
 }

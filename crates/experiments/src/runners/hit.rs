@@ -16,8 +16,10 @@ pub(super) fn hit(exp: &Experiment, trials: usize) -> Section {
     let mut csv = String::from(
         "experiment,row,trial,seed,error_mm,velocity_error_m_s,speed_error_m_s,angle_rad\n",
     );
+    let mut plans = vec![];
     for (tr, task) in &exp.tasks {
         let (r, solve_s) = solve(task, &tr.name);
+        plans.push((tr.name.clone(), task, r.policy.clone()));
         let plant = check_rate(task, &exp.plant);
         let eps = run_policy(task, &plant, trials, exp.config.seed, &r.policy);
         let nan = ofc_costs::HitError {
@@ -82,6 +84,7 @@ pub(super) fn hit(exp: &Experiment, trials: usize) -> Section {
         sec.files.push(policy_file(name, &tr.name, task, &r));
     }
     sec.files.push((csv_name(name), csv));
+    md.push_str(&outlook_mpc::mpc_table(exp, trials, &plans, &mut sec));
     let _ = writeln!(md, "\nRaw trials: [`{name}.csv`]({name}.csv).");
     sec.markdown = md;
     sec

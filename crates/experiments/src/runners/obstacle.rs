@@ -15,6 +15,7 @@ pub(super) fn obstacle(exp: &Experiment, trials: usize) -> Section {
     let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|");
     let mut csv = String::from("experiment,row,trial,seed,error_mm,clearance_mm\n");
     let mut figure_panels = None;
+    let mut plans = vec![];
     for (tr, task) in &exp.tasks {
         let Some(col) = &task.collisions else {
             unreachable!(
@@ -24,6 +25,7 @@ pub(super) fn obstacle(exp: &Experiment, trials: usize) -> Section {
         };
         let n = task.nq();
         let (r, solve_s) = solve(task, &tr.name);
+        plans.push((tr.name.clone(), task, r.policy.clone()));
         // The same reach planned without the obstacles, measured against them.
         let plain = variant(task, |c| c.obstacle.clear());
         let (r0, _) = solve(&plain, &format!("{} without obstacles", tr.name));
@@ -84,25 +86,7 @@ pub(super) fn obstacle(exp: &Experiment, trials: usize) -> Section {
         put("plan_position_violation_rad", r.max_position_violation);
         put("plan_velocity_violation_rad_s", r.max_velocity_violation);
         if figure_panels.is_none() {
-            let mut panels = via::tool_path_panels(task, &r, &eps);
-            for (axis, (_, series)) in [1, 2].into_iter().zip(panels.iter_mut()) {
-                for o in col.obstacles() {
-                    series.push(Series {
-                        label: String::new(),
-                        points: (0..=48)
-                            .map(|i| {
-                                let a = std::f64::consts::TAU * i as f64 / 48.0;
-                                (
-                                    o.center[0] + o.radius * a.cos(),
-                                    o.center[axis] + o.radius * a.sin(),
-                                )
-                            })
-                            .collect(),
-                        color: 2,
-                        dashed: false,
-                    });
-                }
-            }
+            let panels = crate::figures::tool_path_panels(task, &r.policy.x_nominal, &eps);
             figure_panels = Some(panels);
         }
         sec.files.push(policy_file(name, &tr.name, task, &r));
@@ -123,6 +107,7 @@ pub(super) fn obstacle(exp: &Experiment, trials: usize) -> Section {
         let _ = writeln!(md, "\n![tool path]({})", figure_name(name, "path"));
     }
     sec.files.push((csv_name(name), csv));
+    md.push_str(&outlook_mpc::mpc_table(exp, trials, &plans, &mut sec));
     let _ = writeln!(md, "\nRaw trials: [`{name}.csv`]({name}.csv).");
     sec.markdown = md;
     sec

@@ -18,6 +18,7 @@ pub(super) fn throw(exp: &Experiment, trials: usize) -> Section {
         "experiment,row,trial,seed,landing_error_mm,release_speed_m_s,rest_error_mm\n",
     );
     let mut figure_panels = None;
+    let mut plans = vec![];
     for (tr, task) in &exp.tasks {
         let Some(th) = task.throw() else {
             unreachable!(
@@ -26,6 +27,7 @@ pub(super) fn throw(exp: &Experiment, trials: usize) -> Section {
             );
         };
         let (r, solve_s) = solve(task, &tr.name);
+        plans.push((tr.name.clone(), task, r.policy.clone()));
         let plant = check_rate(task, &exp.plant);
         let eps = run_policy(task, &plant, trials, exp.config.seed, &r.policy);
         let at_release: Vec<ofc_costs::ThrowError> = eps
@@ -82,28 +84,7 @@ pub(super) fn throw(exp: &Experiment, trials: usize) -> Section {
         put("plan_position_violation_rad", r.max_position_violation);
         put("plan_velocity_violation_rad_s", r.max_velocity_violation);
         if figure_panels.is_none() {
-            let mut panels = via::tool_path_panels(task, &r, &eps);
-            let flights: Vec<(ofc_costs::ThrowError, bool)> = std::iter::once((plan, true))
-                .chain(at_release.iter().take(5).map(|e| (*e, false)))
-                .collect();
-            for (axis, (_, series)) in [1, 2].into_iter().zip(panels.iter_mut()) {
-                for (i, (e, planned)) in flights.iter().enumerate() {
-                    series.push(Series {
-                        label: match i {
-                            0 => "planned flight".into(),
-                            1 => "plant flights".into(),
-                            _ => String::new(),
-                        },
-                        points: flight(e, th.gravity)
-                            .iter()
-                            .map(|p| (p[0], p[axis]))
-                            .collect(),
-                        color: if *planned { 0 } else { 1 },
-                        dashed: *planned,
-                    });
-                }
-                series.extend(via::marker(th.landing, axis, true, 2));
-            }
+            let panels = crate::figures::tool_path_panels(task, &r.policy.x_nominal, &eps);
             figure_panels = Some(panels);
         }
         sec.files.push(policy_file(name, &tr.name, task, &r));
@@ -128,6 +109,7 @@ pub(super) fn throw(exp: &Experiment, trials: usize) -> Section {
         );
     }
     sec.files.push((csv_name(name), csv));
+    md.push_str(&outlook_mpc::mpc_table(exp, trials, &plans, &mut sec));
     let _ = writeln!(md, "\nRaw trials: [`{name}.csv`]({name}.csv).");
     sec.markdown = md;
     sec
@@ -135,23 +117,4 @@ pub(super) fn throw(exp: &Experiment, trials: usize) -> Section {
 
 fn norm(v: [f64; 3]) -> f64 {
     (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt()
-}
-
-/// The ballistic flight from a release state to its landing (40 points;
-/// none without a landing).
-fn flight(e: &ofc_costs::ThrowError, g: f64) -> Vec<[f64; 3]> {
-    let Some(l) = e.landing else {
-        return vec![];
-    };
-    let (p, v) = (e.release_position, e.release_velocity);
-    (0..=40)
-        .map(|i| {
-            let t = l.time * i as f64 / 40.0;
-            [
-                p[0] + v[0] * t,
-                p[1] + v[1] * t,
-                p[2] + v[2] * t - 0.5 * g * t * t,
-            ]
-        })
-        .collect()
 }

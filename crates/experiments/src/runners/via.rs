@@ -28,8 +28,10 @@ pub(super) fn via(exp: &Experiment, trials: usize) -> Section {
     }
     csv.push('\n');
     let mut figure_panels = None;
+    let mut plans = vec![];
     for (tr, task) in &exp.tasks {
         let (r, solve_s) = solve(task, &tr.name);
+        plans.push((tr.name.clone(), task, r.policy.clone()));
         let plant = check_rate(task, &exp.plant);
         let eps = run_policy(task, &plant, trials, exp.config.seed, &r.policy);
         let n = task.nq();
@@ -99,7 +101,11 @@ pub(super) fn via(exp: &Experiment, trials: usize) -> Section {
             r.max_position_violation,
         );
         if figure_panels.is_none() {
-            figure_panels = Some(tool_path_panels(task, &r, &eps));
+            figure_panels = Some(crate::figures::tool_path_panels(
+                task,
+                &r.policy.x_nominal,
+                &eps,
+            ));
         }
         sec.files.push(policy_file(name, &tr.name, task, &r));
     }
@@ -120,78 +126,8 @@ pub(super) fn via(exp: &Experiment, trials: usize) -> Section {
         let _ = writeln!(md, "\n![tool path]({})", figure_name(name, "path"));
     }
     sec.files.push((csv_name(name), csv));
+    md.push_str(&outlook_mpc::mpc_table(exp, trials, &plans, &mut sec));
     let _ = writeln!(md, "\nRaw trials: [`{name}.csv`]({name}.csv).");
     sec.markdown = md;
     sec
-}
-
-/// The x–y and x–z projections of the plan's tool path and the first trials',
-/// with a + at each via point and a × at the target.
-pub(super) fn tool_path_panels(
-    task: &Task,
-    r: &ReachResult,
-    eps: &[Episode],
-) -> Vec<(String, Vec<Series>)> {
-    let n = task.nq();
-    let mut data = Data::new(&task.model);
-    let plan: Vec<[f64; 3]> = (0..=task.steps)
-        .map(|k| {
-            wam_model::forward_kinematics(&task.model, &mut data, &r.policy.x_nominal[k][..n]);
-            data.tool_position()
-        })
-        .collect();
-    [(1, "y [m]"), (2, "z [m]")]
-        .into_iter()
-        .map(|(axis, label)| {
-            let mut series = vec![Series {
-                label: "plan".into(),
-                points: plan.iter().map(|p| (p[0], p[axis])).collect(),
-                color: 0,
-                dashed: true,
-            }];
-            for (i, ep) in eps.iter().take(5).enumerate() {
-                series.push(Series {
-                    label: if i == 0 {
-                        "plant".into()
-                    } else {
-                        String::new()
-                    },
-                    points: (ep.reach_start..=ep.reach_end)
-                        .map(|t| (ep.tool[t][0], ep.tool[t][axis]))
-                        .collect(),
-                    color: 1,
-                    dashed: false,
-                });
-            }
-            for v in &task.via_points {
-                series.extend(marker(v.position, axis, false, 2));
-            }
-            series.extend(marker(task.target_position, axis, true, 3));
-            (label.to_string(), series)
-        })
-        .collect()
-}
-
-/// A marker at `p` in the x–`axis` projection: + (or × if `diagonal`), two
-/// strokes of colour `color`.
-pub(super) fn marker(p: [f64; 3], axis: usize, diagonal: bool, color: usize) -> [Series; 2] {
-    let size = 0.015;
-    let (x, y) = (p[0], p[axis]);
-    let (a, b) = if diagonal {
-        (
-            vec![(x - size, y - size), (x + size, y + size)],
-            vec![(x - size, y + size), (x + size, y - size)],
-        )
-    } else {
-        (
-            vec![(x - size, y), (x + size, y)],
-            vec![(x, y - size), (x, y + size)],
-        )
-    };
-    [a, b].map(|points| Series {
-        label: String::new(),
-        points,
-        color,
-        dashed: false,
-    })
 }

@@ -468,6 +468,12 @@ impl Level {
             c.horizon.steps = window;
             c.horizon.duration = dt * window as f64;
             c.weights.k_s = 0;
+            // What happened during the reach is over: its via points, its
+            // release and its hit's velocity are not the hold's (its
+            // obstacles stay).
+            c.via.clear();
+            c.throw = None;
+            c.target.velocity = None;
         })?;
         // The regulator terms: the target at every knot (w_p spread over the
         // window: w_p / T_window per second) and the energy from gravity at

@@ -27,6 +27,7 @@ use clap::{Parser, Subcommand};
 use experiments::ExperimentError;
 
 mod library;
+mod measures;
 mod mpc;
 mod other;
 mod simulate;

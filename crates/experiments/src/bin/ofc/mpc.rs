@@ -8,6 +8,7 @@ use experiments::{ExperimentError, Outputs};
 use ofc_costs::Task;
 
 use crate::say;
+use experiments::measures::TaskMeasures;
 
 /// `ofc mpc`.
 #[derive(clap::Args)]
@@ -59,6 +60,13 @@ struct Trial {
     /// At the end of the hold after the reach (mm).
     after_hold_error_mm: f64,
     fixed_policy_after_hold_error_mm: f64,
+    /// What the task is for besides its target (via points, a hit, a throw,
+    /// obstacles), under MPC.
+    #[serde(flatten)]
+    measures: TaskMeasures,
+    /// The same for the fixed policy on the same plant.
+    #[serde(skip_serializing_if = "TaskMeasures::is_empty")]
+    fixed_policy: TaskMeasures,
 }
 
 pub fn run(a: Args) -> Result<(), ExperimentError> {
@@ -123,6 +131,8 @@ pub fn run(a: Args) -> Result<(), ExperimentError> {
                 fixed_policy_error_mm: f64::NAN,
                 after_hold_error_mm: ep.end_error_mm(t.target_position),
                 fixed_policy_after_hold_error_mm: f64::NAN,
+                measures: TaskMeasures::of(&t, ep),
+                fixed_policy: TaskMeasures::default(),
             });
             if last.elapsed().as_secs_f64() > 2.0 {
                 note(format_args!(
@@ -139,6 +149,7 @@ pub fn run(a: Args) -> Result<(), ExperimentError> {
     for (tr, ep) in trials.iter_mut().zip(&fixed) {
         tr.fixed_policy_error_mm = ep.final_error_mm(t.target_position);
         tr.fixed_policy_after_hold_error_mm = ep.end_error_mm(t.target_position);
+        tr.fixed_policy = TaskMeasures::of(&t, ep);
     }
     let stat = |f: &dyn Fn(&Trial) -> f64| {
         experiments::mean_std(&trials.iter().map(f).collect::<Vec<_>>())
@@ -183,6 +194,12 @@ pub fn run(a: Args) -> Result<(), ExperimentError> {
                 settings.hold_knots
             ));
         }
+    }
+    if experiments::measures::has_measures(&t) {
+        say!("under MPC:");
+        crate::measures::print_summary(&t, trials.iter().map(|tr| &tr.measures))?;
+        say!("the fixed policy on the same plants:");
+        crate::measures::print_summary(&t, trials.iter().map(|tr| &tr.fixed_policy))?;
     }
     say!("{}", timing.summary());
     if timing.failed > 0 {

@@ -9,6 +9,7 @@ use experiments::{ExperimentError, Outputs, PolicyFile};
 use plant_sim::{Episode, OfcController, Plant};
 
 use crate::say;
+use experiments::measures::TaskMeasures;
 
 /// `ofc simulate`.
 #[derive(clap::Args)]
@@ -30,7 +31,8 @@ pub struct Args {
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Also draw the executed trials (the first 20) against the plan, joint by
-    /// joint, into this SVG file.
+    /// joint (with `--task` of via points, a hit, a throw or obstacles, the
+    /// tool path too), into this SVG file.
     #[arg(long)]
     plot: Option<PathBuf>,
     /// Also write every trial's figures as JSON.
@@ -55,20 +57,9 @@ struct Trial {
     largest_deviation: f64,
     /// How far the executed reach leaves a joint's position limits (rad).
     limit_excursion: f64,
-    /// With `--task`: |r(q_k) − r_via| at each via point's knot (mm).
-    #[serde(skip_serializing_if = "Vec::is_empty")]
-    via_errors_mm: Vec<f64>,
-    /// With `--task` of a hit: the tool velocity at T and its error.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    hit: Option<ofc_costs::HitError>,
-    /// With `--task` of a throw: the plant's release state and where the
-    /// object lands from it.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    throw: Option<ofc_costs::ThrowError>,
-    /// With `--task` with obstacles: the smallest clearance over the trial's
-    /// reach (its tick counted from the reach's start).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    clearance: Option<ofc_costs::Clearance>,
+    /// With `--task`: what the task is for besides its target.
+    #[serde(flatten)]
+    measures: TaskMeasures,
 }
 
 pub fn simulate(a: Args) -> Result<(), ExperimentError> {
@@ -150,24 +141,11 @@ pub fn simulate(a: Args) -> Result<(), ExperimentError> {
                 }
             }
         }
-        // What the task is for besides its target: the via points at their
-        // knots, a hit's tool velocity at T (the task's own measures, on the
-        // executed trial).
-        let clearance = task.as_ref().and_then(|t| {
-            t.clearance(
-                |i| &ep.state(ep.reach_start + i)[..n],
-                0..=ep.reach_end - ep.reach_start,
-            )
-        });
-        let (via_errors_mm, hit, throw) = match &task {
-            Some(t) => (
-                t.via_errors_mm(|k| &ep.state(ep.reach_start + k)[..n]),
-                t.hit_error(ep.state(ep.reach_start + kk)),
-                t.throw()
-                    .and_then(|th| t.throw_error(ep.state(ep.reach_start + th.knot))),
-            ),
-            None => (vec![], None, None),
-        };
+        // What the task is for besides its target (the task's own measures,
+        // on the executed trial).
+        let measures = task
+            .as_ref()
+            .map_or_else(TaskMeasures::default, |t| TaskMeasures::of(t, &ep));
         trials.push(Trial {
             trial: i + 1,
             seed,
@@ -176,10 +154,7 @@ pub fn simulate(a: Args) -> Result<(), ExperimentError> {
             final_speed: ep.final_velocity(),
             largest_deviation: largest,
             limit_excursion: beyond,
-            via_errors_mm,
-            hit,
-            throw,
-            clearance,
+            measures,
         });
         if kept.len() < PLOTTED_TRIALS && a.plot.is_some() {
             kept.push(ep);
@@ -209,53 +184,7 @@ pub fn simulate(a: Args) -> Result<(), ExperimentError> {
         model.joints[deviation.1].name
     );
     if let Some(t) = &task {
-        for (i, v) in t.via_points.iter().enumerate() {
-            let e: Vec<f64> = trials.iter().map(|tr| tr.via_errors_mm[i]).collect();
-            let (m, s) = experiments::mean_std(&e);
-            say!(
-                "via point {} at {} s: {} ± {} mm from it",
-                i + 1,
-                num(v.knot as f64 * t.dt, 3),
-                num(m, 3),
-                num(s, 3)
-            );
-        }
-        if t.config.target.velocity.is_some() {
-            let hits: Vec<ofc_costs::HitError> = trials.iter().filter_map(|tr| tr.hit).collect();
-            let (m, s) = experiments::mean_std(&hits.iter().map(|h| h.error).collect::<Vec<_>>());
-            let (a, _) = experiments::mean_std(&hits.iter().map(|h| h.angle).collect::<Vec<_>>());
-            say!(
-                "hit: tool velocity at T {} ± {} m/s from the task's, {} rad off in direction",
-                num(m, 3),
-                num(s, 3),
-                num(a, 3)
-            );
-        }
-        if t.collisions.is_some() {
-            let c: Vec<f64> = trials
-                .iter()
-                .filter_map(|tr| tr.clearance.map(|c| c.smallest_mm))
-                .collect();
-            let smallest = c.iter().copied().fold(f64::INFINITY, f64::min);
-            say!(
-                "obstacles: smallest clearance {} mm over all trials (mean of the trials' smallest {} mm; the plan keeps {} mm)",
-                num(smallest, 2),
-                num(experiments::mean_std(&c).0, 2),
-                num(1e3 * t.config.collision.margin, 1)
-            );
-        }
-        if t.throw().is_some() {
-            let errors: Vec<f64> = trials
-                .iter()
-                .filter_map(|tr| tr.throw.map(|e| e.error_mm))
-                .collect();
-            let (m, s) = experiments::mean_std(&errors);
-            say!(
-                "throw: lands {} ± {} mm from the landing point",
-                num(m, 1),
-                num(s, 1)
-            );
-        }
+        crate::measures::print_summary(t, trials.iter().map(|tr| &tr.measures))?;
     }
     if excursion.0 > 0.0 {
         let (d, j, trial, t) = excursion;

@@ -18,7 +18,8 @@ pub struct Args {
     #[arg(short, long)]
     output: PathBuf,
     /// Also draw the plan (joint angles with their limits, velocities, torques,
-    /// feedback gains) into this SVG file.
+    /// feedback gains; the tool path for via points, hits, throws, obstacles)
+    /// into this SVG file.
     #[arg(long)]
     plot: Option<PathBuf>,
     /// Overwrite existing output files (regular files only).
