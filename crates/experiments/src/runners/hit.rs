@@ -84,7 +84,7 @@ pub(super) fn hit(exp: &Experiment, trials: usize) -> Section {
         sec.files.push(policy_file(name, &tr.name, task, &r));
     }
     sec.files.push((csv_name(name), csv));
-    md.push_str(&outlook_mpc::mpc_table(exp, trials, &plans, &mut sec));
+    md.push_str(&outlook::mpc_table(exp, trials, &plans, &mut sec));
     let _ = writeln!(md, "\nRaw trials: [`{name}.csv`]({name}.csv).");
     sec.markdown = md;
     sec

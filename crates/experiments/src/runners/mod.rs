@@ -26,7 +26,7 @@ mod kkt_rule;
 mod min_jerk;
 mod obstacle;
 mod orientation;
-mod outlook_mpc;
+mod outlook;
 mod reaching;
 mod robustness;
 mod spread;

@@ -80,34 +80,23 @@ pub(super) fn obstacle(exp: &Experiment, trials: usize) -> Section {
         put("plan.clearance_mm", plan_clearance);
         put("clearance_mm", mean_std(&clearances).0);
         put("clearance_worst_mm", worst);
-        put("plan_error_mm", r.error_mm);
-        put("error_mm", mean_std(&err).0);
-        put("iterations", r.solution.iterations as f64);
-        put("plan_position_violation_rad", r.max_position_violation);
-        put("plan_velocity_violation_rad_s", r.max_velocity_violation);
+        outlook::put_plan_figures(&mut sec, &tr.name, &r, mean_std(&err).0);
         if figure_panels.is_none() {
             let panels = crate::figures::tool_path_panels(task, &r.policy.x_nominal, &eps);
             figure_panels = Some(panels);
         }
         sec.files.push(policy_file(name, &tr.name, task, &r));
     }
-    if let Some(panels) = figure_panels {
-        let (tr, _) = first_task(exp);
-        sec.files.push((
-            figure_name(name, "path"),
-            line_panels(
-                &format!(
-                    "{}: tool path around the obstacle (circle; plan dashed, plant trials solid; × target)",
-                    tr.name
-                ),
-                "x [m]",
-                &panels,
-            ),
-        ));
-        let _ = writeln!(md, "\n![tool path]({})", figure_name(name, "path"));
-    }
+    outlook::path_figure(
+        exp,
+        &mut sec,
+        &mut md,
+        figure_panels,
+        "tool path around the obstacle (circle; plan dashed, plant trials solid; × target)",
+        "tool path",
+    );
     sec.files.push((csv_name(name), csv));
-    md.push_str(&outlook_mpc::mpc_table(exp, trials, &plans, &mut sec));
+    md.push_str(&outlook::mpc_table(exp, trials, &plans, &mut sec));
     let _ = writeln!(md, "\nRaw trials: [`{name}.csv`]({name}.csv).");
     sec.markdown = md;
     sec

@@ -110,23 +110,16 @@ pub(super) fn via(exp: &Experiment, trials: usize) -> Section {
         sec.files.push(policy_file(name, &tr.name, task, &r));
     }
     md.push_str(&summary);
-    if let Some(panels) = figure_panels {
-        let (tr, _) = first_task(exp);
-        sec.files.push((
-            figure_name(name, "path"),
-            line_panels(
-                &format!(
-                    "{}: tool path (plan dashed, plant trials solid; + via points, × target)",
-                    tr.name
-                ),
-                "x [m]",
-                &panels,
-            ),
-        ));
-        let _ = writeln!(md, "\n![tool path]({})", figure_name(name, "path"));
-    }
+    outlook::path_figure(
+        exp,
+        &mut sec,
+        &mut md,
+        figure_panels,
+        "tool path (plan dashed, plant trials solid; + via points, × target)",
+        "tool path",
+    );
     sec.files.push((csv_name(name), csv));
-    md.push_str(&outlook_mpc::mpc_table(exp, trials, &plans, &mut sec));
+    md.push_str(&outlook::mpc_table(exp, trials, &plans, &mut sec));
     let _ = writeln!(md, "\nRaw trials: [`{name}.csv`]({name}.csv).");
     sec.markdown = md;
     sec

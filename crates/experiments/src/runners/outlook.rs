@@ -1,6 +1,8 @@
-//! Beyond reaching under MPC: each row's task re-planned from the measured
-//! state (its task file's `[mpc]`, as `ofc mpc` runs it) on the same plants
-//! and seeds as the fixed policy, with the task's own measures.
+//! What the "Beyond reaching" sections share: the MPC table (each row's
+//! task re-planned from the measured state, its task file's `[mpc]` as
+//! `ofc mpc` runs it, on the same plants and seeds as the fixed policy, with
+//! the task's own measures), the plan's headline figures and the tool-path
+//! figure.
 
 use super::*;
 use crate::measures::TaskMeasures;
@@ -96,4 +98,39 @@ pub(super) fn mpc_table(
         );
     }
     md
+}
+
+/// The headline figures of a row's plan and plant (`error_mm`: the plant's
+/// mean target error at the end of the reach).
+pub(super) fn put_plan_figures(sec: &mut Section, row: &str, r: &ReachResult, error_mm: f64) {
+    let mut put = |k: &str, v: f64| {
+        sec.headline.insert(format!("{row}.{k}"), v);
+    };
+    put("plan_error_mm", r.error_mm);
+    put("error_mm", error_mm);
+    put("iterations", r.solution.iterations as f64);
+    put("plan_position_violation_rad", r.max_position_violation);
+    put("plan_velocity_violation_rad_s", r.max_velocity_violation);
+}
+
+/// The section's tool-path figure (`{name}_path.svg`) from its first row's
+/// panels, titled `"{row}: {what}"`, and its Markdown line with `alt`.
+pub(super) fn path_figure(
+    exp: &Experiment,
+    sec: &mut Section,
+    md: &mut String,
+    panels: Option<Vec<(String, Vec<Series>)>>,
+    what: &str,
+    alt: &str,
+) {
+    let Some(panels) = panels else {
+        return;
+    };
+    let name = &exp.config.name;
+    let (tr, _) = first_task(exp);
+    sec.files.push((
+        figure_name(name, "path"),
+        line_panels(&format!("{}: {what}", tr.name), "x [m]", &panels),
+    ));
+    let _ = writeln!(md, "\n![{alt}]({})", figure_name(name, "path"));
 }
