@@ -9,12 +9,16 @@ OfcController does, between holds under gravity compensation of the planning mod
         [--mass-factor 1.1] [--friction-factor 1.2] [--substeps 16]
 
 Prints the tool's final error per policy (docs/ofc-costs.md, "Noise and re-planning").
+With `--task TASK.toml` (the task the policy was solved for) it also measures what the task
+is for besides its target: each `[[via]]` point's distance at its knot and, for a `[throw]`,
+where the object lands from the replayed release state (docs/ofc-costs.md, "Throwing").
 Everything the model needs comes from the policy file (URDF text, friction, armature,
 gravity, start, target). Needs pin (pin==4.0.0) and numpy; the project does not need this.
 """
 import argparse
 import json
 import math
+import tomllib
 
 import numpy as np
 import pinocchio as pin
@@ -48,7 +52,12 @@ def main():
     p.add_argument("--substeps", type=int, default=16)
     p.add_argument("--hold-before", type=float, default=0.2)
     p.add_argument("--hold-after", type=float, default=0.4)
+    p.add_argument("--task", help="the task file: also measure its via points and throw")
     a = p.parse_args()
+    task = {}
+    if a.task:
+        with open(a.task, "rb") as f:
+            task = tomllib.load(f)
     for path in a.policies:
         with open(path) as f:
             pol = json.load(f)
@@ -91,10 +100,38 @@ def main():
         g0 = pin.computeGeneralizedGravity(nominal, dn, q0)
         for _ in range(round(a.hold_before / dt)):
             x = step(x, g0)
+        fid = truth.getFrameId(pol["tip_link"])
+        states = [x]
         for k in range(kk):
             u = np.clip(ubar[k] + gains[k] @ (x - xbar[k]), lo, hi)
             x = step(x, u)
-        fid = truth.getFrameId(pol["tip_link"])
+            states.append(x)
+
+        def tool(xk):
+            pin.forwardKinematics(truth, dt_, xk[:n], xk[n:])
+            pin.updateFramePlacements(truth, dt_)
+            v = pin.getFrameVelocity(truth, dt_, fid, pin.LOCAL_WORLD_ALIGNED).linear
+            return dt_.oMf[fid].translation.copy(), np.array(v)
+
+        for i, via in enumerate(task.get("via", [])):
+            k = round(via["t"] / dt)
+            pk, _ = tool(states[k])
+            d = 1000.0 * np.linalg.norm(pk - np.array(via["position"]))
+            print(f"  via point {i + 1} at {via['t']:.3f} s: {d:.3f} mm from it")
+        if "throw" in task:
+            th = task["throw"]
+            pk, vk = tool(states[round(th["t_release"] / dt)])
+            g = -pm["gravity"][2]
+            h_land = th["landing"][2]
+            disc = vk[2] ** 2 + 2.0 * g * (pk[2] - h_land)
+            if disc < 0.0:
+                print("  throw: the object never comes down to the landing plane")
+            else:
+                t_star = (vk[2] + math.sqrt(disc)) / g
+                land = pk[:2] + vk[:2] * t_star
+                d = 1000.0 * np.linalg.norm(land - np.array(th["landing"][:2]))
+                print(f"  throw: release speed {np.linalg.norm(vk):.3f} m/s, lands {d:.1f} mm from the landing point")
+        x = states[-1]
         pin.framesForwardKinematics(truth, dt_, x[:n])
         err = 1000.0 * np.linalg.norm(dt_.oMf[fid].translation - np.array(pol["target_position"]))
         print(f"{path}: {err:.3f} mm at the end of the reach (links x{a.mass_factor}, friction x{a.friction_factor}, "
