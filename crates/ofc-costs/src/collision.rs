@@ -287,14 +287,38 @@ impl ObstacleBarrier {
     }
 }
 
-/// The constraints of a task with hard limits: its state box and, with
-/// obstacles, every pair's `margin − d ≤ 0` at knots k ≥ 1.
+/// The constraints of a task with hard limits: its state box, with
+/// obstacles every pair's `margin − d ≤ 0` at knots k ≥ 1, and with via
+/// points of a hard tolerance one row at each of their knots.
 #[derive(Clone, Debug)]
 pub struct TaskConstraints {
     /// The joint-angle and joint-velocity box.
     pub limits: StateBox,
     /// The obstacles, if any.
     pub collisions: Option<Collisions>,
+    /// Via points the tool must pass within a tolerance, if any.
+    pub via: Option<ViaConstraints>,
+}
+
+/// Via points as hard constraints (`[[via]] tolerance` under hard limits):
+/// at each point's knot, `(|r(q_k) − r_via|² − tol²) / (2 tol) ≤ 0`, in
+/// metres near the boundary (its gradient `(r − r_via)ᵀ Jₚ / tol` has unit
+/// norm there), smooth everywhere (no kink at the point itself).
+#[derive(Clone, Debug)]
+pub struct ViaConstraints {
+    /// The arm.
+    pub model: Arc<Model>,
+    /// (knot, r_via, tol), on distinct knots in increasing order.
+    pub points: Vec<(usize, [f64; 3], f64)>,
+}
+
+impl ViaConstraints {
+    fn at(&self, k: usize) -> Option<&(usize, [f64; 3], f64)> {
+        self.points
+            .binary_search_by_key(&k, |p| p.0)
+            .ok()
+            .map(|i| &self.points[i])
+    }
 }
 
 /// Scratch space of [`TaskConstraints`].
@@ -302,6 +326,7 @@ pub struct TaskConstraints {
 pub struct TaskConstraintsWorkspace {
     collisions: Option<CollisionsWorkspace>,
     grad: Vec<f64>,
+    via: Option<(Data, Vec<f64>)>,
 }
 
 impl TaskConstraints {
@@ -309,6 +334,40 @@ impl TaskConstraints {
         match &self.collisions {
             Some(c) if k >= 1 => c.pairs(),
             _ => 0,
+        }
+    }
+
+    fn via_at(&self, k: usize) -> Option<&(usize, [f64; 3], f64)> {
+        self.via.as_ref().and_then(|v| v.at(k))
+    }
+
+    /// The via row at knot k, if any: its value into `c` and, with `cx`, its
+    /// Jacobian into `cx`'s q columns (the others 0).
+    fn via_row(
+        &self,
+        ws: &mut TaskConstraintsWorkspace,
+        k: usize,
+        x: &[f64],
+        c: &mut f64,
+        cx: Option<MatMut<'_, f64>>,
+    ) {
+        let (Some(v), Some(&(_, target, tol))) = (&self.via, self.via_at(k)) else {
+            return;
+        };
+        let n = v.model.nq();
+        let (data, jac) = ws.via.as_mut().expect("workspace");
+        wam_model::tool_jacobian(&v.model, data, &x[..n], jac);
+        let p = data.tool_position();
+        let e = [p[0] - target[0], p[1] - target[1], p[2] - target[2]];
+        *c = (e[0] * e[0] + e[1] * e[1] + e[2] * e[2] - tol * tol) / (2.0 * tol);
+        if let Some(mut cx) = cx {
+            for j in 0..cx.ncols() {
+                cx[(0, j)] = if j < n {
+                    (0..3).map(|i| e[i] * jac[6 * j + i]).sum::<f64>() / tol
+                } else {
+                    0.0
+                };
+            }
         }
     }
 }
@@ -324,13 +383,19 @@ impl Constraints for TaskConstraints {
                     .as_ref()
                     .map_or(0, |c| c.pairs() * c.model.nq())
             ],
+            via: self
+                .via
+                .as_ref()
+                .map(|v| (Data::new(&v.model), vec![0.0; 6 * v.model.nq()])),
         }
     }
     fn max_len(&self) -> usize {
-        self.limits.max_len() + self.collisions.as_ref().map_or(0, Collisions::pairs)
+        self.limits.max_len()
+            + self.collisions.as_ref().map_or(0, Collisions::pairs)
+            + usize::from(self.via.as_ref().is_some_and(|v| !v.points.is_empty()))
     }
     fn len(&self, k: usize) -> usize {
-        self.limits.len(k) + self.pairs_at(k)
+        self.limits.len(k) + self.pairs_at(k) + usize::from(self.via_at(k).is_some())
     }
     fn evaluate(&self, ws: &mut Self::Workspace, k: usize, x: &[f64], u: &[f64], c: &mut [f64]) {
         let nb = self.limits.len(k);
@@ -347,6 +412,10 @@ impl Constraints for TaskConstraints {
             for v in out.iter_mut() {
                 *v = col.margin - *v;
             }
+        }
+        let row = nb + self.pairs_at(k);
+        if let Some(c) = c.get_mut(row).filter(|_| self.via_at(k).is_some()) {
+            self.via_row(ws, k, x, c, None);
         }
     }
     fn jacobians(
@@ -388,6 +457,19 @@ impl Constraints for TaskConstraints {
                 for j in 0..nu {
                     cu[(nb + r, j)] = 0.0;
                 }
+            }
+        }
+        if self.via_at(k).is_some() {
+            let row = nb + pairs;
+            self.via_row(
+                ws,
+                k,
+                x,
+                &mut c[row],
+                Some(cx.rb_mut().submatrix_mut(row, 0, 1, nx)),
+            );
+            for j in 0..nu {
+                cu[(row, j)] = 0.0;
             }
         }
     }

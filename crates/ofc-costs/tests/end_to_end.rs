@@ -277,6 +277,65 @@ fn a_zero_weight_via_point_changes_nothing() {
     assert_ne!(r.solution.u_nominal(), rp.solution.u_nominal());
 }
 
+/// A via point's `tolerance` under hard limits is a constraint: with every
+/// point's weight 0 (no cost pulls the tool there) the plan still passes the
+/// one with a tolerance within it, and misses the others as the plain reach
+/// does; the constraint row's Jacobian matches central differences.
+#[test]
+fn a_via_tolerance_is_a_hard_constraint() {
+    use ilqg::Constraints;
+    let configs = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs");
+    let text = std::fs::read_to_string(configs.join("tasks/wam4_via.toml"))
+        .unwrap()
+        .replace("steps = 800", "steps = 200");
+    let t = Task::from_toml_str(&text, &configs.join("tasks"))
+        .unwrap()
+        .variant(|c| {
+            c.via.iter_mut().for_each(|v| v.weight = Some(0.0));
+            c.via[1].tolerance = Some(0.002);
+        })
+        .unwrap();
+    assert!(t.via_points[1].hard && !t.via_points[0].hard);
+    let r = t.solve(&mut ());
+    assert!(r.converged(), "{:?}", r.solution.status);
+    let e = &r.via_errors_mm;
+    assert!(e[1] <= 2.0 + 0.1, "{e:?}");
+    assert!(
+        e[0] > 20.0 && e[2] > 20.0,
+        "the free points are missed: {e:?}"
+    );
+    // The row at the point's knot: its value and Jacobian.
+    let cp = t.constrained_problem().unwrap();
+    let g = cp.constraints();
+    let k = t.via_points[1].knot;
+    let (m, n) = (g.len(k), t.nq());
+    assert_eq!(m, g.len(k - 1) + 1);
+    let mut ws = g.workspace();
+    let x: Vec<f64> = r.solution.x(k).iter().map(|v| v + 0.01).collect();
+    let u = vec![0.0; n];
+    let (mut c, mut cx, mut cu) = (
+        vec![0.0; m],
+        ilqg::faer::Mat::<f64>::zeros(m, 2 * n),
+        ilqg::faer::Mat::<f64>::zeros(m, n),
+    );
+    g.jacobians(&mut ws, k, &x, &u, &mut c, cx.as_mut(), cu.as_mut());
+    let h = 1e-6;
+    for j in 0..2 * n {
+        let (mut xp, mut xm) = (x.clone(), x.clone());
+        xp[j] += h;
+        xm[j] -= h;
+        let (mut cp_, mut cm) = (vec![0.0; m], vec![0.0; m]);
+        g.evaluate(&mut ws, k, &xp, &u, &mut cp_);
+        g.evaluate(&mut ws, k, &xm, &u, &mut cm);
+        let fd = (cp_[m - 1] - cm[m - 1]) / (2.0 * h);
+        assert!(
+            (cx[(m - 1, j)] - fd).abs() < 1e-6,
+            "∂c/∂x{j}: {} vs {fd}",
+            cx[(m - 1, j)]
+        );
+    }
+}
+
 /// The distances of a plan of another task from `t`'s via points (mm).
 fn plain_errors(t: &Task, r: &ReachResult) -> Vec<f64> {
     let n = t.nq();

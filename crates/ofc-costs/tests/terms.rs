@@ -385,6 +385,7 @@ proptest! {
         let tc = ofc_costs::collision::TaskConstraints {
             limits: limits.clone(),
             collisions: Some(col.clone()),
+            via: None,
         };
         use ilqg::Constraints;
         let kk = k.max(1);

@@ -241,7 +241,8 @@ impl Planner {
             Warm::Controls(u) => u,
         };
         let base = t.settings.clone();
-        match t.constrained_problem() {
+        // Via tolerances stay costs: a re-plan's knots are not the task's.
+        match t.constrained(false) {
             None => {
                 let mut problem = t.problem();
                 problem.cost.hold = hold;

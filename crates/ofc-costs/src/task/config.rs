@@ -494,6 +494,8 @@ pub struct ViaConfig {
     /// How far from the point the plan may pass and still count as passing
     /// it (m). Default: `[target] tolerance`. A converged plan farther away is
     /// reported (`ofc solve` exits 3 unless `--allow-far`), as for the target.
+    /// Given here, under `[limits] mode = "hard"`, it is also a constraint:
+    /// |r(q_k) − r_via| ≤ tolerance.
     #[serde(default)]
     pub tolerance: Option<f64>,
 }

@@ -252,6 +252,9 @@ pub struct ViaPoint {
     pub weight: f64,
     /// The distance (m) within which the plan counts as passing it.
     pub tolerance: f64,
+    /// Whether the tolerance was given (`[[via]] tolerance`): under hard
+    /// limits it is then a constraint, |r(q_k) − r_via| ≤ tolerance.
+    pub hard: bool,
 }
 
 impl Task {
@@ -456,10 +459,28 @@ impl Task {
     pub fn constrained_problem(
         &self,
     ) -> Option<ConstrainedProblem<ArmDynamics, ReachingCost, TaskConstraints>> {
+        self.constrained(true)
+    }
+
+    /// [`Self::constrained_problem`], with or without the via points' hard
+    /// tolerances (a re-plan keeps them as costs: its knots are not the
+    /// task's).
+    pub(crate) fn constrained(
+        &self,
+        with_via: bool,
+    ) -> Option<ConstrainedProblem<ArmDynamics, ReachingCost, TaskConstraints>> {
+        let points: Vec<_> = (self.via_points.iter())
+            .filter(|v| v.hard && with_via)
+            .map(|v| (v.knot, v.position, v.tolerance))
+            .collect();
         self.hard_limits().map(|limits| {
             let constraints = TaskConstraints {
                 limits,
                 collisions: self.collisions.clone(),
+                via: (!points.is_empty()).then(|| crate::collision::ViaConstraints {
+                    model: self.model.clone(),
+                    points,
+                }),
             };
             ConstrainedProblem::new(self.problem(), constraints)
         })

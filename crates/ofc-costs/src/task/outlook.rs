@@ -74,6 +74,7 @@ pub(super) fn via_points(
             position: v.position,
             weight,
             tolerance,
+            hard: v.tolerance.is_some(),
         });
     }
 
