@@ -76,8 +76,12 @@ pub fn load_suite(root: &Path) -> Result<Suite, ExperimentError> {
 #[value(rename_all = "kebab-case")]
 pub enum Variant {
     /// Hard limits with the task's defaults: ilqg's primal-dual solver,
-    /// stopped on the KKT conditions.
+    /// stopped on the KKT conditions, after a coarse stage at K/8 knots.
     Hard,
+    /// Hard limits with ilqg's primal-dual solver at K knots only (`[solver]
+    /// coarse_steps = 0`), the first subproblem screened from both bounds
+    /// strategies at K: the hard solve before the coarse stage.
+    SingleGrid,
     /// Hard limits with the augmented-Lagrangian outer loop, each inner
     /// problem to its cost-change rule, the first screened with both bounds
     /// strategies: the hard solve before the primal-dual one.
@@ -88,11 +92,17 @@ pub enum Variant {
 
 impl Variant {
     /// Every variant, in table order.
-    pub const ALL: [Variant; 3] = [Variant::Hard, Variant::OuterLoop, Variant::Paper];
+    pub const ALL: [Variant; 4] = [
+        Variant::Hard,
+        Variant::SingleGrid,
+        Variant::OuterLoop,
+        Variant::Paper,
+    ];
 
     fn label(self) -> &'static str {
         match self {
             Variant::Hard => "hard",
+            Variant::SingleGrid => "hard, single grid",
             Variant::OuterLoop => "hard, outer loop",
             Variant::Paper => "paper barriers",
         }
@@ -132,7 +142,9 @@ pub fn suite_task(
     );
     let task = Task::from_toml_str(&text, root)?;
     Ok(match variant {
+        Variant::SingleGrid => task.variant(|c| c.solver.coarse_steps = Some(0))?,
         Variant::OuterLoop => task.variant(|c| {
+            c.solver.coarse_steps = Some(0);
             c.solver.constrained = ofc_costs::ConstrainedSolverKind::OuterLoop;
             let s = c.settings_mut();
             s.stopping = ilqg::Stopping::CostChange;
@@ -157,6 +169,8 @@ pub struct SuiteRow {
     pub iterations: usize,
     /// Outer iterations (hard limits).
     pub outer_iterations: usize,
+    /// Iterations of the coarse stage (each on K/8 knots), 0 without one.
+    pub coarse_iterations: usize,
     /// Wall time (s).
     pub time_s: f64,
     /// The objective J: the total cost without the barrier terms.
@@ -195,6 +209,7 @@ impl SuiteRow {
             converged: r.solution.status.is_converged(),
             iterations: r.solution.iterations,
             outer_iterations: r.solution.outer_iterations,
+            coarse_iterations: r.coarse.map_or(0, |c| c.iterations),
             time_s,
             objective: r.cost.total - r.cost.position_barrier - r.cost.velocity_barrier,
             error_mm: r.error_mm,
@@ -330,9 +345,9 @@ pub fn suite_table(rows: &[SuiteRow], croc: &[CrocoddylRow]) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
-        "| robot | target | hard: iterations (updates) | time [s] | J | outer loop: iterations, time [s], J | paper barriers: J, angle / velocity excursion [rad, rad/s] | Crocoddyl (FDDP, or CSQP with hard limits): J, excursion, iterations, time [s] | hard vs best inside limits |"
+        "| robot | target | hard: iterations (updates) + coarse | time [s] | J | single grid: iterations, time [s], J | outer loop: iterations, time [s], J | paper barriers: J, angle / velocity excursion [rad, rad/s] | Crocoddyl (FDDP, or CSQP with hard limits): J, excursion, iterations, time [s] | hard vs best inside limits |"
     );
-    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|---|");
     let verdict = verdicts(rows, croc);
     for v in &verdict {
         let get = |variant| {
@@ -340,21 +355,25 @@ pub fn suite_table(rows: &[SuiteRow], croc: &[CrocoddylRow]) -> String {
                 .find(|r| r.robot == v.robot && r.target == v.target && r.variant == variant)
         };
         let hard = get(Variant::Hard).expect("verdicts come from hard rows");
-        let outer = get(Variant::OuterLoop)
-            .map(|r| {
-                format!(
-                    "{}, {}, {}{}",
-                    r.iterations,
-                    num(r.time_s, 2),
-                    num(r.objective, 3),
-                    if r.converged && r.inside_limits() {
-                        ""
-                    } else {
-                        " (not inside)"
-                    }
-                )
-            })
-            .unwrap_or_else(|| "–".into());
+        let brief = |variant| {
+            get(variant)
+                .map(|r: &SuiteRow| {
+                    format!(
+                        "{}, {}, {}{}",
+                        r.iterations,
+                        num(r.time_s, 2),
+                        num(r.objective, 3),
+                        if r.converged && r.inside_limits() {
+                            ""
+                        } else {
+                            " (not inside)"
+                        }
+                    )
+                })
+                .unwrap_or_else(|| "–".into())
+        };
+        let single = brief(Variant::SingleGrid);
+        let outer = brief(Variant::OuterLoop);
         let paper = get(Variant::Paper)
             .map(|r| {
                 format!(
@@ -387,7 +406,7 @@ pub fn suite_table(rows: &[SuiteRow], croc: &[CrocoddylRow]) -> String {
             .unwrap_or_else(|| "–".into());
         let _ = writeln!(
             s,
-            "| {} | {} | {}{} ({}) | {} | {} | {} | {} | {} | {} ({}) |",
+            "| {} | {} | {}{} ({}) + {} | {} | {} | {} | {} | {} | {} | {} ({}) |",
             v.robot,
             v.target,
             if hard.converged {
@@ -397,8 +416,10 @@ pub fn suite_table(rows: &[SuiteRow], croc: &[CrocoddylRow]) -> String {
             },
             hard.iterations,
             hard.outer_iterations,
+            hard.coarse_iterations,
             num(hard.time_s, 2),
             num(hard.objective, 3),
+            single,
             outer,
             paper,
             fddp,

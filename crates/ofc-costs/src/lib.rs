@@ -45,11 +45,12 @@ pub use library::{
 };
 pub use mpc::{with_hold, MpcSettings, ReachMpc, MAX_LINE_SEARCH_STEPS};
 pub use task::{
-    parse_toml, reach_of, read_toml, task_settings, Clearance, CollisionConfig,
+    parse_toml, reach_of, read_toml, task_settings, Clearance, CoarseStage, CollisionConfig,
     ConstrainedSolverKind, HitError, HorizonConfig, InitialGuess, LimitKind, LimitViolation,
     Limits, LimitsConfig, LimitsMode, NoiseConfig, NoiseStart, ObstacleConfig, PlanIssue,
     ReachResult, RobotConfig, SolverConfig, StartConfig, TargetConfig, Task, TaskConfig, TaskError,
-    Throw, ThrowConfig, ThrowError, ViaConfig, ViaPoint, Weights, DEFAULT_VELOCITY_CAP, DT_RANGE,
-    MAX_COLLISION_SPHERES, MAX_CONFIG_BYTES, MAX_HIT_SPEED, MAX_OBSTACLES, MAX_STEPS, MAX_SUBSTEPS,
-    MAX_THROW_SPEED, MAX_VIA_POINTS, MAX_WEIGHT,
+    Throw, ThrowConfig, ThrowError, ViaConfig, ViaPoint, Weights, COARSE_FACTOR,
+    DEFAULT_VELOCITY_CAP, DT_RANGE, MAX_COLLISION_SPHERES, MAX_CONFIG_BYTES, MAX_HIT_SPEED,
+    MAX_OBSTACLES, MAX_STEPS, MAX_SUBSTEPS, MAX_THROW_SPEED, MAX_VIA_POINTS, MAX_WEIGHT,
+    MIN_COARSE_STEPS,
 };

@@ -426,3 +426,33 @@ fn a_plan_goes_around_an_obstacle() {
     assert_eq!(rf.solution.u_nominal(), r0.solution.u_nominal());
     assert_eq!(rf.solution.iterations, r0.solution.iterations);
 }
+
+/// A hard-limit reach solved coarse to fine (the default at K = 800) ends
+/// inside its limits at the target, reports its coarse stage, and reaches a
+/// cost within a few per cent of the same task solved at K only.
+#[test]
+fn a_coarse_stage_seeds_the_refinement() {
+    let t = task(4, "center")
+        .variant(|c| c.limits.mode = ofc_costs::LimitsMode::Hard)
+        .unwrap();
+    assert_eq!(t.config.coarse_steps(), Some(100));
+    let r = t.solve(&mut ());
+    let coarse = r.coarse.expect("a coarse stage ran");
+    assert_eq!(coarse.steps, 100);
+    assert!(coarse.iterations > 0 && coarse.time_s > 0.0);
+    assert!(r.solution.status.is_converged(), "{:?}", r.solution.status);
+    assert!(r.error_mm < 10.0, "{} mm", r.error_mm);
+    assert!(r.max_position_violation <= 1e-4 && r.max_velocity_violation <= 1e-3);
+    let single = t
+        .variant(|c| c.solver.coarse_steps = Some(0))
+        .unwrap()
+        .solve(&mut ());
+    assert!(single.coarse.is_none());
+    let gap = (r.cost.total - single.cost.total) / single.cost.total;
+    assert!(
+        gap.abs() < 0.05,
+        "coarse to fine {} vs single grid {}",
+        r.cost.total,
+        single.cost.total
+    );
+}

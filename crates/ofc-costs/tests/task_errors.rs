@@ -272,3 +272,44 @@ fn bad_hits_are_named() {
     ));
     assert!(e.contains("weights.w_hit"), "{e}");
 }
+
+#[test]
+fn a_coarse_stage_is_checked_and_defaults_to_hard_reaches_only() {
+    let e = err(&format!("{BASE}\n[solver]\ncoarse_steps = 20\n"));
+    assert!(e.contains("solver.coarse_steps") && e.contains("20"), "{e}");
+    let e = err(&format!("{BASE}\n[solver]\ncoarse_steps = 800\n"));
+    assert!(
+        e.contains("solver.coarse_steps") && e.contains("799"),
+        "{e}"
+    );
+    let via = "[[via]]\nt = 0.8\nposition = [0.4, 0.0, 0.4]\n";
+    let e = err(&format!("{BASE}\n[solver]\ncoarse_steps = 100\n{via}"));
+    assert!(
+        e.contains("solver.coarse_steps") && e.contains("via"),
+        "{e}"
+    );
+    let steps = |text: &str| {
+        Task::from_toml_str(text, &configs())
+            .unwrap()
+            .config
+            .coarse_steps()
+    };
+    // Hard limits are the default mode: K/8 at K = 800.
+    assert_eq!(steps(BASE), Some(100));
+    assert_eq!(
+        steps(&format!("{BASE}\n[limits]\nmode = \"paper\"\n")),
+        None
+    );
+    assert_eq!(steps(&format!("{BASE}\n[horizon]\nsteps = 200\n")), None);
+    assert_eq!(steps(&format!("{BASE}\n{via}")), None);
+    assert_eq!(
+        steps(&format!("{BASE}\n[solver]\ncoarse_steps = 0\n")),
+        None
+    );
+    assert_eq!(
+        steps(&format!(
+            "{BASE}\n[limits]\nmode = \"paper\"\n[solver]\ncoarse_steps = 200\n"
+        )),
+        Some(200)
+    );
+}

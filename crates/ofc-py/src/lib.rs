@@ -211,18 +211,19 @@ impl PyTask {
         let (guess, warm_start) = match library {
             Some(lib) => {
                 let w = lib.warm_start(task, candidates)?;
-                (w.u, Some(w.index))
+                (Some(w.u), Some(w.index))
             }
-            None => (task.initial_guess(), None),
+            // A cold start: with the task's coarse stage, if it has one.
+            None => (None, None),
         };
         let (r, stats) = py.detach(|| {
             if verbose {
                 let mut both = (ilqg::Recorder::default(), ilqg::TablePrinter::stderr());
-                let r = task.solve_warm(&guess, &mut both);
+                let r = task.solve_with(guess.as_deref(), &mut both);
                 (r, both.0.iterations)
             } else {
                 let mut rec = ilqg::Recorder::default();
-                let r = task.solve_warm(&guess, &mut rec);
+                let r = task.solve_with(guess.as_deref(), &mut rec);
                 (r, rec.iterations)
             }
         });

@@ -11,7 +11,10 @@ use crate::settings::ConstraintSettingsError;
 #[serde(deny_unknown_fields, default)]
 pub struct PrimalDualSettings {
     /// The largest violation max(0, c) accepted at convergence, in the
-    /// constraints' units. Default 1e-5.
+    /// constraints' units. Default 5e-5 (half of the 1e-4 rad that a plan
+    /// inside its angle limits is held to in the random-target suite; 1e-5
+    /// takes a fifth more iterations there for the same plans within 0.1 %,
+    /// docs/performance.md).
     pub tol_feasibility: f64,
     /// The largest complementarity residual max_i min(λ_i, −c_i) over the
     /// constraints with λ_i > 0 accepted at convergence. Default 1e-4.
@@ -45,7 +48,7 @@ pub struct PrimalDualSettings {
 impl Default for PrimalDualSettings {
     fn default() -> Self {
         Self {
-            tol_feasibility: 1e-5,
+            tol_feasibility: 5e-5,
             tol_complementarity: 1e-4,
             penalty_initial: 100.0,
             penalty_factor: 10.0,

@@ -250,7 +250,7 @@ pub struct SolverConfig {
     /// Which solver imposes `[limits] mode = "hard"`. Default `primal-dual`.
     pub constrained: ConstrainedSolverKind,
     /// The primal-dual solver's constraint settings (`[solver.primal_dual]`;
-    /// ilqg's defaults: violations to 1e-5, complementarity to 1e-4).
+    /// ilqg's defaults: violations to 5e-5, complementarity to 1e-4).
     pub primal_dual: ilqg::PrimalDualSettings,
     /// The augmented-Lagrangian outer loop's settings, with `constrained =
     /// "outer-loop"` (`[solver.constraints]`; ilqg's defaults: violations to
@@ -261,7 +261,24 @@ pub struct SolverConfig {
     /// starts from ilqg's own defaults (`ilqg::Settings::default()`, whose
     /// stopping rule is the KKT rule), with the keys it gives.
     pub settings: Option<Settings>,
+    /// The knots K_c of a coarse first stage (the paper's Sec. IV-C scheme):
+    /// the task is solved at dt = T/K_c (the soft-start ramp `k_s` scaled to
+    /// it), that policy resampled to the task's K knots and replayed closed
+    /// loop from x0, and the replay refined at K. 0: no coarse stage.
+    /// Without the key: K/8 for a `[limits] mode = "hard"` reaching task
+    /// (no via points, hit, throw or obstacles) of K ≥ 8·[`MIN_COARSE_STEPS`]
+    /// knots, none otherwise. On the random-target suite it takes 2–3x less
+    /// time than screening the first subproblem at K (docs/performance.md,
+    /// "Coarse to fine").
+    pub coarse_steps: Option<usize>,
 }
+
+/// The fewest knots a coarse stage may have (`[solver] coarse_steps`): at the
+/// suite's 1.6 s, dt = 32 ms.
+pub const MIN_COARSE_STEPS: usize = 50;
+
+/// The factor K / K_c of the default coarse stage.
+pub const COARSE_FACTOR: usize = 8;
 
 /// Which constrained solver imposes `[limits] mode = "hard"` (`[solver]
 /// constrained`).
@@ -280,6 +297,28 @@ pub enum ConstrainedSolverKind {
 }
 
 impl TaskConfig {
+    /// A point-to-point reach: no via points, hit velocity, throw or
+    /// obstacles.
+    pub fn is_plain_reach(&self) -> bool {
+        self.via.is_empty()
+            && self.target.velocity.is_none()
+            && self.throw.is_none()
+            && self.obstacle.is_empty()
+    }
+
+    /// The knots of the coarse stage in force (`[solver] coarse_steps`, or
+    /// its default), or `None`.
+    pub fn coarse_steps(&self) -> Option<usize> {
+        match self.solver.coarse_steps {
+            Some(0) => None,
+            Some(n) => Some(n),
+            None => (self.limits.mode == LimitsMode::Hard
+                && self.is_plain_reach()
+                && self.horizon.steps >= COARSE_FACTOR * MIN_COARSE_STEPS)
+                .then_some(self.horizon.steps / COARSE_FACTOR),
+        }
+    }
+
     /// The solver settings in force: the `[solver.settings]` table, or
     /// [`task_settings`] for the integrator and the limit mode.
     pub fn settings(&self) -> Settings {
@@ -303,8 +342,8 @@ impl TaskConfig {
 /// - `[limits] mode = "hard"`: the first subproblem screened from both bounds
 ///   strategies ([`ilqg::BoundsStrategy::BestOfBoth`]: either alone ends in a
 ///   worse basin on some targets, docs/ofc-costs.md), and the KKT rule
-///   ([`ilqg::Stopping::Kkt`], the model decrease within 1e-5 of the cost,
-///   violations within 1e-5 and complementarity within 1e-4, the primal-dual
+///   ([`ilqg::Stopping::Kkt`], the model decrease within 3e-5 of the cost,
+///   violations within 5e-5 and complementarity within 1e-4, the primal-dual
 ///   solver's defaults);
 /// - `mode = "paper"`: torque bounds unconstrained-first (the WAM's torque
 ///   limits are inactive at its optima; the paper: "control constraints are
@@ -336,8 +375,10 @@ pub fn task_settings(integrator: Integrator, mode: LimitsMode) -> Settings {
         },
         // Measured on the suite's WAM7, Panda and UR5 targets: at 1e-6 the
         // slow tail of these problems takes 75–889 iterations for a cost
-        // lower by at most 0.4 %; at 1e-5, 36–280 (docs/performance.md).
-        tol_stationarity: 1e-5,
+        // lower by at most 0.4 %; at 1e-5, 36–280; after a coarse stage 3e-5
+        // ends within 0.1 % of 1e-5's cost in half its iterations
+        // (docs/performance.md, "Coarse to fine").
+        tol_stationarity: 3e-5,
         ..Settings::default()
     };
     match integrator {
@@ -363,6 +404,7 @@ impl Default for SolverConfig {
             primal_dual: ilqg::PrimalDualSettings::default(),
             constraints: ilqg::AlSettings::default(),
             settings: None,
+            coarse_steps: None,
         }
     }
 }

@@ -49,6 +49,24 @@ pub struct ReachResult {
     /// What makes this plan unfit to run, if anything; empty for a converged
     /// plan that reaches its target.
     pub issues: Vec<PlanIssue>,
+    /// The coarse first stage (`[solver] coarse_steps`), if the solve had
+    /// one: `solution` is then the refinement at K, whose iterations do not
+    /// include the coarse ones and whose timings do.
+    pub coarse: Option<CoarseStage>,
+}
+
+/// The coarse first stage of a solve ([`crate::SolverConfig::coarse_steps`]).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CoarseStage {
+    /// Its knots K_c.
+    pub steps: usize,
+    /// Its iterations (each on K_c knots: about K_c/K of a fine one's work).
+    pub iterations: usize,
+    /// Its wall time (s).
+    pub time_s: f64,
+    /// Whether it converged; a coarse stage that ended otherwise still seeds
+    /// the refinement when its plan is finite.
+    pub converged: bool,
 }
 
 /// How a tool velocity at T misses a hit's.
@@ -451,6 +469,7 @@ impl Task {
             max_velocity_violation: mv,
             limit_violations,
             solution,
+            coarse: None,
         }
     }
 }

@@ -8,7 +8,7 @@ use wam_model::{Data, Model};
 
 use super::{
     invalid, Limits, LimitsMode, Task, TaskConfig, TaskError, DEFAULT_VELOCITY_CAP, DT_RANGE,
-    MAX_HIT_SPEED, MAX_STEPS, MAX_SUBSTEPS, MAX_WEIGHT,
+    MAX_HIT_SPEED, MAX_STEPS, MAX_SUBSTEPS, MAX_WEIGHT, MIN_COARSE_STEPS,
 };
 
 impl Task {
@@ -372,6 +372,26 @@ impl Task {
                 config.solver.substeps,
                 format!("must be between 1 and {MAX_SUBSTEPS}"),
             ));
+        }
+        if let Some(n) = config.solver.coarse_steps.filter(|&n| n > 0) {
+            if n < MIN_COARSE_STEPS || n >= h.steps {
+                return Err(invalid(
+                    "solver.coarse_steps",
+                    n,
+                    format!(
+                        "must be 0 (no coarse stage) or between {MIN_COARSE_STEPS} and K - 1 = {}",
+                        h.steps - 1
+                    ),
+                ));
+            }
+            if !config.is_plain_reach() {
+                return Err(invalid(
+                    "solver.coarse_steps",
+                    n,
+                    "a coarse stage is for reaching tasks: not with [[via]], [target] velocity, \
+                     [throw] or [[obstacle]] (their knots would move); set 0 or remove the key",
+                ));
+            }
         }
         let settings = config.settings();
         settings.validate().map_err(|e| {

@@ -65,6 +65,9 @@ struct SolveStats<'a> {
     iterations: usize,
     /// Multiplier and penalty updates (hard limits).
     updates: usize,
+    /// The coarse first stage (`[solver] coarse_steps`), if any: its knots,
+    /// iterations (not in `iterations`) and time (in `time_ms`).
+    coarse: Option<ofc_costs::CoarseStage>,
     time_ms: f64,
     cost: f64,
     tool_error_mm: f64,
@@ -118,21 +121,28 @@ pub fn solve(a: Args) -> Result<(), ExperimentError> {
         ));
     }
     let guess = match &a.library {
-        Some(lib) => crate::library::warm_start(lib, &t, a.candidates as usize)?,
-        None => t.initial_guess(),
+        Some(lib) => Some(crate::library::warm_start(lib, &t, a.candidates as usize)?),
+        // A cold start: with the task's coarse stage, if it has one.
+        None => None,
     };
     let mut recorder = ilqg::Recorder::default();
     let r = if a.quiet {
-        t.solve_warm(&guess, &mut recorder)
+        t.solve_with(guess.as_deref(), &mut recorder)
     } else {
         experiments::console::note(format_args!("{}", t.solver_description()));
+        if let (Some(n), None) = (t.config.coarse_steps(), &guess) {
+            experiments::console::note(format_args!(
+                "coarse to fine: first solved at K = {n} knots ([solver] coarse_steps; not in the table), then refined at K = {} from that plan",
+                t.steps
+            ));
+        }
         if t.solves_in_two_stages() {
             experiments::console::note(format_args!(
                 "[noise] start = \"plan\": the task is solved without its noise terms, then the plan refined with them (the table numbers the refinement from 1 again)"
             ));
         }
         let mut both = (recorder, ilqg::TablePrinter::stderr());
-        let r = t.solve_warm(&guess, &mut both);
+        let r = t.solve_with(guess.as_deref(), &mut both);
         recorder = both.0;
         r
     };
@@ -164,6 +174,7 @@ pub fn solve(a: Args) -> Result<(), ExperimentError> {
             status: r.solution.status,
             iterations: r.solution.iterations,
             updates: r.solution.outer_iterations,
+            coarse: r.coarse,
             time_ms: 1e3 * r.solution.timings.total_s,
             cost: r.cost.total,
             tool_error_mm: r.error_mm,
@@ -275,8 +286,19 @@ fn summary(
             )
         })
         .unwrap_or_default();
+    let coarse = r
+        .coarse
+        .map(|c| {
+            format!(
+                " (after a coarse stage of {} iterations at K = {}, {} ms)",
+                c.iterations,
+                c.steps,
+                num(1e3 * c.time_s, 0)
+            )
+        })
+        .unwrap_or_default();
     format!(
-        "{}: {:?} after {} iterations in {} ms; cost {}; tool error {} mm{orientation}{hit}{throw}{via}{clearance}; max joint-limit violation {} {unit}, {} {unit}/s{quality}",
+        "{}: {:?} after {} iterations{coarse} in {} ms; cost {}; tool error {} mm{orientation}{hit}{throw}{via}{clearance}; max joint-limit violation {} {unit}, {} {unit}/s{quality}",
         path.display(),
         s.status,
         s.iterations,
