@@ -21,6 +21,7 @@ use crate::terms::{
     LimitBarrier, SoftStartStop, SquaredNorm, TargetOrientation, TargetPosition, TargetVelocity,
 };
 
+mod coarse;
 mod config;
 mod outlook;
 mod report;
@@ -546,101 +547,6 @@ impl Task {
     /// result's [`ReachResult::coarse`] says what the coarse stage took.
     pub fn solve(&self, observer: &mut dyn Observer) -> ReachResult {
         self.solve_with(None, observer)
-    }
-
-    /// [`Self::solve_warm`] from `guess`, or [`Self::solve`] (a cold start,
-    /// with the coarse stage) without one.
-    pub fn solve_with(&self, guess: Option<&[f64]>, observer: &mut dyn Observer) -> ReachResult {
-        if let Some(guess) = guess {
-            return self.solve_warm(guess, observer);
-        }
-        let Some(coarse_steps) = self.config.coarse_steps() else {
-            return self.solve_warm(&self.initial_guess(), observer);
-        };
-        let start = std::time::Instant::now();
-        let coarse_task = self
-            .variant(|c| {
-                c.horizon.steps = coarse_steps;
-                c.solver.coarse_steps = Some(0);
-                c.noise = None;
-                if c.weights.k_s > 0 {
-                    // The same ramp duration (eq. 15), at least one knot.
-                    let scaled = (c.weights.k_s * coarse_steps) as f64 / self.steps as f64;
-                    c.weights.k_s = scaled.round().max(1.0) as usize;
-                }
-            })
-            .expect("a coarse stage of a valid task is valid (validated K_c)");
-        // Screening both bounds strategies costs K_c/K of what it costs at K,
-        // so at K_c each runs to convergence and the lower cost goes on.
-        let strategies: &[ilqg::BoundsStrategy] =
-            if self.settings.bounds_strategy == ilqg::BoundsStrategy::BestOfBoth {
-                &[
-                    ilqg::BoundsStrategy::BoxQp,
-                    ilqg::BoundsStrategy::UnconstrainedFirst,
-                ]
-            } else {
-                &[self.settings.bounds_strategy]
-            };
-        let mut coarse: Option<ReachResult> = None;
-        let mut coarse_iterations = 0;
-        for &strategy in strategies {
-            let t = coarse_task
-                .variant(|c| c.settings_mut().bounds_strategy = strategy)
-                .expect("another bounds strategy of a valid task is valid");
-            let r = t.solve_warm(&t.initial_guess(), &mut ());
-            coarse_iterations += r.solution.iterations;
-            let better = |a: &ReachResult, b: &ReachResult| {
-                let usable =
-                    |r: &ReachResult| r.solution.status.is_converged() && r.cost.total.is_finite();
-                (usable(a), -a.cost.total) > (usable(b), -b.cost.total)
-            };
-            if coarse.as_ref().is_none_or(|c| better(&r, c)) {
-                coarse = Some(r);
-            }
-        }
-        let coarse = coarse.expect("at least one strategy");
-        let stage = CoarseStage {
-            steps: coarse_steps,
-            iterations: coarse_iterations,
-            time_s: start.elapsed().as_secs_f64(),
-            converged: coarse.solution.status.is_converged(),
-        };
-        let guess =
-            self.replay_controls(&coarse.policy.resample(coarse_task.dt, self.dt, self.steps));
-        let refine = if self.settings.bounds_strategy == ilqg::BoundsStrategy::BestOfBoth {
-            self.variant(|c| c.settings_mut().bounds_strategy = ilqg::BoundsStrategy::BoxQp)
-                .expect("another bounds strategy of a valid task is valid")
-        } else {
-            self.clone()
-        };
-        let mut r = match guess {
-            Some(guess) => refine.solve_warm(&guess, observer),
-            // The coarse plan does not replay at K (non-finite): solve at K
-            // from the task's own guess, as without a coarse stage.
-            None => self.solve_warm(&self.initial_guess(), observer),
-        };
-        r.solution.timings.total_s += stage.time_s;
-        r.coarse = Some(stage);
-        r
-    }
-
-    /// The controls of `policy`'s closed-loop rollout from x0 on the task's
-    /// dynamics (what the refinement of a coarse stage starts from), or
-    /// `None` if the rollout is not finite.
-    fn replay_controls(&self, policy: &ilqg::AffinePolicy) -> Option<Vec<f64>> {
-        use ilqg::Step;
-        let dynamics = self.dynamics();
-        let mut ws = dynamics.workspace();
-        let n = self.nq();
-        let mut x = self.x0();
-        let mut x_next = x.clone();
-        let mut u = vec![0.0; self.steps * n];
-        for (k, uk) in u.chunks_exact_mut(n).enumerate() {
-            policy.control(k, &x, uk);
-            dynamics.step(&mut ws, k, &x, uk, &mut x_next);
-            std::mem::swap(&mut x, &mut x_next);
-        }
-        (u.iter().chain(&x).all(|v| v.is_finite())).then_some(u)
     }
 
     /// [`Self::solve`] from another initial control sequence (K·n): a warm
