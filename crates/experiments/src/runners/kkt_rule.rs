@@ -77,9 +77,14 @@ pub(super) fn table(rows: &[KktRow], trials: usize) -> String {
         return String::new();
     }
     let mut md = String::new();
+    let tol = ofc_costs::task_settings(
+        ofc_costs::Integrator::ImplicitEuler,
+        ofc_costs::LimitsMode::Hard,
+    )
+    .tol_stationarity;
     let _ = writeln!(
         md,
-        "\nThe rows that stop on the paper's rule (a relative cost change), solved again from the same start with the KKT rule of new tasks (`[solver.settings] stopping = \"kkt\"`, the model's decrease within 1e-5 of the cost, docs/ofc-costs.md): where that rule stops, the cost it stops at against the paper's rule's, and its plan on the plant ({trials} trials).\n"
+        "\nThe rows that stop on the paper's rule (a relative cost change), solved again from the same start with the KKT rule of new tasks (`[solver.settings] stopping = \"kkt\"`, the model's decrease within {tol:e} of the cost, docs/ofc-costs.md): where that rule stops, the cost it stops at against the paper's rule's, and its plan on the plant ({trials} trials).\n"
     );
     let _ = writeln!(
         md,

@@ -197,15 +197,57 @@ fn solve_from(task: &Task, guess: Option<&[f64]>, label: &str) -> (ReachResult, 
             .solve_from(u, &mut ())
             .expect("controls of the task's own shape"),
     };
+    report_solve(label, r, t)
+}
+
+/// [`solve`] (cold, with the task's coarse stage) from `start(task)` for the
+/// task it starts ([`Task::solve_from_start`]).
+fn solve_start(task: &Task, start: &dyn Fn(&Task) -> Vec<f64>, label: &str) -> (ReachResult, f64) {
+    let t = Instant::now();
+    let r = task.solve_from_start(start, &mut ());
+    report_solve(label, r, t)
+}
+
+/// Prints a solve's progress line; the result and its wall time since `t`.
+fn report_solve(label: &str, r: ReachResult, t: Instant) -> (ReachResult, f64) {
     let s = t.elapsed().as_secs_f64();
     progress(&format!(
-        "{label}: {:?} after {} iterations in {:.0} ms, plan error {:.2} mm",
+        "{label}: {:?} after {} in {:.0} ms, plan error {:.2} mm",
         r.solution.status,
-        r.solution.iterations,
+        iterations_text(&r),
         1e3 * s,
         r.error_mm
     ));
     (r, s)
+}
+
+/// A table's iteration cell: "N", or with a coarse stage "N (+ M at K = K_c)".
+pub(crate) fn iteration_cell(r: &ReachResult) -> String {
+    match r.coarse {
+        Some(c) => format!(
+            "{} (+ {} at K = {})",
+            r.solution.iterations, c.iterations, c.steps
+        ),
+        None => r.solution.iterations.to_string(),
+    }
+}
+
+/// The solve's time per iteration at K (ms): `solve_s` without a coarse
+/// stage's time, over the iterations at K.
+pub(crate) fn ms_per_iteration(r: &ReachResult, solve_s: f64) -> f64 {
+    let fine_s = solve_s - r.coarse.map_or(0.0, |c| c.time_s);
+    1e3 * fine_s / r.solution.iterations.max(1) as f64
+}
+
+/// "N iterations", with a coarse stage's "(after M at K = K_c)".
+pub(crate) fn iterations_text(r: &ReachResult) -> String {
+    match r.coarse {
+        Some(c) => format!(
+            "{} iterations (after {} at K = {})",
+            r.solution.iterations, c.iterations, c.steps
+        ),
+        None => format!("{} iterations", r.solution.iterations),
+    }
 }
 
 /// Where a plan leaves the joint limits (soft barriers, eq. 14), computed from

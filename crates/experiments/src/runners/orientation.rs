@@ -55,8 +55,8 @@ pub(super) fn orientation(exp: &Experiment, trials: usize) -> Section {
         let joint = |j: usize| task.model.joints[j].name.as_str();
         let _ = writeln!(
             md,
-            "**{}** (ILQG: {} iterations in {:.0} ms, {:.2} ms each; plan: position error {:.2} mm, yaw/pitch/roll error {:.4} / {:.4} / {:.4} rad, largest L_D(i,i) {gain:+.2} N m s/rad (`{}`); largest |q − q̄| on the plant {excursion:.3} rad (`{}`); joint limits: {})\n",
-            tr.name, r.solution.iterations, 1e3 * solve_s, 1e3 * solve_s / r.solution.iterations.max(1) as f64, r.error_mm, plan_ypr[0].abs(), plan_ypr[1].abs(), plan_ypr[2].abs(),
+            "**{}** (ILQG: {} in {:.0} ms, {:.2} ms each at K; plan: position error {:.2} mm, yaw/pitch/roll error {:.4} / {:.4} / {:.4} rad, largest L_D(i,i) {gain:+.2} N m s/rad (`{}`); largest |q − q̄| on the plant {excursion:.3} rad (`{}`); joint limits: {})\n",
+            tr.name, iterations_text(&r), 1e3 * solve_s, ms_per_iteration(&r, solve_s), r.error_mm, plan_ypr[0].abs(), plan_ypr[1].abs(), plan_ypr[2].abs(),
             joint(gj), joint(ej),
             plan_limits(task, &r)
         );

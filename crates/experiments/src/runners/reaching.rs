@@ -30,12 +30,12 @@ pub(super) fn reaching(exp: &Experiment, trials: usize) -> Section {
             paper_pm(&tr.paper, "error_mm", 3),
             pm(&en, 0),
             paper_pm(&tr.paper, "energy", 0),
-            r.solution.iterations,
+            iteration_cell(&r),
             tr.paper
                 .get("iterations")
                 .map_or("–".into(), |v| format!("{v:.0}")),
             1e3 * solve_s,
-            1e3 * solve_s / r.solution.iterations.max(1) as f64,
+            ms_per_iteration(&r, solve_s),
             crate::console::num(r.max_position_violation, 3),
             crate::console::num(r.max_velocity_violation, 3),
             r.error_mm,
@@ -63,6 +63,12 @@ pub(super) fn reaching(exp: &Experiment, trials: usize) -> Section {
             format!("{}.iterations", tr.name),
             r.solution.iterations as f64,
         );
+        if let Some(c) = r.coarse {
+            sec.headline.insert(
+                format!("{}.coarse_iterations", tr.name),
+                c.iterations as f64,
+            );
+        }
         sec.files.push(policy_file(name, &tr.name, task, &r));
         if exp.config.reaching.perturbed_starts > 0 {
             let first = spread::Draw::of(&r, &err, excursion);

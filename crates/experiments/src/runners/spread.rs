@@ -63,11 +63,12 @@ pub(super) fn measure(
     sec: &mut Section,
 ) -> Spread {
     let rc = &exp.config.reaching;
-    let guess = task.initial_guess();
     let mut draws = vec![first];
     for d in 1..=rc.perturbed_starts {
-        let u = perturbed(&guess, rc.perturbation, d as u64);
-        let (r, _) = solve_from(task, Some(&u), &format!("{row}, perturbed start {d}"));
+        // The guess of the task the solve starts from (with a coarse stage,
+        // the coarse task's), perturbed.
+        let start = |t: &Task| perturbed(&t.initial_guess(), rc.perturbation, d as u64);
+        let (r, _) = solve_start(task, &start, &format!("{row}, perturbed start {d}"));
         let eps = run_policy(task, plant, trials, exp.config.seed, &r.policy);
         let excursion = largest_excursion(task, &r, &eps).0;
         draws.push(Draw::of(&r, &final_errors_mm(task, &eps), excursion));

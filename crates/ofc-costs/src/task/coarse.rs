@@ -10,13 +10,25 @@ impl Task {
     /// [`Self::solve_warm`] from `guess`, or [`Self::solve`] (a cold start,
     /// with the coarse stage) without one.
     pub fn solve_with(&self, guess: Option<&[f64]>, observer: &mut dyn Observer) -> ReachResult {
-        if let Some(guess) = guess {
-            return self.solve_warm(guess, observer);
+        match guess {
+            Some(guess) => self.solve_warm(guess, observer),
+            None => self.solve_from_start(&|t| t.initial_guess(), observer),
         }
+    }
+
+    /// A cold solve ([`Self::solve`]) whose initial guess is `start(task)`
+    /// for the task it starts: the coarse stage's task if there is one, this
+    /// task otherwise (e.g. the task's guess perturbed at rounding level, to
+    /// measure how much a figure depends on the start).
+    pub fn solve_from_start(
+        &self,
+        start: &dyn Fn(&Task) -> Vec<f64>,
+        observer: &mut dyn Observer,
+    ) -> ReachResult {
         let Some(coarse_steps) = self.config.coarse_steps() else {
-            return self.solve_warm(&self.initial_guess(), observer);
+            return self.solve_warm(&start(self), observer);
         };
-        let start = std::time::Instant::now();
+        let clock = std::time::Instant::now();
         let coarse_task = self
             .variant(|c| {
                 c.horizon.steps = coarse_steps;
@@ -46,7 +58,7 @@ impl Task {
             let t = coarse_task
                 .variant(|c| c.settings_mut().bounds_strategy = strategy)
                 .expect("another bounds strategy of a valid task is valid");
-            let r = t.solve_warm(&t.initial_guess(), &mut ());
+            let r = t.solve_warm(&start(&t), &mut ());
             coarse_iterations += r.solution.iterations;
             let better = |a: &ReachResult, b: &ReachResult| {
                 let usable =
@@ -61,22 +73,29 @@ impl Task {
         let stage = CoarseStage {
             steps: coarse_steps,
             iterations: coarse_iterations,
-            time_s: start.elapsed().as_secs_f64(),
+            time_s: clock.elapsed().as_secs_f64(),
             converged: coarse.solution.status.is_converged(),
         };
         let guess =
             self.replay_controls(&coarse.policy.resample(coarse_task.dt, self.dt, self.steps));
-        let refine = if self.settings.bounds_strategy == ilqg::BoundsStrategy::BestOfBoth {
-            self.variant(|c| c.settings_mut().bounds_strategy = ilqg::BoundsStrategy::BoxQp)
-                .expect("another bounds strategy of a valid task is valid")
-        } else {
-            self.clone()
-        };
+        // The refinement: the box QP from the replay (no screening), within
+        // what is left of a time limit (the limit is the whole solve's).
+        let refine = self
+            .variant(|c| {
+                let s = c.settings_mut();
+                if s.bounds_strategy == ilqg::BoundsStrategy::BestOfBoth {
+                    s.bounds_strategy = ilqg::BoundsStrategy::BoxQp;
+                }
+                if let Some(limit) = s.time_limit_s.as_mut() {
+                    *limit = (*limit - stage.time_s).max(1e-3);
+                }
+            })
+            .expect("another bounds strategy or time limit of a valid task is valid");
         let mut r = match guess {
             Some(guess) => refine.solve_warm(&guess, observer),
             // The coarse plan does not replay at K (non-finite): solve at K
             // from the task's own guess, as without a coarse stage.
-            None => self.solve_warm(&self.initial_guess(), observer),
+            None => self.solve_warm(&start(self), observer),
         };
         r.solution.timings.total_s += stage.time_s;
         r.coarse = Some(stage);
