@@ -192,6 +192,7 @@ fn an_unstable_integration_of_the_wrist_friction_is_named() {
     assert!(!err.contains("unstable"), "{err}");
     let _ = std::fs::remove_file(&policy);
     let _ = std::fs::remove_file(&task);
+    let _ = std::fs::remove_file(tmp("wam7.toml"));
 }
 
 #[test]

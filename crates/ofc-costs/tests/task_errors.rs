@@ -283,7 +283,9 @@ fn a_coarse_stage_is_checked_and_defaults_to_hard_reaches_only() {
         "{e}"
     );
     let via = "[[via]]\nt = 0.8\nposition = [0.4, 0.0, 0.4]\n";
-    let e = err(&format!("{BASE}\n[solver]\ncoarse_steps = 100\n{via}"));
+    // 5 ms after the start: knot 2 at K = 800, knot 0 of a grid of 100.
+    let early = "[[via]]\nt = 0.005\nposition = [0.4, 0.0, 0.4]\n";
+    let e = err(&format!("{BASE}\n[solver]\ncoarse_steps = 100\n{early}"));
     assert!(
         e.contains("solver.coarse_steps") && e.contains("via"),
         "{e}"
@@ -301,7 +303,8 @@ fn a_coarse_stage_is_checked_and_defaults_to_hard_reaches_only() {
         None
     );
     assert_eq!(steps(&format!("{BASE}\n[horizon]\nsteps = 200\n")), None);
-    assert_eq!(steps(&format!("{BASE}\n{via}")), None);
+    assert_eq!(steps(&format!("{BASE}\n{via}")), Some(100));
+    assert_eq!(steps(&format!("{BASE}\n{early}")), None);
     assert_eq!(
         steps(&format!("{BASE}\n[solver]\ncoarse_steps = 0\n")),
         None

@@ -52,7 +52,7 @@ pub(super) fn hit(exp: &Experiment, trials: usize) -> Section {
             pm(&se, 3),
             pm(&an, 3),
             pm(&err, 2),
-            r.solution.iterations,
+            iteration_cell(&r),
             1e3 * solve_s,
             crate::console::num(r.max_position_violation, 3),
             crate::console::num(r.max_velocity_violation, 3),

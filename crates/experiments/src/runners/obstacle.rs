@@ -59,7 +59,7 @@ pub(super) fn obstacle(exp: &Experiment, trials: usize) -> Section {
             pm(&clearances, 2),
             worst,
             pm(&err, 2),
-            r.solution.iterations,
+            iteration_cell(&r),
             1e3 * solve_s,
             crate::console::num(r.max_position_violation, 3),
             crate::console::num(r.max_velocity_violation, 3),

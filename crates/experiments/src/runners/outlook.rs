@@ -109,6 +109,9 @@ pub(super) fn put_plan_figures(sec: &mut Section, row: &str, r: &ReachResult, er
     put("plan_error_mm", r.error_mm);
     put("error_mm", error_mm);
     put("iterations", r.solution.iterations as f64);
+    if let Some(c) = r.coarse {
+        put("coarse_iterations", c.iterations as f64);
+    }
     put("plan_position_violation_rad", r.max_position_violation);
     put("plan_velocity_violation_rad_s", r.max_velocity_violation);
 }

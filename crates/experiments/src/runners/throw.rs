@@ -55,7 +55,7 @@ pub(super) fn throw(exp: &Experiment, trials: usize) -> Section {
             r.error_mm,
             pm(&rest, 2),
             pm(&final_speed, 3),
-            r.solution.iterations,
+            iteration_cell(&r),
             1e3 * solve_s,
             crate::console::num(r.max_position_violation, 3),
             crate::console::num(r.max_velocity_violation, 3),

@@ -68,7 +68,7 @@ pub(super) fn via(exp: &Experiment, trials: usize) -> Section {
             r.error_mm,
             pm(&err, 2),
             pm(&en, 0),
-            r.solution.iterations,
+            iteration_cell(&r),
             1e3 * solve_s,
             crate::console::num(r.max_position_violation, 3),
             crate::console::num(r.max_velocity_violation, 3),

@@ -265,9 +265,9 @@ pub struct SolverConfig {
     /// the task is solved at dt = T/K_c (the soft-start ramp `k_s` scaled to
     /// it), that policy resampled to the task's K knots and replayed closed
     /// loop from x0, and the replay refined at K. 0: no coarse stage.
-    /// Without the key: K/8 for a `[limits] mode = "hard"` reaching task
-    /// (no via points, hit, throw or obstacles) of K ≥ 8·[`MIN_COARSE_STEPS`]
-    /// knots, none otherwise. On the random-target suite it takes 2–3x less
+    /// Without the key: K/8 for a `[limits] mode = "hard"` task of K ≥
+    /// 8·[`MIN_COARSE_STEPS`] knots whose via points and release fall on
+    /// inner knots of the coarse grid, none otherwise. On the random-target suite it takes 2–3x less
     /// time than screening the first subproblem at K (docs/performance.md,
     /// "Coarse to fine").
     pub coarse_steps: Option<usize>,
@@ -297,26 +297,32 @@ pub enum ConstrainedSolverKind {
 }
 
 impl TaskConfig {
-    /// A point-to-point reach: no via points, hit velocity, throw or
-    /// obstacles.
-    pub fn is_plain_reach(&self) -> bool {
-        self.via.is_empty()
-            && self.target.velocity.is_none()
-            && self.throw.is_none()
-            && self.obstacle.is_empty()
-    }
-
     /// The knots of the coarse stage in force (`[solver] coarse_steps`, or
     /// its default), or `None`.
     pub fn coarse_steps(&self) -> Option<usize> {
         match self.solver.coarse_steps {
             Some(0) => None,
             Some(n) => Some(n),
-            None => (self.limits.mode == LimitsMode::Hard
-                && self.is_plain_reach()
-                && self.horizon.steps >= COARSE_FACTOR * MIN_COARSE_STEPS)
-                .then_some(self.horizon.steps / COARSE_FACTOR),
+            None => {
+                let n = self.horizon.steps / COARSE_FACTOR;
+                (self.limits.mode == LimitsMode::Hard
+                    && n >= MIN_COARSE_STEPS
+                    && self.fits_coarse_knots(n))
+                .then_some(n)
+            }
         }
+    }
+
+    /// Whether every via point's time and a throw's release fall on an inner
+    /// knot (1 ≤ k ≤ n − 1) of a grid of `n` knots over the horizon.
+    pub fn fits_coarse_knots(&self, n: usize) -> bool {
+        let dt = self.horizon.duration / n as f64;
+        let inner = |t: f64| {
+            let k = (t / dt).round();
+            k >= 1.0 && k <= (n - 1) as f64
+        };
+        self.via.iter().all(|v| inner(v.t))
+            && self.throw.as_ref().is_none_or(|t| inner(t.t_release))
     }
 
     /// The solver settings in force: the `[solver.settings]` table, or

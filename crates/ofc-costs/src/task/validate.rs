@@ -384,12 +384,12 @@ impl Task {
                     ),
                 ));
             }
-            if !config.is_plain_reach() {
+            if !config.fits_coarse_knots(n) {
                 return Err(invalid(
                     "solver.coarse_steps",
                     n,
-                    "a coarse stage is for reaching tasks: not with [[via]], [target] velocity, \
-                     [throw] or [[obstacle]] (their knots would move); set 0 or remove the key",
+                    "a [[via]] t or [throw] t_release falls on the first or last knot of the \
+                     coarse grid (dt = T / coarse_steps): set more coarse steps, or 0 for none",
                 ));
             }
         }
