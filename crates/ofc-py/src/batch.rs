@@ -36,6 +36,9 @@ pub(crate) struct ResultSummary {
     pub(crate) landing_error_mm: Option<f64>,
     #[serde(default)]
     pub(crate) clearance_mm: Option<f64>,
+    /// The coarse first stage of a cold solve (`[solver] coarse_steps`).
+    #[serde(default)]
+    pub(crate) coarse: Option<ofc_costs::CoarseStage>,
 }
 
 /// `Task.__reduce__`: its configuration (TOML), the URDF's path (for

@@ -289,6 +289,7 @@ impl PyResult_ {
                 via_errors_mm: r.via_errors_mm.clone(),
                 landing_error_mm: r.throw.map(|t| t.error_mm),
                 clearance_mm: r.clearance.map(|c| c.smallest_mm),
+                coarse: r.coarse,
             },
             policy: experiments::policy_file(task, &r.policy),
         }
@@ -384,6 +385,23 @@ impl PyResult_ {
     #[getter]
     fn clearance_mm(&self) -> Option<f64> {
         self.summary.clearance_mm
+    }
+
+    /// The coarse first stage of a cold solve (`[solver] coarse_steps`, on by
+    /// default for hard limits), else None: a dict with `steps` (K_c),
+    /// `iterations` (at K_c, not counted in `iterations`), `time_s` (counted
+    /// in `solve_s`) and `converged`.
+    #[getter]
+    fn coarse<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let Some(c) = self.summary.coarse else {
+            return Ok(None);
+        };
+        let d = PyDict::new(py);
+        d.set_item("steps", c.steps)?;
+        d.set_item("iterations", c.iterations)?;
+        d.set_item("time_s", c.time_s)?;
+        d.set_item("converged", c.converged)?;
+        Ok(Some(d))
     }
 
     /// The largest joint-angle (rad) and velocity (rad/s) limit violation along x̄.

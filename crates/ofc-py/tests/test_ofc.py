@@ -238,3 +238,16 @@ def test_array_arguments_are_converted_or_named(wam4):
         ofc.Library.build(task, [[0.55, 0.0, 0.25], [1.0]], progress=False)
     with pytest.raises(ofc.Error, match="check_model: q0"):
         ofc.check_model("configs/wam4.urdf", q0="abc")
+
+
+def test_a_hard_limit_solve_reports_its_coarse_stage():
+    config = tomllib.loads(WAM4.read_text())
+    config["limits"]["mode"] = "hard"
+    config["horizon"]["steps"] = 400
+    r = ofc.Task(config, base_dir=WAM4.parent).solve()
+    assert r.converged and r.coarse is not None
+    assert r.coarse["steps"] == 50 and r.coarse["iterations"] > 0
+    assert 0.0 < r.coarse["time_s"] <= r.solve_s
+    assert r.iterations == len(r.stats)
+    config.setdefault("solver", {})["coarse_steps"] = 0
+    assert ofc.Task(config, base_dir=WAM4.parent).solve().coarse is None
