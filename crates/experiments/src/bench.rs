@@ -551,7 +551,7 @@ pub fn mpc_tick(root: &Path, robot: &str) -> Result<BenchRow, ExperimentError> {
     let settings = ofc_costs::MpcSettings::default();
     let mut mpc = ofc_costs::ReachMpc::new(&task, &r.policy, settings.clone())?;
     let n = task.nq();
-    let mut x = r.policy.x_nominal[0].clone();
+    let mut x = r.policy.x(0).to_vec();
     for (i, v) in x.iter_mut().enumerate() {
         *v += if i < n { 0.001 } else { 0.01 };
     }

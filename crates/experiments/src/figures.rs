@@ -211,7 +211,7 @@ pub fn plan_figure(task: &ofc_costs::Task, result: &ofc_costs::ReachResult) -> S
         "Plan: {:?} after {} iterations, cost {:.4}, tool error {:.2} mm",
         s.status, s.iterations, result.cost.total, result.error_mm
     );
-    with_tool_path(&title, panels, task, &result.policy.x_nominal, &[])
+    with_tool_path(&title, panels, task, &result.policy.x_nominal(), &[])
 }
 
 /// `panels` over t [s], followed for a task with via points, a hit, a throw
@@ -220,7 +220,7 @@ fn with_tool_path(
     title: &str,
     panels: Vec<(String, Vec<Series>)>,
     task: &ofc_costs::Task,
-    x_nominal: &[Vec<f64>],
+    x_nominal: &[f64],
     episodes: &[plant_sim::Episode],
 ) -> String {
     let path = if crate::measures::has_measures(task) {
@@ -246,7 +246,7 @@ pub fn trials_figure(
     episodes: &[plant_sim::Episode],
 ) -> String {
     let panels = trial_panels(&task.model, task.dt, policy, episodes);
-    with_tool_path(title, panels, task, &policy.x_nominal, episodes)
+    with_tool_path(title, panels, task, &policy.x_nominal(), episodes)
 }
 
 /// [`trials_figure`] for a model and control period (a policy without a task).
@@ -273,7 +273,7 @@ fn trial_panels(
         .map(|j| {
             let mut series = vec![Series {
                 label: "ILQG plan".into(),
-                points: (0..=kk).map(|k| (t(k), policy.x_nominal[k][j])).collect(),
+                points: (0..=kk).map(|k| (t(k), policy.x(k)[j])).collect(),
                 color: 0,
                 dashed: true,
             }];

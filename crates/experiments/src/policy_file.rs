@@ -2,7 +2,7 @@
 //! docs/policy-format.md): writing it self-contained, rebuilding its planning
 //! model, and checking it against a task.
 
-use ofc_policy::{PlanningModel, PolicyFile, FORMAT};
+use ofc_policy::{PlanningModel, PolicyFile, PolicyMeta, FORMAT};
 use wam_model::Model;
 
 use crate::error::ExperimentError;
@@ -10,9 +10,8 @@ use crate::error::ExperimentError;
 /// The policy file of `policy`, solved for `task`: the law and everything needed
 /// to run it (the URDF text, friction, rotor inertia, gravity, integrator).
 pub fn policy_file(task: &ofc_costs::Task, policy: &ilqg::AffinePolicy) -> PolicyFile {
-    let opt = |v: &[f64]| v.iter().map(|x| x.is_finite().then_some(*x)).collect();
     let m = &task.model;
-    PolicyFile {
+    let meta = PolicyMeta {
         format: FORMAT.into(),
         dt: task.dt,
         joint_names: m.joint_names(),
@@ -32,11 +31,10 @@ pub fn policy_file(task: &ofc_costs::Task, policy: &ilqg::AffinePolicy) -> Polic
             armature: m.armature.clone(),
             gravity: m.gravity,
         }),
-        x_nominal: policy.x_nominal.clone(),
-        u_nominal: policy.u_nominal.clone(),
-        feedback_gains: policy.feedback_gains.clone(),
-        u_min: opt(&policy.u_min),
-        u_max: opt(&policy.u_max),
+    };
+    PolicyFile {
+        meta,
+        policy: policy.clone(),
     }
 }
 
@@ -50,31 +48,31 @@ fn invalid(what: &str, message: String) -> ExperimentError {
 /// The planning model a policy file carries (`ofc-policy/2`), rebuilt: the
 /// robot `simulate` runs the policy on when no task is given.
 pub fn planning_model(pf: &PolicyFile, name: &str) -> Result<Model, ExperimentError> {
-    let Some(pm) = &pf.planning_model else {
+    let Some(pm) = &pf.meta.planning_model else {
         return Err(invalid(
             name,
             format!(
                 "{} carries no planning model: give the task it was solved for (--task)",
-                pf.format
+                pf.meta.format
             ),
         ));
     };
-    let model = Model::from_urdf_str(&pm.urdf_xml, pm.base_link.as_deref(), &pf.tip_link)
+    let model = Model::from_urdf_str(&pm.urdf_xml, pm.base_link.as_deref(), &pf.meta.tip_link)
         .and_then(|m| {
-            m.with_friction_enabled(pf.friction)
+            m.with_friction_enabled(pf.meta.friction)
                 .with_steepness(pm.steepness)
         })
         .and_then(|m| m.with_friction_coefficients(&pm.viscous, &pm.coulomb))
         .and_then(|m| m.with_armature(&pm.armature))
         .map(|m| m.with_gravity(pm.gravity))
         .map_err(|e| invalid(&format!("{name}: planning_model"), e.to_string()))?;
-    if model.joint_names() != pf.joint_names {
+    if model.joint_names() != pf.meta.joint_names {
         return Err(invalid(
             &format!("{name}: joint_names"),
             format!(
                 "{:?}, but its URDF's chain to {:?} has {:?}",
-                pf.joint_names,
-                pf.tip_link,
+                pf.meta.joint_names,
+                pf.meta.tip_link,
                 model.joint_names()
             ),
         ));
@@ -106,81 +104,79 @@ pub fn check_against(
             task.steps.to_string(),
         );
     }
-    if !close(pf.dt, task.dt) {
-        return mismatch("dt", pf.dt.to_string(), task.dt.to_string());
+    if !close(pf.meta.dt, task.dt) {
+        return mismatch("dt", pf.meta.dt.to_string(), task.dt.to_string());
     }
     let names = task.model.joint_names();
-    if pf.joint_names != names {
+    if pf.meta.joint_names != names {
         return mismatch(
             "joint_names",
-            format!("{:?}", pf.joint_names),
+            format!("{:?}", pf.meta.joint_names),
             format!("{names:?}"),
         );
     }
-    if !close_all(pf.q0(), &task.q0) || pf.x_nominal[0][names.len()..].iter().any(|v| *v != 0.0) {
+    if !close_all(pf.q0(), &task.q0) || pf.policy.x(0)[names.len()..].iter().any(|v| *v != 0.0) {
         return mismatch(
             "the start x̄₀ (q0, at rest)",
-            format!("{:?}", pf.x_nominal[0]),
+            format!("{:?}", pf.policy.x(0)),
             format!("{:?}", task.x0()),
         );
     }
-    if !close_all(&pf.target_position, &task.target_position) {
+    if !close_all(&pf.meta.target_position, &task.target_position) {
         return mismatch(
             "target position",
-            format!("{:?}", pf.target_position),
+            format!("{:?}", pf.meta.target_position),
             format!("{:?}", task.target_position),
         );
     }
     let rot = |r: &Option<[[f64; 3]; 3]>| r.map(|r| r.concat());
-    if rot(&pf.target_rotation).map(|v| v.to_vec())
+    if rot(&pf.meta.target_rotation).map(|v| v.to_vec())
         != rot(&task.target_rotation).map(|v| v.to_vec())
     {
         return mismatch(
             "target rotation",
-            format!("{:?}", pf.target_rotation),
+            format!("{:?}", pf.meta.target_rotation),
             format!("{:?}", task.target_rotation),
         );
     }
-    if pf.integrator != task.config.solver.integrator {
+    if pf.meta.integrator != task.config.solver.integrator {
         return mismatch(
             "integrator",
-            format!("{:?}", pf.integrator),
+            format!("{:?}", pf.meta.integrator),
             format!("{:?}", task.config.solver.integrator),
         );
     }
-    if pf.substeps != task.config.solver.substeps {
+    if pf.meta.substeps != task.config.solver.substeps {
         return mismatch(
             "substeps",
-            pf.substeps.to_string(),
+            pf.meta.substeps.to_string(),
             task.config.solver.substeps.to_string(),
         );
     }
-    if pf.tip_link != task.config.robot.tip {
+    if pf.meta.tip_link != task.config.robot.tip {
         return mismatch(
             "tip link",
-            format!("{:?}", pf.tip_link),
+            format!("{:?}", pf.meta.tip_link),
             format!("{:?}", task.config.robot.tip),
         );
     }
-    let limit =
-        |v: &[f64]| -> Vec<Option<f64>> { v.iter().map(|x| x.is_finite().then_some(*x)).collect() };
-    let neg = |v: &[Option<f64>]| -> Vec<Option<f64>> { v.iter().map(|x| x.map(|x| -x)).collect() };
-    let u_max = limit(&task.limits.u_max);
-    if pf.u_max != u_max || pf.u_min != neg(&u_max) {
+    let u_max = &task.limits.u_max;
+    let (lo, hi) = (pf.policy.u_min(), pf.policy.u_max());
+    if hi != u_max.as_slice() || lo.iter().zip(u_max).any(|(l, u)| *l != -u) {
         return mismatch(
             "torque limits",
-            format!("{:?} to {:?}", pf.u_min, pf.u_max),
-            format!("±{:?}", u_max),
+            format!("{lo:?} to {hi:?}"),
+            format!("±{u_max:?}"),
         );
     }
-    if pf.friction != task.model.friction.enabled {
+    if pf.meta.friction != task.model.friction.enabled {
         return mismatch(
             "friction",
-            pf.friction.to_string(),
+            pf.meta.friction.to_string(),
             task.model.friction.enabled.to_string(),
         );
     }
-    if let Some(pm) = &pf.planning_model {
+    if let Some(pm) = &pf.meta.planning_model {
         let m = &task.model;
         if pm.urdf_xml != *task.urdf_xml {
             let at = pm

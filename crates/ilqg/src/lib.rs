@@ -222,7 +222,7 @@ pub use integrators::{
 pub use observer::{
     Control, IterStats, KktResiduals, Observer, Recorder, TablePrinter, TimeToQuality,
 };
-pub use policy::{AffinePolicy, PolicyError};
+pub use policy::{AffinePolicy, NestedGains, NestedRows, PolicyError};
 pub use primal_dual::{PrimalDualSettings, PrimalDualSolver};
 pub use problem::{ControlBounds, ControlNoise, Problem, ProblemError};
 pub use resample::{resample_controls, Interpolation};

@@ -406,9 +406,19 @@ fn settings_and_policy_round_trip_through_serde() {
     );
     let back: AffinePolicy = serde_json::from_str(&json).unwrap();
     assert_eq!(back, policy);
-    let mut broken = policy.clone();
-    broken.feedback_gains.pop();
-    assert!(broken.validate().is_err());
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(back.feedback_gains()), bits(policy.feedback_gains()));
+    let gains = policy.feedback_gains();
+    let broken = AffinePolicy::from_flat(
+        policy.nx(),
+        policy.nu(),
+        policy.x_nominal().to_vec(),
+        policy.u_nominal().to_vec(),
+        gains[..gains.len() - policy.nu() * policy.nx()].to_vec(),
+        policy.u_min().to_vec(),
+        policy.u_max().to_vec(),
+    );
+    assert!(broken.is_err());
 }
 
 #[test]
@@ -691,14 +701,14 @@ fn a_shifted_policy_keeps_its_horizon_and_repeats_the_last_knot() {
     let s = p.shifted(3);
     s.validate().unwrap();
     assert_eq!(s.horizon(), p.horizon());
-    assert_eq!(s.x_nominal[0], p.x_nominal[3]);
-    assert_eq!(s.u_nominal[K - 4], p.u_nominal[K - 1]);
-    assert_eq!(s.u_nominal[K - 1], p.u_nominal[K - 1]);
-    assert_eq!(s.x_nominal[K], p.x_nominal[K]);
-    assert_eq!(s.feedback_gains[0], p.feedback_gains[3]);
+    assert_eq!(s.x(0), p.x(3));
+    assert_eq!(s.u(K - 4), p.u(K - 1));
+    assert_eq!(s.u(K - 1), p.u(K - 1));
+    assert_eq!(s.x(K), p.x(K));
+    assert_eq!(s.gain_flat(0), p.gain_flat(3));
     // Shifting by more than the horizon keeps only the last knot.
     let all = p.shifted(10 * K);
-    assert!(all.u_nominal.iter().all(|u| *u == p.u_nominal[K - 1]));
+    assert!((0..K).all(|k| all.u(k) == p.u(K - 1)));
 }
 
 #[test]

@@ -127,10 +127,9 @@ fn barrier_terms_keep_the_arm_inside_its_limits() {
 /// The largest diagonal velocity gain L_D(i,i) over the plan, joints `from..`.
 fn largest_velocity_gain(t: &Task, r: &ReachResult, from: usize) -> f64 {
     let n = t.nq();
-    r.policy
-        .feedback_gains
-        .iter()
-        .flat_map(|l| (from..n).map(move |j| l[j][n + j]))
+    let p = &r.policy;
+    (0..p.horizon())
+        .flat_map(|k| (from..n).map(move |j| p.gain(k)[(j, n + j)]))
         .fold(f64::NEG_INFINITY, f64::max)
 }
 

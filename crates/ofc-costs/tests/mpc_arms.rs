@@ -28,6 +28,6 @@ fn the_panda_example_replans_with_the_default_grid() {
         mpc.replan(0, &t.x0(), &mut out),
         "the first re-plan is solved"
     );
-    assert!(out.u_nominal.iter().flatten().all(|u| u.is_finite()));
+    assert!(out.u_nominal().iter().all(|u| u.is_finite()));
     assert_eq!(mpc.failed_replans(), 0);
 }

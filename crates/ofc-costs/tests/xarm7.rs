@@ -74,9 +74,10 @@ fn the_xarm7_solves_in_one_implicit_step_per_knot_where_explicit_euler_diverges(
         let n = t.nq();
         let viscous = &t.model.friction.viscous;
         let mut pushing = (f64::NEG_INFINITY, 0);
-        for l in &r.policy.feedback_gains {
+        for k in 0..r.policy.horizon() {
+            let l = r.policy.gain(k);
             for i in 0..n {
-                let g = l[i][n + i];
+                let g = l[(i, n + i)];
                 assert!(
                     g <= (0.05f64).max(0.05 * viscous[i]),
                     "{target:?}: L_D({i},{i}) = {g} against B = {}",

@@ -26,7 +26,7 @@
 //!   "u_min": [-5.0], "u_max": [5.0]
 //! }"#;
 //! let file = PolicyFile::from_json_str(json, "example.json")?;
-//! let policy = file.to_affine();
+//! let policy = file.policy();
 //! let mut u = [0.0];
 //! policy.control(0, &[0.01, 0.0], &mut u); // 1 − 10 · 0.01 = 0.9
 //! assert!((u[0] - 0.9).abs() < 1e-12);
@@ -38,6 +38,8 @@ use std::path::Path;
 
 use ilqg::AffinePolicy;
 use serde::{Deserialize, Serialize};
+
+mod json;
 
 /// The format this crate writes.
 pub const FORMAT: &str = "ofc-policy/2";
@@ -116,10 +118,11 @@ pub struct PlanningModel {
     pub gravity: [f64; 3],
 }
 
-/// An ILQG feedback policy with what is needed to run it on the robot.
+/// What a policy file says besides the law: the control period, the joints,
+/// the planning model, the start's robot and the target.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct PolicyFile {
+pub struct PolicyMeta {
     /// [`FORMAT`] (or [`FORMAT_V1`] in files read).
     pub format: String,
     /// Control period (s).
@@ -146,16 +149,22 @@ pub struct PolicyFile {
     /// The planning model (`ofc-policy/2`; absent in `/1` files).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub planning_model: Option<PlanningModel>,
-    /// x̄_k, K+1 rows of 2n values (q then q̇); x̄₀ = (q0, 0).
-    pub x_nominal: Vec<Vec<f64>>,
-    /// ū_k, K rows of n.
-    pub u_nominal: Vec<Vec<f64>>,
-    /// L_k, K matrices of n rows × 2n columns: u_k = ū_k + L_k (x − x̄_k).
-    pub feedback_gains: Vec<Vec<Vec<f64>>>,
-    /// Lower torque limits (null = none).
-    pub u_min: Vec<Option<f64>>,
-    /// Upper torque limits (null = none).
-    pub u_max: Vec<Option<f64>>,
+}
+
+/// An ILQG feedback policy with what is needed to run it on the robot: the
+/// metadata, and the law itself, [`ilqg::AffinePolicy`], which the JSON holds
+/// as the keys `x_nominal` (K+1 knots of 2n values, q then q̇; x̄₀ = (q0, 0)),
+/// `u_nominal` (K knots of n), `feedback_gains` (K matrices of n rows × 2n),
+/// `u_min` and `u_max` (null = none), read straight into the law's flat
+/// buffers (no copy).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PolicyFile {
+    /// Everything but the law.
+    #[serde(flatten)]
+    pub meta: PolicyMeta,
+    /// The law u_k = clamp(ū_k + L_k (x − x̄_k)).
+    #[serde(flatten)]
+    pub policy: AffinePolicy,
 }
 
 fn one() -> usize {
@@ -173,6 +182,9 @@ pub const DT_RANGE: (f64, f64) = (1e-5, 1.0);
 /// serde_json's message, at most this long (a misplaced file must not print
 /// a megabyte of parser text).
 const MAX_MESSAGE: usize = 300;
+
+/// The keys of the law, as an error names them.
+const LAW_FIELDS: &str = "x_nominal/u_nominal/feedback_gains/u_min/u_max";
 
 fn shorten(message: String) -> String {
     if message.chars().count() <= MAX_MESSAGE {
@@ -220,9 +232,14 @@ impl PolicyFile {
 
     /// Parses and validates policy JSON; `name` labels the errors.
     pub fn from_json_str(text: &str, name: &str) -> Result<Self, PolicyError> {
-        let file: PolicyFile = serde_json::from_str(text).map_err(|e| PolicyError::Json {
+        let j: json::FileJson = serde_json::from_str(text).map_err(|e| PolicyError::Json {
             path: name.to_string(),
             message: shorten(e.to_string()),
+        })?;
+        let file = j.into_file().map_err(|e| PolicyError::Invalid {
+            path: name.to_string(),
+            field: LAW_FIELDS.into(),
+            message: e.to_string(),
         })?;
         file.validate(name)?;
         Ok(file)
@@ -238,45 +255,42 @@ impl PolicyFile {
                 message,
             })
         };
-        if self.format != FORMAT && self.format != FORMAT_V1 {
+        if self.meta.format != FORMAT && self.meta.format != FORMAT_V1 {
             return Err(PolicyError::Format {
                 path: name.to_string(),
-                found: self.format.clone(),
+                found: self.meta.format.clone(),
             });
         }
-        if !(self.dt.is_finite() && (DT_RANGE.0..=DT_RANGE.1).contains(&self.dt)) {
+        if !(self.meta.dt.is_finite() && (DT_RANGE.0..=DT_RANGE.1).contains(&self.meta.dt)) {
             return bad(
                 "dt",
                 format!(
                     "{} s is not a knot period between {:e} s and {} s",
-                    self.dt, DT_RANGE.0, DT_RANGE.1
+                    self.meta.dt, DT_RANGE.0, DT_RANGE.1
                 ),
             );
         }
-        if !(1..=MAX_SUBSTEPS).contains(&self.substeps) {
+        if !(1..=MAX_SUBSTEPS).contains(&self.meta.substeps) {
             return bad(
                 "substeps",
-                format!("{} is not between 1 and {MAX_SUBSTEPS}", self.substeps),
+                format!("{} is not between 1 and {MAX_SUBSTEPS}", self.meta.substeps),
             );
         }
-        if let Some(v) = self.target_position.iter().find(|v| !v.is_finite()) {
+        if let Some(v) = self.meta.target_position.iter().find(|v| !v.is_finite()) {
             return bad("target_position", format!("contains {v}"));
         }
-        if let Some(r) = &self.target_rotation {
+        if let Some(r) = &self.meta.target_rotation {
             if r.iter().flatten().any(|v| !v.is_finite()) {
                 return bad("target_rotation", "contains a non-finite entry".into());
             }
         }
-        let n = self.joint_names.len();
+        let n = self.meta.joint_names.len();
         if n == 0 {
             return bad("joint_names", "no joints".into());
         }
-        let policy = self.to_affine();
+        let policy = &self.policy;
         if let Err(e) = policy.validate() {
-            return bad(
-                "x_nominal/u_nominal/feedback_gains/u_min/u_max",
-                e.to_string(),
-            );
+            return bad(LAW_FIELDS, e.to_string());
         }
         if policy.nu() != n || policy.nx() != 2 * n {
             return bad(
@@ -288,20 +302,8 @@ impl PolicyFile {
                 ),
             );
         }
-        if self
-            .u_min
-            .iter()
-            .chain(&self.u_max)
-            .flatten()
-            .any(|v| !v.is_finite())
-        {
-            return bad(
-                "u_min/u_max",
-                "a limit is not finite (null means none)".into(),
-            );
-        }
-        if let Some(m) = &self.planning_model {
-            if self.format == FORMAT_V1 {
+        if let Some(m) = &self.meta.planning_model {
+            if self.meta.format == FORMAT_V1 {
                 return bad("planning_model", format!("is not part of {FORMAT_V1}"));
             }
             for (field, v) in [
@@ -325,39 +327,30 @@ impl PolicyFile {
                     "contains a non-finite entry".into(),
                 );
             }
-        } else if self.format == FORMAT {
+        } else if self.meta.format == FORMAT {
             return bad("planning_model", format!("missing (required in {FORMAT})"));
         }
         Ok(())
     }
 
-    /// The feedback law it holds (for a file that [`Self::validate`]s).
-    pub fn to_affine(&self) -> AffinePolicy {
-        AffinePolicy {
-            x_nominal: self.x_nominal.clone(),
-            u_nominal: self.u_nominal.clone(),
-            feedback_gains: self.feedback_gains.clone(),
-            u_min: self
-                .u_min
-                .iter()
-                .map(|v| v.unwrap_or(f64::NEG_INFINITY))
-                .collect(),
-            u_max: self
-                .u_max
-                .iter()
-                .map(|v| v.unwrap_or(f64::INFINITY))
-                .collect(),
-        }
+    /// The feedback law it holds.
+    pub fn policy(&self) -> &AffinePolicy {
+        &self.policy
+    }
+
+    /// The feedback law, taken out of the file (no copy).
+    pub fn into_policy(self) -> AffinePolicy {
+        self.policy
     }
 
     /// The start posture q0 = the position part of x̄₀.
     pub fn q0(&self) -> &[f64] {
-        &self.x_nominal[0][..self.joint_names.len()]
+        &self.policy.x(0)[..self.meta.joint_names.len()]
     }
 
     /// Number of control steps K.
     pub fn horizon(&self) -> usize {
-        self.u_nominal.len()
+        self.policy.horizon()
     }
 
     /// As JSON text (numbers round-trip exactly).

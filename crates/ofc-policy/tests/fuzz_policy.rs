@@ -30,28 +30,26 @@ fn finite<'a>(what: &str, v: impl IntoIterator<Item = &'a f64>) -> Result<(), St
 }
 
 /// Every number finite, every shape consistent, and the law evaluates at
-/// every knot to finite torques.
+/// every knot to finite torques; the file written again reads back equal,
+/// bit for bit.
 fn runs(p: &PolicyFile) -> Result<(), String> {
-    let n = p.joint_names.len();
-    finite("dt", [p.dt].iter())?;
-    finite("x_nominal", p.x_nominal.iter().flatten())?;
-    finite("u_nominal", p.u_nominal.iter().flatten())?;
-    finite(
-        "feedback_gains",
-        p.feedback_gains.iter().flatten().flatten(),
-    )?;
-    finite("target", p.target_position.iter())?;
-    if let Some(m) = &p.planning_model {
+    let n = p.meta.joint_names.len();
+    finite("dt", [p.meta.dt].iter())?;
+    let policy = p.policy();
+    finite("x_nominal", policy.x_nominal())?;
+    finite("u_nominal", policy.u_nominal())?;
+    finite("feedback_gains", policy.feedback_gains())?;
+    finite("target", p.meta.target_position.iter())?;
+    if let Some(m) = &p.meta.planning_model {
         finite(
             "model",
             m.viscous.iter().chain(&m.coulomb).chain(&m.armature),
         )?;
         finite("gravity", m.gravity.iter())?;
     }
-    let policy = p.to_affine();
     let mut u = vec![0.0; n];
     for k in 0..p.horizon() {
-        let x: Vec<f64> = p.x_nominal[k].iter().map(|v| v + 1e-3).collect();
+        let x: Vec<f64> = policy.x(k).iter().map(|v| v + 1e-3).collect();
         policy.control(k, &x, &mut u);
         if u.iter().any(|v| v.is_nan()) {
             return Err(format!("u_{k} = {u:?}"));
@@ -59,6 +57,19 @@ fn runs(p: &PolicyFile) -> Result<(), String> {
     }
     if p.q0().len() != n {
         return Err("q0".into());
+    }
+    let back = PolicyFile::from_json_str(&p.to_json(), "again").map_err(|e| e.to_string())?;
+    let bits = |q: &PolicyFile| -> Vec<u64> {
+        let l = q.policy();
+        (l.x_nominal()
+            .iter()
+            .chain(l.u_nominal())
+            .chain(l.feedback_gains()))
+        .map(|v| v.to_bits())
+        .collect()
+    };
+    if back != *p || bits(&back) != bits(p) {
+        return Err("the file written again does not read back equal".into());
     }
     Ok(())
 }

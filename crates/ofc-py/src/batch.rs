@@ -66,31 +66,34 @@ fn _task_from_state(config: &str, urdf_path: PathBuf, urdf_xml: &str) -> PyResul
     Ok(PyTask { task })
 }
 
-/// The pickled form of a `Result`: the summary and the policy without its
-/// arrays as JSON…
+/// The pickled form of a `Result`: the summary and the policy file's
+/// metadata and limits as JSON…
 #[derive(Serialize, Deserialize)]
 struct ResultHeader {
     summary: ResultSummary,
-    policy: ofc_policy::PolicyFile,
+    meta: ofc_policy::PolicyMeta,
+    u_min: Vec<f64>,
+    u_max: Vec<f64>,
 }
 
 /// `Result.__reduce__`: …and x̄, ū, L as little-endian float64 (a third of
-/// their JSON size, and exact).
+/// their JSON size, and exact), in the law's own flat layout.
 pub(crate) fn reduce_result<'py>(py: Python<'py>, r: &PyResult_) -> PyResult<Bound<'py, PyTuple>> {
-    let mut policy = r.policy.clone();
-    let x = std::mem::take(&mut policy.x_nominal);
-    let u = std::mem::take(&mut policy.u_nominal);
-    let l = std::mem::take(&mut policy.feedback_gains);
+    let p = &r.policy.policy;
+    // ±∞ (no limit) as JSON: a large finite number would not be the same law.
+    let finite = |v: &[f64]| v.iter().map(|x| x.clamp(f64::MIN, f64::MAX)).collect();
     let header = serde_json::to_string(&ResultHeader {
         summary: r.summary.clone(),
-        policy,
+        meta: r.policy.meta.clone(),
+        u_min: finite(p.u_min()),
+        u_max: finite(p.u_max()),
     })
     .map_err(err)?;
-    let mut bytes = vec![];
-    let values = x.iter().flatten().chain(u.iter().flatten());
-    for v in values.chain(l.iter().flatten().flatten()) {
-        bytes.extend_from_slice(&v.to_le_bytes());
-    }
+    let values = p.x_nominal().iter().chain(p.u_nominal());
+    let bytes: Vec<u8> = values
+        .chain(p.feedback_gains())
+        .flat_map(|v| v.to_le_bytes())
+        .collect();
     let f = py.import("ofc")?.getattr("_result_from_state")?;
     (f, (header, PyBytes::new(py, &bytes))).into_pyobject(py)
 }
@@ -99,8 +102,7 @@ pub(crate) fn reduce_result<'py>(py: Python<'py>, r: &PyResult_) -> PyResult<Bou
 #[pyfunction]
 fn _result_from_state(header: &str, arrays: &[u8]) -> PyResult<PyResult_> {
     let h: ResultHeader = serde_json::from_str(header).map_err(err)?;
-    let mut policy = h.policy;
-    let n = policy.joint_names.len();
+    let n = h.meta.joint_names.len();
     let values: Vec<f64> = arrays
         .chunks_exact(8)
         .map(|b| f64::from_le_bytes(b.try_into().expect("8 bytes")))
@@ -116,12 +118,31 @@ fn _result_from_state(header: &str, arrays: &[u8]) -> PyResult<PyResult_> {
     }
     let (x, rest) = values.split_at(2 * n * (k + 1));
     let (u, l) = rest.split_at(k * n);
-    policy.x_nominal = x.chunks(2 * n).map(<[f64]>::to_vec).collect();
-    policy.u_nominal = u.chunks(n).map(<[f64]>::to_vec).collect();
-    policy.feedback_gains = l
-        .chunks(2 * n * n)
-        .map(|g| g.chunks(2 * n).map(<[f64]>::to_vec).collect())
-        .collect();
+    let unbounded = |v: Vec<f64>, inf: f64| -> Vec<f64> {
+        v.into_iter()
+            .map(|x| {
+                if x.abs() == f64::MAX {
+                    inf.copysign(x)
+                } else {
+                    x
+                }
+            })
+            .collect()
+    };
+    let policy = ilqg::AffinePolicy::from_flat(
+        2 * n,
+        n,
+        x.to_vec(),
+        u.to_vec(),
+        l.to_vec(),
+        unbounded(h.u_min, f64::INFINITY),
+        unbounded(h.u_max, f64::INFINITY),
+    )
+    .map_err(err)?;
+    let policy = ofc_policy::PolicyFile {
+        meta: h.meta,
+        policy,
+    };
     policy.validate("<pickled Result>").map_err(err)?;
     Ok(PyResult_ {
         summary: h.summary,
@@ -433,8 +454,8 @@ impl PyLibrary {
                 skipped.push((target, issue.clone()));
                 continue;
             }
-            let u: Vec<f64> = r.policy.u_nominal.iter().flatten().copied().collect();
-            lib.insert_solved(t, &u, r.summary.cost, r.summary.iterations)
+            let u = r.policy.policy.u_nominal();
+            lib.insert_solved(t, u, r.summary.cost, r.summary.iterations)
                 .map_err(err)?;
         }
         Ok(Self { lib, skipped })

@@ -11,7 +11,7 @@ mod batch;
 mod mpc;
 mod policy;
 use mpc::PyMpc;
-use policy::{gains_to_array3, rows_to_array2, PyPolicy};
+use policy::{gains_array, u_array, x_array, PyPolicy};
 
 use numpy::ndarray::{Array1, Array2};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray1};
@@ -313,21 +313,19 @@ impl PyResult_ {
     /// x̄: (K+1) × 2n, rows (q, q̇).
     #[getter]
     fn x<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        let p = &self.policy;
-        rows_to_array2(py, &p.x_nominal, p.x_nominal[0].len())
+        x_array(py, &self.policy.policy)
     }
 
     /// ū: K × n (N m).
     #[getter]
     fn u<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        let p = &self.policy;
-        rows_to_array2(py, &p.u_nominal, p.u_min.len())
+        u_array(py, &self.policy.policy)
     }
 
     /// L: K × n × 2n.
     #[getter]
     fn gains<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray3<f64>> {
-        gains_to_array3(py, &self.policy.feedback_gains)
+        gains_array(py, &self.policy.policy)
     }
 
     /// The final cost J.
@@ -508,9 +506,9 @@ fn simulate<'py>(
     }
     let pf = &policy.pf;
     let model = experiments::planning_model(pf, "<policy>").map_err(err)?;
-    let plant = plant_config(plant)?.at_period(pf.dt).map_err(err)?;
-    plant.validate_for(pf.joint_names.len()).map_err(err)?;
-    let affine = &policy.affine;
+    let plant = plant_config(plant)?.at_period(pf.meta.dt).map_err(err)?;
+    plant.validate_for(pf.meta.joint_names.len()).map_err(err)?;
+    let affine = &policy.pf.policy;
     let q0 = pf.q0().to_vec();
     let episodes = py.detach(|| {
         (0..trials)
@@ -530,7 +528,7 @@ fn simulate<'py>(
     });
     episodes
         .into_iter()
-        .map(|(s, ep)| episode_dict(py, s, &ep, pf.target_position))
+        .map(|(s, ep)| episode_dict(py, s, &ep, pf.meta.target_position))
         .collect()
 }
 

@@ -54,7 +54,7 @@ impl PyMpc {
         // the start, the target and the grid (as `ofc simulate --task`).
         experiments::check_against(&plan.pf, "Mpc: the plan", &task.task, "the task")
             .map_err(err)?;
-        let offline = plan.affine.clone();
+        let offline = plan.pf.policy.clone();
         let mut settings = task.task.config.mpc.clone();
         if let Some(m) = knot_spacing {
             settings.knot_spacing = m;
@@ -97,7 +97,7 @@ impl PyMpc {
         t: f64,
         x: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let n = self.plan.u_min.len();
+        let n = self.plan.nu();
         if !t.is_finite() {
             return Err(err(format!("Mpc.step: t = {t} must be finite")));
         }

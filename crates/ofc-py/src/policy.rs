@@ -1,6 +1,6 @@
 //! `ofc.Policy`: a feedback law u = clamp(ū + L(x − x̄)) read from, or
-//! written to, an `ofc-policy/2` file; and the two converters from nested
-//! rows to NumPy arrays that `Policy` and `Result` share.
+//! written to, an `ofc-policy/2` file; and the three converters of the law
+//! to NumPy arrays that `Policy` and `Result` share.
 
 use std::path::PathBuf;
 
@@ -10,28 +10,26 @@ use pyo3::prelude::*;
 
 use crate::{err, vector_of};
 
-pub(crate) fn rows_to_array2<'py>(
-    py: Python<'py>,
-    rows: &[Vec<f64>],
-    cols: usize,
-) -> Bound<'py, PyArray2<f64>> {
-    let flat: Vec<f64> = rows.iter().flatten().copied().collect();
-    Array2::from_shape_vec((rows.len(), cols), flat)
-        .expect("rows of equal length")
+/// x̄ as a (K+1) × nx array.
+pub(crate) fn x_array<'py>(py: Python<'py>, p: &ilqg::AffinePolicy) -> Bound<'py, PyArray2<f64>> {
+    Array2::from_shape_vec((p.horizon() + 1, p.nx()), p.x_nominal().to_vec())
+        .expect("the policy's own shape")
         .into_pyarray(py)
 }
 
-pub(crate) fn gains_to_array3<'py>(
+/// ū as a K × nu array.
+pub(crate) fn u_array<'py>(py: Python<'py>, p: &ilqg::AffinePolicy) -> Bound<'py, PyArray2<f64>> {
+    Array2::from_shape_vec((p.horizon(), p.nu()), p.u_nominal().to_vec())
+        .expect("the policy's own shape")
+        .into_pyarray(py)
+}
+
+/// L as a K × nu × nx array (entry [k, i, j] = L_k(i, j)).
+pub(crate) fn gains_array<'py>(
     py: Python<'py>,
-    gains: &[Vec<Vec<f64>>],
+    p: &ilqg::AffinePolicy,
 ) -> Bound<'py, PyArray3<f64>> {
-    let (n, nx) = gains
-        .first()
-        .map(|g| (g.len(), g.first().map_or(0, Vec::len)))
-        .unwrap_or((0, 0));
-    let flat: Vec<f64> = gains.iter().flatten().flatten().copied().collect();
-    Array3::from_shape_vec((gains.len(), n, nx), flat)
-        .expect("gains of equal shape")
+    Array3::from_shape_fn((p.horizon(), p.nu(), p.nx()), |(k, i, j)| p.gain(k)[(i, j)])
         .into_pyarray(py)
 }
 
@@ -39,15 +37,13 @@ pub(crate) fn gains_to_array3<'py>(
 /// limits, and the planning model (self-contained).
 #[pyclass(name = "Policy", module = "ofc", frozen)]
 pub(crate) struct PyPolicy {
+    /// The file: its metadata and the law itself.
     pub(crate) pf: ofc_policy::PolicyFile,
-    /// The feedback law of `pf`, built once (not per `control` call).
-    pub(crate) affine: ilqg::AffinePolicy,
 }
 
 impl PyPolicy {
     pub(crate) fn new(pf: ofc_policy::PolicyFile) -> Self {
-        let affine = pf.to_affine();
-        Self { pf, affine }
+        Self { pf }
     }
 }
 
@@ -83,7 +79,7 @@ impl PyPolicy {
     /// Control period (s).
     #[getter]
     fn dt(&self) -> f64 {
-        self.pf.dt
+        self.pf.meta.dt
     }
 
     /// Control steps K.
@@ -95,31 +91,31 @@ impl PyPolicy {
     /// Joint names, in state order.
     #[getter]
     fn joint_names(&self) -> Vec<String> {
-        self.pf.joint_names.clone()
+        self.pf.meta.joint_names.clone()
     }
 
     /// The target position (m).
     #[getter]
     fn target<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        Array1::from(self.pf.target_position.to_vec()).into_pyarray(py)
+        Array1::from(self.pf.meta.target_position.to_vec()).into_pyarray(py)
     }
 
     /// x̄: (K+1) × 2n.
     #[getter]
     fn x<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        rows_to_array2(py, &self.pf.x_nominal, self.pf.x_nominal[0].len())
+        x_array(py, &self.pf.policy)
     }
 
     /// ū: K × n.
     #[getter]
     fn u<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        rows_to_array2(py, &self.pf.u_nominal, self.pf.joint_names.len())
+        u_array(py, &self.pf.policy)
     }
 
     /// L: K × n × 2n.
     #[getter]
     fn gains<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray3<f64>> {
-        gains_to_array3(py, &self.pf.feedback_gains)
+        gains_array(py, &self.pf.policy)
     }
 
     /// u = clamp(ū_k + L_k (x − x̄_k)) at control step k (0 ≤ k < K).
@@ -129,7 +125,7 @@ impl PyPolicy {
         k: usize,
         x: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let n = self.pf.joint_names.len();
+        let n = self.pf.meta.joint_names.len();
         if k >= self.pf.horizon() {
             return Err(err(format!(
                 "control: k = {k} must be below K = {}",
@@ -138,17 +134,17 @@ impl PyPolicy {
         }
         let x = vector_of(x, "control: x (2n entries: q, then q̇)", 2 * n)?;
         let mut u = vec![0.0; n];
-        self.affine.control(k, &x, &mut u);
+        self.pf.policy.control(k, &x, &mut u);
         Ok(Array1::from(u).into_pyarray(py))
     }
 
     fn __repr__(&self) -> String {
         format!(
             "Policy(format={:?}, joints={}, steps={}, dt={})",
-            self.pf.format,
-            self.pf.joint_names.len(),
+            self.pf.meta.format,
+            self.pf.meta.joint_names.len(),
             self.pf.horizon(),
-            self.pf.dt
+            self.pf.meta.dt
         )
     }
 }

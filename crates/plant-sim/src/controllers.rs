@@ -124,10 +124,11 @@ impl Controller for MinJerkPd {
 pub fn max_diagonal_gains(policy: &AffinePolicy) -> (f64, f64) {
     let n = policy.nu();
     let (mut p, mut d) = (0.0f64, 0.0f64);
-    for l in &policy.feedback_gains {
+    for k in 0..policy.horizon() {
+        let l = policy.gain(k);
         for i in 0..n {
-            p = p.max(l[i][i].abs());
-            d = d.max(l[i][n + i].abs());
+            p = p.max(l[(i, i)].abs());
+            d = d.max(l[(i, n + i)].abs());
         }
     }
     (p, d)
@@ -138,10 +139,11 @@ pub fn max_diagonal_gains(policy: &AffinePolicy) -> (f64, f64) {
 pub fn largest_velocity_gain(policy: &AffinePolicy) -> (f64, usize) {
     let n = policy.nu();
     let mut worst = (f64::NEG_INFINITY, 0);
-    for l in &policy.feedback_gains {
+    for k in 0..policy.horizon() {
+        let l = policy.gain(k);
         for i in 0..n {
-            if l[i][n + i] > worst.0 {
-                worst = (l[i][n + i], i);
+            if l[(i, n + i)] > worst.0 {
+                worst = (l[(i, n + i)], i);
             }
         }
     }
@@ -157,14 +159,11 @@ mod tests {
         // Two joints, two knots, L = [L_P L_D]: the off-diagonal 9.0 and the
         // position gain 5.0 are not velocity diagonals; −7.0 is larger in size
         // than 0.5 but not larger.
-        let gains = |d0: f64, d1: f64| vec![vec![5.0, 0.0, d0, 9.0], vec![0.0, 5.0, 9.0, d1]];
-        let policy = AffinePolicy {
-            x_nominal: vec![vec![0.0; 4]; 3],
-            u_nominal: vec![vec![0.0; 2]; 2],
-            feedback_gains: vec![gains(-7.0, -1.0), gains(-2.0, 0.5)],
-            u_min: vec![f64::NEG_INFINITY; 2],
-            u_max: vec![f64::INFINITY; 2],
-        };
+        // Column-major 2 × 4: rows [5 0 d0 9] and [0 5 9 d1].
+        let gains = |d0: f64, d1: f64| [5.0, 0.0, 0.0, 5.0, d0, 9.0, 9.0, d1];
+        let mut policy = AffinePolicy::zeros(4, 2, 2);
+        policy.gain_flat_mut(0).copy_from_slice(&gains(-7.0, -1.0));
+        policy.gain_flat_mut(1).copy_from_slice(&gains(-2.0, 0.5));
         assert_eq!(largest_velocity_gain(&policy), (0.5, 1));
         assert_eq!(max_diagonal_gains(&policy), (5.0, 7.0));
     }

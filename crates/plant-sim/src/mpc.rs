@@ -132,13 +132,11 @@ mod tests {
     use super::*;
 
     fn policy(k: usize, u: f64) -> AffinePolicy {
-        AffinePolicy {
-            x_nominal: vec![vec![0.0]; k + 1],
-            u_nominal: vec![vec![u]; k],
-            feedback_gains: vec![vec![vec![0.0]]; k],
-            u_min: vec![f64::NEG_INFINITY],
-            u_max: vec![f64::INFINITY],
+        let mut p = AffinePolicy::zeros(1, 1, k);
+        for i in 0..k {
+            p.u_mut(i)[0] = u;
         }
+        p
     }
 
     /// A re-plan that takes 5 ms at a 2 ms period is applied 3 ticks after it
@@ -153,7 +151,7 @@ mod tests {
                 started.push(k);
                 std::thread::sleep(std::time::Duration::from_millis(5));
                 for t in k..20 {
-                    p.u_nominal[t][0] = 1.0 + k as f64;
+                    p.u_mut(t)[0] = 1.0 + k as f64;
                 }
                 true
             },

@@ -62,7 +62,7 @@ fn ideal_plant_with_the_planners_integrator_replays_the_plan_exactly() {
         },
     );
     for k in 0..=task.steps {
-        let (a, b) = (ep.state(k), &policy.x_nominal[k]);
+        let (a, b) = (ep.state(k), &policy.x(k));
         for i in 0..a.len() {
             assert!(
                 (a[i] - b[i]).abs() < 1e-9,
@@ -279,15 +279,11 @@ fn minimum_jerk_meets_its_boundary_conditions_exactly() {
 fn factory_gain_pd_is_stiff_against_an_obstacle_and_ofc_is_not() {
     let (task, policy) = solved();
     let n = task.nq();
-    let qf = policy.x_nominal[task.steps][..n].to_vec();
+    let qf = policy.x(task.steps)[..n].to_vec();
     // A balloon half way along both routes (the OFC plan's and the minimum-jerk
     // joint path's tool positions at T/2), large enough that both run into it.
     let mut data = Data::new(&task.model);
-    wam_model::forward_kinematics(
-        &task.model,
-        &mut data,
-        &policy.x_nominal[task.steps / 2][..n],
-    );
+    wam_model::forward_kinematics(&task.model, &mut data, &policy.x(task.steps / 2)[..n]);
     let a = data.tool_position();
     let mj = MinJerk {
         q0: task.q0.clone(),

@@ -202,19 +202,21 @@ pub fn structure(report: &Report, min_hard_figures: usize) -> Vec<Finding> {
     let policy = report.dir.join("policies/table2-t_center.json");
     out.push(match crate::PolicyFile::read(&policy) {
         Ok(p) => {
-            let ok = p.format == crate::POLICY_FORMAT
-                && !p.x_nominal.is_empty()
-                && p.feedback_gains.len() + 1 == p.x_nominal.len()
-                && p.feedback_gains[0].len() == 4
-                && p.feedback_gains[0][0].len() == 8;
+            let l = p.policy();
+            let ok = p.meta.format == crate::POLICY_FORMAT
+                && l.horizon() > 0
+                && l.nu() == 4
+                && l.nx() == 8;
             finding(
                 "policies/table2-t_center.json reads back (4 joints, K + 1 states)",
                 ok,
                 format!(
-                    "{}: {} states, {} gains",
-                    p.format,
-                    p.x_nominal.len(),
-                    p.feedback_gains.len()
+                    "{}: {} states, {} gains of {} × {}",
+                    p.meta.format,
+                    l.horizon() + 1,
+                    l.horizon(),
+                    l.nu(),
+                    l.nx()
                 ),
             )
         }
@@ -383,7 +385,7 @@ pub fn claims(report: &Report) -> Vec<Finding> {
         format!("MPC {mpc} mm, fixed policy {fixed} mm"),
     );
     let policy = report.dir.join("policies/table2-t_center.json");
-    let knots = crate::PolicyFile::read(&policy).map_or(0, |p| p.x_nominal.len());
+    let knots = crate::PolicyFile::read(&policy).map_or(0, |p| p.horizon() + 1);
     claim(
         "Table II's policy has the paper's K = 800 knots",
         knots == 801,

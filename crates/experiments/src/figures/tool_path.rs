@@ -16,13 +16,14 @@ const DRAWN_TRIALS: usize = 5;
 /// states) and the first trials of `episodes`.
 pub fn tool_path_panels(
     task: &Task,
-    x_nominal: &[Vec<f64>],
+    x_nominal: &[f64],
     episodes: &[Episode],
 ) -> Vec<(String, Vec<Series>)> {
     let n = task.nq();
+    let knot = |k: usize| x_nominal.get(k * 2 * n..(k + 1) * 2 * n);
     let mut data = wam_model::Data::new(&task.model);
     let plan: Vec<[f64; 3]> = x_nominal
-        .iter()
+        .chunks_exact(2 * n)
         .map(|x| {
             wam_model::forward_kinematics(&task.model, &mut data, &x[..n]);
             data.tool_position()
@@ -30,8 +31,7 @@ pub fn tool_path_panels(
         .collect();
     // A throw's flights: the plan's, then the trials' from their release.
     let flights: Vec<(ThrowError, bool)> = match task.throw() {
-        Some(th) => x_nominal
-            .get(th.knot)
+        Some(th) => knot(th.knot)
             .and_then(|x| task.throw_error(x))
             .map(|e| (e, true))
             .into_iter()
@@ -165,7 +165,7 @@ mod tests {
 
     /// The panels of a plan held at x0, without trials.
     fn held(t: &Task) -> Vec<(String, Vec<Series>)> {
-        tool_path_panels(t, &vec![t.x0(); t.steps + 1], &[])
+        tool_path_panels(t, &t.x0().repeat(t.steps + 1), &[])
     }
 
     #[test]

@@ -71,8 +71,8 @@ pub(super) fn barriers(exp: &Experiment, trials: usize) -> Section {
                         let v = |j: usize| {
                             (0..=t.steps)
                                 .map(|k| {
-                                    (r.policy.x_nominal[k][j] - t.limits.q_max[j])
-                                        .max(t.limits.q_min[j] - r.policy.x_nominal[k][j])
+                                    (r.policy.x(k)[j] - t.limits.q_max[j])
+                                        .max(t.limits.q_min[j] - r.policy.x(k)[j])
                                 })
                                 .fold(f64::MIN, f64::max)
                         };
@@ -94,9 +94,7 @@ pub(super) fn barriers(exp: &Experiment, trials: usize) -> Section {
                     vec![
                         Series {
                             label: "plan".into(),
-                            points: (0..=kk)
-                                .map(|k| (k as f64, r.policy.x_nominal[k][worst]))
-                                .collect(),
+                            points: (0..=kk).map(|k| (k as f64, r.policy.x(k)[worst])).collect(),
                             color: 0,
                             dashed: false,
                         },

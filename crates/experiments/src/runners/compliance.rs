@@ -9,7 +9,7 @@ pub(super) fn compliance(exp: &Experiment, trials: usize) -> Section {
     let (r, _) = solve(task, &tr.name);
     let n = task.nq();
     let kk = task.steps;
-    let qf = r.policy.x_nominal[kk][..n].to_vec();
+    let qf = r.policy.x(kk)[..n].to_vec();
     let mj = MinJerk {
         q0: task.q0.clone(),
         qf,
@@ -17,7 +17,7 @@ pub(super) fn compliance(exp: &Experiment, trials: usize) -> Section {
         dt: task.dt,
     };
     let mut data = Data::new(&task.model);
-    wam_model::forward_kinematics(&task.model, &mut data, &r.policy.x_nominal[kk / 2][..n]);
+    wam_model::forward_kinematics(&task.model, &mut data, &r.policy.x(kk / 2)[..n]);
     let a = data.tool_position();
     let (mut q, mut qd, mut qdd) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
     mj.sample(0.5 * mj.duration, &mut q, &mut qd, &mut qdd);

@@ -11,7 +11,7 @@ pub(super) fn gains(exp: &Experiment, trials: usize) -> Section {
     let eps = run_policy(task, &plant, trials, exp.config.seed, &r.policy);
     let n = task.nq();
     let kk = task.steps;
-    let l = &r.policy.feedback_gains;
+    let l = &r.policy;
     sec.files.push((
         figure_name(name, "trajectories"),
         trials_figure(
@@ -28,13 +28,15 @@ pub(super) fn gains(exp: &Experiment, trials: usize) -> Section {
             vec![
                 Series {
                     label: "−L_P(i,i) [N m/rad]".into(),
-                    points: (0..kk).map(|k| (k as f64, -l[k][j][j])).collect(),
+                    points: (0..kk).map(|k| (k as f64, -l.gain(k)[(j, j)])).collect(),
                     color: 2,
                     dashed: false,
                 },
                 Series {
                     label: "−L_D(i,i) [N m s/rad]".into(),
-                    points: (0..kk).map(|k| (k as f64, -l[k][j][n + j])).collect(),
+                    points: (0..kk)
+                        .map(|k| (k as f64, -l.gain(k)[(j, n + j)]))
+                        .collect(),
                     color: 3,
                     dashed: false,
                 },
@@ -50,7 +52,7 @@ pub(super) fn gains(exp: &Experiment, trials: usize) -> Section {
     let diag_mean = |range: std::ops::Range<usize>| {
         let m = range.len() as f64;
         range
-            .map(|k| (0..n).map(|j| l[k][j][j].abs()).sum::<f64>() / n as f64)
+            .map(|k| (0..n).map(|j| l.gain(k)[(j, j)].abs()).sum::<f64>() / n as f64)
             .sum::<f64>()
             / m
     };
@@ -58,10 +60,11 @@ pub(super) fn gains(exp: &Experiment, trials: usize) -> Section {
     let late = diag_mean((kk * 7 / 8)..kk);
     let (mut dsum, mut osum, mut c13, mut other) = (0.0, 0.0, 0.0, 0.0);
     let mut n_other = 0.0;
-    for lk in l.iter() {
+    for k in 0..l.horizon() {
+        let lk = l.gain(k);
         for i in 0..n {
             for j in 0..n {
-                let v = lk[i][j].abs();
+                let v = lk[(i, j)].abs();
                 if i == j {
                     dsum += v;
                 } else {

@@ -8,7 +8,7 @@ pub(super) fn min_jerk(exp: &Experiment, trials: usize) -> Section {
     let (tr, task) = first_task(exp);
     let (r, _) = solve(task, &tr.name);
     let n = task.nq();
-    let qf = r.policy.x_nominal[task.steps][..n].to_vec();
+    let qf = r.policy.x(task.steps)[..n].to_vec();
     let (pl, dl) = max_diagonal_gains(&r.policy);
     let mj = MinJerk {
         q0: task.q0.clone(),

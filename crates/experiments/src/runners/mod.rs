@@ -139,7 +139,7 @@ fn c_star<'a>(
     let n = task.nq();
     let mj = MinJerk {
         q0: task.q0.clone(),
-        qf: r.policy.x_nominal[task.steps][..n].to_vec(),
+        qf: r.policy.x(task.steps)[..n].to_vec(),
         duration: task.dt * task.steps as f64,
         dt: task.dt,
     };
@@ -293,7 +293,7 @@ fn largest_excursion(task: &Task, r: &ReachResult, eps: &[Episode]) -> (f64, usi
         for k in 0..=task.steps {
             let x = ep.state(ep.reach_start + k);
             for j in 0..task.nq() {
-                let d = (x[j] - r.policy.x_nominal[k][j]).abs();
+                let d = (x[j] - r.policy.x(k)[j]).abs();
                 if d > worst.0 {
                     worst = (d, j);
                 }

@@ -3,7 +3,6 @@
 
 use ilqg::AffinePolicy;
 
-use super::knot_plan::KnotPlan;
 use crate::task::{Task, TaskError};
 
 /// The re-plan grid's own plan (solved before the reach) must be finite: a
@@ -42,13 +41,14 @@ pub(super) fn check_grid(
 pub(super) fn check_replay(
     task: &Task,
     offline: &AffinePolicy,
-    plan: &KnotPlan,
+    plan: &AffinePolicy,
     m: usize,
     (key, value): (&str, usize),
 ) -> Result<(), TaskError> {
     use ilqg::Step;
     let mut fine = offline.clone();
-    plan.write_into(m, 0, &mut fine);
+    let len = (plan.horizon() * m).min(fine.horizon());
+    plan.upsample_into(m, 0, len, &mut fine, 0);
     let dynamics = task.dynamics();
     let n = task.nq();
     // The closed-loop rollout of `policy` on the task's model; its final tool

@@ -26,9 +26,7 @@ use crate::cost::{HoldTerms, ReachingCost};
 use crate::task::{Task, TaskError};
 
 mod checks;
-mod knot_plan;
 use checks::{check_grid, check_replay};
-use knot_plan::KnotPlan;
 
 /// The most line-search step lengths a re-plan may try (`[mpc]
 /// line_search_steps`): the solver's own default range (1 down to 1e-3).
@@ -230,14 +228,14 @@ impl Planner {
         hold: Option<HoldTerms>,
         warm: Warm<'_>,
         (key, value): (&str, usize),
-    ) -> Result<(Self, KnotPlan, f64), TaskError> {
+    ) -> Result<(Self, AffinePolicy, f64), TaskError> {
         let bad = |e: ProblemError| TaskError::Invalid {
             key: key.into(),
             value: value.to_string(),
             reason: e.to_string(),
         };
         let controls = |w: Warm<'_>| match w {
-            Warm::Policy(p) => p.u_nominal.concat(),
+            Warm::Policy(p) => p.u_nominal().to_vec(),
             Warm::Controls(u) => u,
         };
         let base = t.settings.clone();
@@ -256,7 +254,7 @@ impl Planner {
                 }
                 .map_err(bad)?;
                 check_grid(sol, t.dt, key, value)?;
-                let (plan, mu) = (KnotPlan::from_solution(sol), sol.mu);
+                let (plan, mu) = (AffinePolicy::from_solution(sol, None), sol.mu);
                 let problem = Box::new(problem);
                 Ok((Planner::Soft { problem, solver }, plan, mu))
             }
@@ -269,7 +267,7 @@ impl Planner {
                     .solve_constrained(&mut problem, &controls(warm), &mut ())
                     .map_err(bad)?;
                 check_grid(&sol, t.dt, key, value)?;
-                let (plan, mu) = (KnotPlan::from_solution(&sol), sol.mu);
+                let (plan, mu) = (AffinePolicy::from_solution(&sol, None), sol.mu);
                 let solver = Box::new(Solver::new(problem.inner(), base).map_err(bad)?);
                 let problem = Box::new(problem);
                 Ok((Planner::Hard { problem, solver }, plan, mu))
@@ -313,12 +311,15 @@ struct Level {
     /// Knots over the whole reach.
     knots: usize,
     planner: Planner,
-    plan: KnotPlan,
+    /// The last plan, on this grid's knots from knot `start` on, in buffers
+    /// sized for the whole reach (its gains unclamped: a warm start's law).
+    plan: AffinePolicy,
+    start: usize,
     mu: f64,
     /// The settings of every re-plan (iterations, budget; μ set per re-plan).
     replan_settings: Settings,
     /// The plan and μ before the reach, for [`ReachMpc::reset`].
-    initial: (KnotPlan, f64),
+    initial: (AffinePolicy, f64),
 }
 
 impl Level {
@@ -327,7 +328,7 @@ impl Level {
     /// budget and step lengths.
     fn from_solved(
         spacing: usize,
-        (planner, plan, mu): (Planner, KnotPlan, f64),
+        (planner, plan, mu): (Planner, AffinePolicy, f64),
         base: &Settings,
         settings: &MpcSettings,
     ) -> Self {
@@ -342,10 +343,11 @@ impl Level {
             * (1.0 - 1e-12);
         Self {
             spacing,
-            knots: plan.len,
+            knots: plan.horizon(),
             planner,
             initial: (plan.clone(), mu),
             plan,
+            start: 0,
             mu,
             replan_settings,
         }
@@ -386,7 +388,10 @@ impl Level {
                 c.weights.k_s = ((k_s as f64 / m as f64).round() as usize).max(1);
             }
         })?;
-        let resampled = offline.resample(task.dt, grid.dt, knots).u_nominal.concat();
+        let resampled = offline
+            .resample(task.dt, grid.dt, knots)
+            .u_nominal()
+            .to_vec();
         let attempt = |u: Vec<f64>| {
             let solved = Planner::solved(&grid, None, None, Warm::Controls(u), (key, value))?;
             check_replay(task, offline, &solved.1, m, (key, value))?;
@@ -403,7 +408,7 @@ impl Level {
     /// last plan shifted to j; the new plan is written into `out`. False if
     /// the solve failed (the previous plan stays).
     fn replan(&mut self, j: usize, x: &[f64], out: &mut AffinePolicy) -> bool {
-        let shift = j - self.plan.start;
+        let shift = j - self.start;
         self.replan_window(j, shift, j, 0, x, out)
     }
 
@@ -423,12 +428,21 @@ impl Level {
         let mut s = self.replan_settings.clone();
         s.mu_init = self.mu.max(s.mu_init);
         let plan = &self.plan;
-        let mut law = |k: usize, xk: &[f64], uk: &mut [f64]| plan.control(k + shift, xk, uk);
+        let last = plan.horizon() - 1;
+        let mut law = |k: usize, xk: &[f64], uk: &mut [f64]| {
+            plan.control_unclamped((k + shift).min(last), xk, uk)
+        };
         match self.planner.solve(j, self.knots - j, x, s, &mut law) {
             Ok(sol) if sol.status != ilqg::Status::NonFinite && sol.cost.is_finite() => {
                 self.mu = sol.mu;
-                self.plan.copy_from(sol, start);
-                self.plan.write_into(self.spacing, base, out);
+                self.plan.copy_from_solution(sol);
+                self.start = start;
+                // Into the control grid from tick base + start · spacing, up
+                // to its end.
+                let m = self.spacing;
+                let tick0 = base + start * m;
+                let len = (self.plan.horizon() * m).min(out.horizon().saturating_sub(tick0));
+                self.plan.upsample_into(m, 0, len, out, tick0);
                 true
             }
             _ => false,
@@ -448,7 +462,7 @@ impl Level {
         settings: &MpcSettings,
     ) -> Result<Self, TaskError> {
         let n = task.nq();
-        let x_end = &offline.x_nominal[task.steps];
+        let x_end = offline.x(task.steps);
         // The window's task starts at the final posture, inside the limits
         // (its problem is then set to start at x̄_K itself).
         let (lo, hi) = (&task.limits.q_min, &task.limits.q_max);
@@ -506,16 +520,7 @@ impl Level {
 /// writes the receding hold into).
 pub fn with_hold(plan: &AffinePolicy, ticks: usize) -> AffinePolicy {
     let mut p = plan.clone();
-    let (x, u, l) = (
-        plan.x_nominal[plan.horizon()].clone(),
-        plan.u_nominal[plan.horizon() - 1].clone(),
-        plan.feedback_gains[plan.horizon() - 1].clone(),
-    );
-    for _ in 0..ticks {
-        p.x_nominal.push(x.clone());
-        p.u_nominal.push(u.clone());
-        p.feedback_gains.push(l.clone());
-    }
+    p.extend_held(ticks);
     p
 }
 
@@ -588,7 +593,8 @@ impl ReachMpc {
     /// Back to the plan before the reach (the next trial of the same task).
     pub fn reset(&mut self) {
         for l in self.levels.iter_mut().chain(self.hold.as_mut()) {
-            l.plan.clone_from(&l.initial.0);
+            l.plan.copy_from(&l.initial.0);
+            l.start = 0;
             l.mu = l.initial.1;
         }
         self.handed_over = false;
@@ -625,10 +631,10 @@ impl ReachMpc {
                 return false;
             };
             let h = (tick - self.steps) / m;
-            if tick >= out.horizon() || h < hold.plan.start {
+            if tick >= out.horizon() || h < hold.start {
                 return false;
             }
-            let shift = h - hold.plan.start;
+            let shift = h - hold.start;
             let done = hold.replan_window(0, shift, h, self.steps, x, out);
             if !done {
                 self.failed += 1;
@@ -640,7 +646,7 @@ impl ReachMpc {
         let on_coarse = self.levels.len() > 1 && knots - j > cap;
         let done = if on_coarse {
             let coarse = &mut self.levels[1];
-            if !tick.is_multiple_of(coarse.spacing) || tick / coarse.spacing < coarse.plan.start {
+            if !tick.is_multiple_of(coarse.spacing) || tick / coarse.spacing < coarse.start {
                 return false;
             }
             coarse.replan(tick / coarse.spacing, x, out)
@@ -649,12 +655,19 @@ impl ReachMpc {
                 // The first fine re-plan starts from the coarse plan.
                 let (fine, coarse) = self.levels.split_at_mut(1);
                 let c = coarse[0].spacing / m;
-                fine[0].plan.resample_from(&coarse[0].plan, c, j);
-                fine[0].mu = coarse[0].mu;
+                let (fine, coarse) = (&mut fine[0], &coarse[0]);
+                let end = (coarse.start + coarse.plan.horizon()) * c;
+                fine.plan.set_horizon(end - j);
+                let from = j - coarse.start * c;
+                coarse
+                    .plan
+                    .upsample_into(c, from, end - j, &mut fine.plan, 0);
+                fine.start = j;
+                fine.mu = coarse.mu;
                 self.handed_over = true;
             }
             let fine = &mut self.levels[0];
-            if j < fine.plan.start {
+            if j < fine.start {
                 return false;
             }
             fine.replan(j, x, out)

@@ -74,7 +74,7 @@ pub fn simulate(a: Args) -> Result<(), ExperimentError> {
     experiments::check_trials(a.trials)?;
     let name = a.policy.display().to_string();
     let pf = PolicyFile::read(&a.policy)?;
-    let policy = pf.to_affine();
+    let policy = pf.policy();
     // The robot, start and target: the task's (checked against the policy), or
     // the policy's own.
     let (model, q0, target, task) = match &a.task {
@@ -86,11 +86,11 @@ pub fn simulate(a: Args) -> Result<(), ExperimentError> {
         None => (
             experiments::planning_model(&pf, &name)?,
             pf.q0().to_vec(),
-            pf.target_position,
+            pf.meta.target_position,
             None,
         ),
     };
-    let plant = experiments::read_plant(a.plant.as_deref())?.at_period(pf.dt)?;
+    let plant = experiments::read_plant(a.plant.as_deref())?.at_period(pf.meta.dt)?;
     plant.validate_for(model.nq())?;
     let (n, kk) = (model.nq(), pf.horizon());
     let started = Instant::now();
@@ -108,7 +108,7 @@ pub fn simulate(a: Args) -> Result<(), ExperimentError> {
         let ep = plant_sim::run_episode(
             &model,
             &mut p,
-            &mut OfcController { policy: &policy },
+            &mut OfcController { policy },
             &q0,
             plant.phases(kk),
         );
@@ -129,7 +129,7 @@ pub fn simulate(a: Args) -> Result<(), ExperimentError> {
         for k in 0..=kk {
             let x = ep.state(ep.reach_start + k);
             for j in 0..n {
-                let d = (x[j] - policy.x_nominal[k][j]).abs();
+                let d = (x[j] - policy.x(k)[j]).abs();
                 largest = largest.max(d);
                 if d > deviation.0 {
                     deviation = (d, j);
@@ -137,7 +137,7 @@ pub fn simulate(a: Args) -> Result<(), ExperimentError> {
                 let out = (model.q_min[j] - x[j]).max(x[j] - model.q_max[j]);
                 beyond = beyond.max(out);
                 if out > excursion.0 {
-                    excursion = (out, j, i + 1, k as f64 * pf.dt);
+                    excursion = (out, j, i + 1, k as f64 * pf.meta.dt);
                 }
             }
         }
@@ -208,7 +208,9 @@ pub fn simulate(a: Args) -> Result<(), ExperimentError> {
         );
         let svg = match &task {
             Some(t) => experiments::figures::trials_figure(&title, t, &policy, &kept),
-            None => experiments::figures::trials_figure_for(&title, &model, pf.dt, &policy, &kept),
+            None => {
+                experiments::figures::trials_figure_for(&title, &model, pf.meta.dt, &policy, &kept)
+            }
         };
         experiments::write_new(plot, &svg, a.force)?;
         say!("wrote {}", plot.display());
