@@ -162,12 +162,15 @@ class Policy:
         """u = clamp(ū_k + L_k (x − x̄_k))."""
 
 class Mpc:
-    """Model-predictive OFC for a control loop of your own: `step(t, x)`
-    re-plans on every `knot_spacing`-th tick (inside the call, GIL released;
-    on the coarse grid while more than `max_knots` knots remain) and returns
-    the newest plan's torques. None: the task's `[mpc]` (defaults 1, 1, 80).
-    With `hold_s` > 0 it also re-plans every tick of that long a hold after
-    the reach (the receding hold of `[mpc] hold_knots`)."""
+    """Model-predictive OFC for a control loop of your own (the library's
+    `MpcController`): `step(t, x)` re-plans on every `knot_spacing`-th tick
+    (inside the call, GIL released; on the coarse grid while more than
+    `max_knots` knots remain) and returns the torques of the plan in force; a
+    new plan applies from the next tick. Beside the loop: `replan(t, x)` on a
+    worker thread, `control(t, x)` on the loop (never waits for a re-plan).
+    None: the task's `[mpc]` (defaults 1, 1, 80). With `hold_s` > 0 it also
+    re-plans every tick of that long a hold after the reach (the receding hold
+    of `[mpc] hold_knots`)."""
     def __init__(
         self,
         task: Task,
@@ -178,6 +181,11 @@ class Mpc:
         hold_s: float = 0.0,
     ) -> None: ...
     def step(self, t: float, x: npt.ArrayLike) -> Array: ...
+    def replan(self, t: float, x: npt.ArrayLike) -> bool: ...
+    def control(self, t: float, x: npt.ArrayLike) -> Array: ...
+    def plan(self) -> dict[str, Any]:
+        """The plan in force: x, u, gains (control grid), from_tick, and
+        pending_from (the tick a newer plan waits for, or None)."""
     def reset(self) -> None: ...
     @property
     def last_solve_s(self) -> float: ...

@@ -43,7 +43,10 @@ pub use library::{
     InitLibrary, LibraryEntry, LibraryError, LibraryFingerprint, WarmStart, LIBRARY_FORMAT,
     MAX_LIBRARY_BYTES, MAX_LIBRARY_ENTRIES,
 };
-pub use mpc::{with_hold, MpcSettings, ReachMpc, MAX_LINE_SEARCH_STEPS};
+pub use mpc::{
+    ticks_until_ready, with_hold, MpcController, MpcSettings, MpcStats, PlanSwitch, ReachMpc,
+    MAX_LINE_SEARCH_STEPS,
+};
 pub use task::{
     parse_toml, reach_of, read_toml, task_settings, Clearance, CoarseStage, CollisionConfig,
     ConstrainedSolverKind, HitError, HorizonConfig, InitialGuess, LimitKind, LimitViolation,

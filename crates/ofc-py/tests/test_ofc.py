@@ -8,6 +8,7 @@ import shutil
 import subprocess
 import sys
 import threading
+import time
 import tomllib
 from pathlib import Path
 
@@ -151,6 +152,46 @@ def test_mpc_replans_on_its_grid(wam4):
     other = task.with_target([0.55, 0.1, 0.25])
     with pytest.raises(ofc.Error, match="target position differs"):
         ofc.Mpc(other, r.policy)
+
+
+def test_mpc_replans_on_a_worker_thread_while_the_main_thread_steps_a_plant(wam4):
+    task, r = wam4
+    plan = r.policy
+    mpc = ofc.Mpc(task, plan, knot_spacing=5, iterations=1, max_knots=1000)
+    latest, stop, errors, seen = {"k": 0, "x": task.x0}, threading.Event(), [], []
+
+    def replanner():
+        try:
+            last = -1
+            while not stop.is_set():
+                k, x = latest["k"], latest["x"]
+                if k != last and k % 5 == 0:
+                    seen.append((k, mpc.replan(k * task.dt, x)))
+                    last = k
+                time.sleep(0.0001)
+        except Exception as e:  # noqa: BLE001 - reported below
+            errors.append(e)
+
+    worker = threading.Thread(target=replanner)
+    worker.start()
+    # A simple plant: a deviation from the plan decays, and a torque off the
+    # plan's ū moves the velocities.
+    x = task.x0 + 1e-3
+    for k in range(150):
+        latest["k"], latest["x"] = k, x
+        u = mpc.control(k * task.dt, x)
+        assert u.shape == (4,) and np.all(np.isfinite(u))
+        dev = 0.9 * (x - plan.x[k])
+        dev[4:] += task.dt * (u - plan.u[k])
+        x = plan.x[k + 1] + dev
+        time.sleep(task.dt)
+    stop.set()
+    worker.join()
+    assert not errors, errors
+    assert any(done for _, done in seen) and mpc.replans == sum(done for _, done in seen)
+    p = mpc.plan()
+    assert p["x"].shape == (801, 8) and p["gains"].shape == (800, 4, 8)
+    assert p["from_tick"] > 0  # a re-planned plan is in force
 
 
 def test_the_gil_is_released_during_a_solve():

@@ -9,9 +9,9 @@
 //!
 //! Controllers: the OFC law of the paper's eq. 7–8 ([`OfcController`]), its open
 //! loop ([`OpenLoopController`]), and minimum-jerk tracking by PD (eq. 16) or
-//! inverse-dynamics feedforward + PD (eq. 17) ([`MinJerkPd`]), and a
-//! receding-horizon controller that re-plans while the arm moves, with an honest
-//! clock ([`MpcController`]). An episode is
+//! inverse-dynamics feedforward + PD (eq. 17) ([`MinJerkPd`]), behind one
+//! trait ([`Controller`]; the re-planning controller, `ofc_costs::MpcController`,
+//! runs on the plant through it too). An episode is
 //! hold (gravity compensation at q0) – reach – hold (gravity compensation at the
 //! final posture) ([`run_episode`]); [`Episode`] measures what the paper reports.
 //!
@@ -35,7 +35,6 @@ mod controllers;
 mod episode;
 mod intervention;
 mod minjerk;
-mod mpc;
 mod plant;
 mod rng;
 
@@ -49,6 +48,5 @@ pub use controllers::{
 pub use episode::{run_episode, steps_in, Episode, Phases};
 pub use intervention::{intervention_split, InterventionSplit};
 pub use minjerk::MinJerk;
-pub use mpc::{quantile, MpcController, MpcStats};
 pub use plant::Plant;
 pub use rng::Rng;

@@ -82,7 +82,7 @@ pub(super) fn robustness(exp: &Experiment, trials: usize) -> Section {
             ("MPC", vec![]),
             ("(c*) FF+PD", vec![]),
         ];
-        let mut mpc_timing = crate::mpc::MpcTiming::default();
+        let mut mpc_timing = ofc_costs::MpcStats::default();
         for (label, cfg) in &exp.plants {
             let plant = cfg.at_period(task.dt).expect("checked when loaded");
             let fixed = run_policy(task, &plant, trials, seed, &r.policy);

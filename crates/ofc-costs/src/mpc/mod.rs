@@ -10,7 +10,7 @@
 //! closed-loop rollout of the previous plan; the result, resampled to the
 //! control period, overwrites the plan from tick k on, in place (a re-plan
 //! allocates nothing). Timing — when the new plan may be applied, missed
-//! deadlines — is the caller's (`plant_sim::MpcController`). With
+//! deadlines — is [`MpcController`]'s, the controller a control loop calls. With
 //! `[limits] mode = "hard"` the re-plans solve the augmented problem with the
 //! multipliers of a full constrained solve before the reach, held fixed (no
 //! outer iterations at run time).
@@ -26,7 +26,9 @@ use crate::cost::{HoldTerms, ReachingCost};
 use crate::task::{Task, TaskError};
 
 mod checks;
+mod controller;
 use checks::{check_grid, check_replay};
+pub use controller::{ticks_until_ready, MpcController, MpcStats, PlanSwitch};
 
 /// The most line-search step lengths a re-plan may try (`[mpc]
 /// line_search_steps`): the solver's own default range (1 down to 1e-3).
