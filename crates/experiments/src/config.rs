@@ -293,8 +293,7 @@ pub struct Experiment {
     pub plants: Vec<(String, plant_sim::PlantConfig)>,
 }
 
-/// The most trials a row (an experiment, `ofc simulate`) may ask for.
-pub const MAX_TRIALS: usize = 100_000;
+pub use plant_sim::MAX_TRIALS;
 
 /// A command's `--trials N`: between 1 and [`MAX_TRIALS`].
 pub fn check_trials(n: usize) -> Result<(), ExperimentError> {

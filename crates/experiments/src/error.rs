@@ -61,6 +61,24 @@ pub enum ExperimentError {
     BrokenPipe,
 }
 
+impl From<ofc_policy::write::WriteError> for ExperimentError {
+    fn from(e: ofc_policy::write::WriteError) -> Self {
+        use ofc_policy::write::WriteError as W;
+        match e {
+            W::Exists { path } => Self::Exists { path },
+            W::Refused { path, message } => Self::Invalid {
+                what: path,
+                message,
+            },
+            W::Io { path, message } => Self::Io { path, message },
+            other => Self::Io {
+                path: String::new(),
+                message: other.to_string(),
+            },
+        }
+    }
+}
+
 impl ExperimentError {
     pub(crate) fn io(path: &Path, e: impl std::fmt::Display) -> Self {
         Self::Io {

@@ -5,7 +5,7 @@
 use ilqg::AffinePolicy;
 pub use ofc_costs::with_hold;
 use ofc_costs::{MpcController, MpcSettings, MpcStats, Task};
-use plant_sim::{run_episode, Episode, Plant, PlantConfig};
+use plant_sim::{Episode, PlantConfig};
 
 use crate::error::ExperimentError;
 
@@ -46,14 +46,9 @@ pub fn mpc_trials(
     let mut timing = MpcStats::default();
     for i in 0..trials {
         mpc.reset();
-        let mut p = Plant::sample(&task.model, plant, seed.wrapping_add(i as u64));
-        let ep = run_episode(
-            &task.model,
-            &mut p,
-            &mut OnPlant(&mut mpc),
-            &task.q0,
-            plant.phases(task.steps),
-        );
+        let seed = seed.wrapping_add(i as u64);
+        let c = &mut OnPlant(&mut mpc);
+        let ep = plant_sim::run_trial(&task.model, plant, seed, c, &task.q0, task.steps);
         timing.extend(mpc.stats());
         each(i, &ep);
     }

@@ -46,33 +46,6 @@ fn identity(path: &Path) -> PathBuf {
     }
 }
 
-/// What kind of thing sits at `path`, if anything: `Ok(None)` for nothing,
-/// `Ok(Some(()))` for a regular file, an error naming what else it is.
-fn existing(path: &Path) -> Result<Option<()>, ExperimentError> {
-    let meta = match std::fs::symlink_metadata(path) {
-        Ok(m) => m,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-        Err(e) => return Err(ExperimentError::io(path, e)),
-    };
-    let t = meta.file_type();
-    let what = if t.is_file() {
-        return Ok(Some(()));
-    } else if t.is_symlink() {
-        "a symbolic link"
-    } else if t.is_dir() {
-        "a directory"
-    } else {
-        "not a regular file (a FIFO, socket or device)"
-    };
-    Err(ExperimentError::Invalid {
-        what: path.display().to_string(),
-        message: format!(
-            "is {what}; refusing to write over it (choose another output path; \
-             `ofc solve -o -` writes the policy to standard output)"
-        ),
-    })
-}
-
 impl Outputs {
     /// No outputs yet.
     pub fn new() -> Self {
@@ -113,27 +86,7 @@ impl Outputs {
 }
 
 fn check_one(path: &Path, force: bool) -> Result<(), ExperimentError> {
-    if existing(path)?.is_some() && !force {
-        return Err(ExperimentError::Exists {
-            path: path.display().to_string(),
-        });
-    }
-    // No component of the directory may be a file.
-    if let Some(dir) = path.parent() {
-        let mut d = PathBuf::new();
-        for c in dir.components() {
-            d.push(c);
-            if let Ok(m) = std::fs::metadata(&d) {
-                if !m.is_dir() {
-                    return Err(ExperimentError::Invalid {
-                        what: path.display().to_string(),
-                        message: format!("{} is not a directory", d.display()),
-                    });
-                }
-            }
-        }
-    }
-    Ok(())
+    Ok(ofc_policy::write::check_writable(path, force)?)
 }
 
 /// Fails on the first of `paths` that exists (unless `force`) or is not a
@@ -148,97 +101,22 @@ pub fn refuse_existing<'a>(
     Ok(())
 }
 
-/// Writes `contents` to `path` through a temporary file, so that no partial file
-/// is left behind; refuses what [`Outputs::check`] refuses (checked again
-/// here, in case something appeared meanwhile). Without `force` the file is
-/// created exclusively (a hard link of the finished temporary file, which
-/// fails if the path exists): of two writers to one new path, one succeeds
-/// and the other is refused, never silently replaced. With `force` it
-/// replaces the file by a rename.
+/// Writes `text` to `path` so that nothing is lost or overwritten without
+/// asking ([`ofc_policy::write::write_new`]: through a temporary file,
+/// exclusively without `force`).
 pub fn write_new(path: &Path, text: &str, force: bool) -> Result<(), ExperimentError> {
     write_new_bytes(path, text.as_bytes(), force)
 }
 
 /// [`write_new`] for bytes (a library file).
 pub fn write_new_bytes(path: &Path, contents: &[u8], force: bool) -> Result<(), ExperimentError> {
-    check_one(path, force)?;
-    if let Some(dir) = path.parent() {
-        if !dir.as_os_str().is_empty() {
-            std::fs::create_dir_all(dir).map_err(|e| ExperimentError::io(dir, e))?;
-        }
-    }
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "output".into());
-    // Unique per process and per call: two writers never share a temporary.
-    static SERIAL: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
-    let serial = SERIAL.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-    let tmp = path.with_file_name(format!(".{name}.tmp-{}-{serial}", std::process::id()));
-    let f = std::fs::OpenOptions::new()
-        .write(true)
-        .create_new(true)
-        .open(&tmp)
-        .map_err(|e| ExperimentError::io(&tmp, e))?;
-    let _cleanup = RemoveOnDrop::new(&tmp);
-    {
-        use std::io::Write;
-        let mut f = f;
-        f.write_all(contents)
-            .and_then(|()| f.sync_all())
-            .map_err(|e| ExperimentError::io(&tmp, e))?;
-    }
-    if force {
-        std::fs::rename(&tmp, path).map_err(|e| ExperimentError::io(path, e))
-    } else {
-        match std::fs::hard_link(&tmp, path) {
-            Ok(()) => Ok(()),
-            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
-                Err(ExperimentError::Exists {
-                    path: path.display().to_string(),
-                })
-            }
-            // A file system without hard links: a rename after the check.
-            Err(_) => std::fs::rename(&tmp, path).map_err(|e| ExperimentError::io(path, e)),
-        }
-    }
+    Ok(ofc_policy::write::write_new(path, contents, force)?)
 }
 
-/// Removes a temporary file when dropped (after a successful rename there is
-/// nothing left to remove), and while it lives, lists it for
-/// [`remove_temporaries`] on an interrupt.
-struct RemoveOnDrop<'a>(&'a Path);
-
-/// The temporary files being written now.
-static IN_FLIGHT: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
-
-impl<'a> RemoveOnDrop<'a> {
-    fn new(path: &'a Path) -> Self {
-        if let Ok(mut v) = IN_FLIGHT.lock() {
-            v.push(path.to_path_buf());
-        }
-        Self(path)
-    }
-}
-
-impl Drop for RemoveOnDrop<'_> {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_file(self.0);
-        if let Ok(mut v) = IN_FLIGHT.lock() {
-            v.retain(|p| p != self.0);
-        }
-    }
-}
-
-/// Removes every temporary file being written (an interrupt's handler calls
-/// it before the process exits, so SIGINT or SIGTERM leaves no
-/// `.NAME.tmp-PID-N` file behind).
+/// Removes every temporary file being written
+/// ([`ofc_policy::write::remove_temporaries`]).
 pub fn remove_temporaries() {
-    if let Ok(v) = IN_FLIGHT.lock() {
-        for p in v.iter() {
-            let _ = std::fs::remove_file(p);
-        }
-    }
+    ofc_policy::write::remove_temporaries();
 }
 
 /// Installs the SIGINT / SIGTERM handler: remove the temporary files being
@@ -368,57 +246,6 @@ mod tests {
         for bad in ["", "../x", "a/b", ".hidden", "a b", "x\0"] {
             assert!(!is_file_name_safe(bad), "{bad:?}");
         }
-    }
-
-    /// Of writers racing to one new path without --force, exactly one
-    /// succeeds; the others are refused and no temporary file is left.
-    #[test]
-    fn concurrent_writers_cannot_both_succeed() {
-        let dir = std::env::temp_dir().join(format!("ofc-race-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).unwrap();
-        for round in 0..20 {
-            let path = dir.join(format!("out-{round}.json"));
-            let results: Vec<_> = std::thread::scope(|s| {
-                let handles: Vec<_> = (0..4)
-                    .map(|i| {
-                        let path = &path;
-                        s.spawn(move || write_new(path, &format!("writer {i}"), false))
-                    })
-                    .collect();
-                handles.into_iter().map(|h| h.join().unwrap()).collect()
-            });
-            let ok: Vec<usize> = (0..4).filter(|&i| results[i].is_ok()).collect();
-            assert_eq!(ok.len(), 1, "round {round}: {results:?}");
-            for r in results.iter().filter(|r| r.is_err()) {
-                assert!(matches!(r, Err(ExperimentError::Exists { .. })), "{r:?}");
-            }
-            let text = std::fs::read_to_string(&path).unwrap();
-            assert_eq!(text, format!("writer {}", ok[0]));
-        }
-        let left: Vec<_> = std::fs::read_dir(&dir)
-            .unwrap()
-            .filter_map(|e| e.ok())
-            .filter(|e| e.file_name().to_string_lossy().starts_with('.'))
-            .collect();
-        assert!(left.is_empty(), "temporary files left: {left:?}");
-        let _ = std::fs::remove_dir_all(&dir);
-    }
-
-    /// What an interrupt's handler removes: the temporaries in flight, and
-    /// nothing once they are done.
-    #[test]
-    fn an_interrupt_removes_the_temporaries_in_flight() {
-        let dir = std::env::temp_dir().join(format!("ofc-interrupt-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let tmp = dir.join(".x.json.tmp-1-1");
-        std::fs::write(&tmp, "partial").unwrap();
-        let guard = RemoveOnDrop::new(&tmp);
-        remove_temporaries();
-        assert!(!tmp.exists());
-        drop(guard);
-        assert!(IN_FLIGHT.lock().unwrap().iter().all(|p| p != &tmp));
-        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]

@@ -28,6 +28,7 @@
 //! ```
 
 mod arm;
+mod check_model;
 pub mod collision;
 mod cost;
 mod library;
@@ -38,22 +39,24 @@ pub mod terms;
 pub mod throw;
 
 pub use arm::{Arm, ArmDynamics, ArmDynamicsWorkspace, ArmWorkspace, Derivatives, Integrator};
+pub use check_model::check_model;
 pub use cost::{CostBreakdown, HoldTerms, ReachingCost, ReachingCostWorkspace, ThrowTerm, ViaTerm};
 pub use library::{
-    InitLibrary, LibraryEntry, LibraryError, LibraryFingerprint, WarmStart, LIBRARY_FORMAT,
-    MAX_LIBRARY_BYTES, MAX_LIBRARY_ENTRIES,
+    build_library, retarget, solve_entry, BuildProgress, EntrySolve, InitLibrary, LibraryBuild,
+    LibraryEntry, LibraryError, LibraryFingerprint, WarmStart, LIBRARY_FORMAT, MAX_LIBRARY_BYTES,
+    MAX_LIBRARY_ENTRIES,
 };
 pub use mpc::{
     ticks_until_ready, with_hold, MpcController, MpcSettings, MpcStats, PlanSwitch, ReachMpc,
     MAX_LINE_SEARCH_STEPS,
 };
 pub use task::{
-    parse_toml, reach_of, read_toml, task_settings, Clearance, CoarseStage, CollisionConfig,
-    ConstrainedSolverKind, HitError, HorizonConfig, InitialGuess, LimitKind, LimitViolation,
-    Limits, LimitsConfig, LimitsMode, NoiseConfig, NoiseStart, ObstacleConfig, PlanIssue,
-    ReachResult, RobotConfig, SolverConfig, StartConfig, TargetConfig, Task, TaskConfig, TaskError,
-    Throw, ThrowConfig, ThrowError, ViaConfig, ViaPoint, Weights, COARSE_FACTOR,
-    DEFAULT_VELOCITY_CAP, DT_RANGE, MAX_COLLISION_SPHERES, MAX_CONFIG_BYTES, MAX_HIT_SPEED,
-    MAX_OBSTACLES, MAX_STEPS, MAX_SUBSTEPS, MAX_THROW_SPEED, MAX_VIA_POINTS, MAX_WEIGHT,
-    MIN_COARSE_STEPS,
+    check_against, parse_toml, planning_model, policy_file, reach_of, read_toml, task_settings,
+    Clearance, CoarseStage, CollisionConfig, ConstrainedSolverKind, HitError, HorizonConfig,
+    InitialGuess, LimitKind, LimitViolation, Limits, LimitsConfig, LimitsMode, NoiseConfig,
+    NoiseStart, ObstacleConfig, PlanIssue, ReachResult, RobotConfig, SolverConfig, StartConfig,
+    TargetConfig, Task, TaskConfig, TaskError, Throw, ThrowConfig, ThrowError, ViaConfig, ViaPoint,
+    Weights, COARSE_FACTOR, DEFAULT_VELOCITY_CAP, DT_RANGE, MAX_COLLISION_SPHERES,
+    MAX_CONFIG_BYTES, MAX_HIT_SPEED, MAX_OBSTACLES, MAX_STEPS, MAX_SUBSTEPS, MAX_THROW_SPEED,
+    MAX_VIA_POINTS, MAX_WEIGHT, MIN_COARSE_STEPS,
 };

@@ -40,6 +40,7 @@ use ilqg::AffinePolicy;
 use serde::{Deserialize, Serialize};
 
 mod json;
+pub mod write;
 
 /// The format this crate writes.
 pub const FORMAT: &str = "ofc-policy/2";
@@ -351,6 +352,13 @@ impl PolicyFile {
     /// Number of control steps K.
     pub fn horizon(&self) -> usize {
         self.policy.horizon()
+    }
+
+    /// Writes the file as JSON to `path`; an existing file is kept unless
+    /// `force` ([`write::write_new`]: through a temporary file, nothing left
+    /// half-written).
+    pub fn write(&self, path: &Path, force: bool) -> Result<(), write::WriteError> {
+        write::write_new(path, self.to_json().as_bytes(), force)
     }
 
     /// As JSON text (numbers round-trip exactly).

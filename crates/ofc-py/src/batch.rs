@@ -150,6 +150,19 @@ fn _result_from_state(header: &str, arrays: &[u8]) -> PyResult<PyResult_> {
     })
 }
 
+/// One target of a local library build done, on standard error.
+fn progress_line(k: usize, n: usize, t: [f64; 3], s: &ofc_costs::EntrySolve, elapsed: f64) {
+    let what = match s {
+        Ok((_, cost, its, secs)) => format!("cost {cost:.5}, {its} iterations, {secs:.2} s"),
+        Err(why) => format!("skipped: {why}"),
+    };
+    let left = elapsed / k as f64 * (n - k) as f64;
+    eprintln!(
+        "[{k}/{n}] target ({:.3}, {:.3}, {:.3}): {what}; {left:.0} s left",
+        t[0], t[1], t[2]
+    );
+}
+
 /// A solve of a batch that gave no `Result`: the task was invalid, or its
 /// worker raised or died. `status` is "Error" and `converged` False, as a
 /// `Result`'s would be, so that a batch's outcomes read alike.
@@ -413,7 +426,13 @@ impl PyLibrary {
         let task = &task.task;
         let Some(executor) = executor else {
             let b = py
-                .detach(|| experiments::library::build_library(task, &targets, 0, !progress))
+                .detach(|| {
+                    ofc_costs::build_library(task, &targets, 0, &|k, n, target, s, t| {
+                        if progress {
+                            progress_line(k, n, target, s, t)
+                        }
+                    })
+                })
                 .map_err(err)?;
             return Ok(Self {
                 lib: b.library,
@@ -424,7 +443,7 @@ impl PyLibrary {
         let mut skipped = vec![];
         let mut tasks = vec![];
         for &t in &targets {
-            match experiments::library::retarget(task, t) {
+            match ofc_costs::retarget(task, t) {
                 Ok(task) => tasks.push(Some(task)),
                 Err(e) => {
                     skipped.push((t, e.to_string()));
@@ -476,7 +495,7 @@ impl PyLibrary {
     #[pyo3(signature = (path, force = false))]
     fn save(&self, path: PathBuf, force: bool) -> PyResult<()> {
         let bytes = self.lib.to_bytes().map_err(err)?;
-        experiments::write_new_bytes(&path, &bytes, force)
+        ofc_policy::write::write_new(&path, &bytes, force)
             .map_err(|e| err(e.to_string().replace("--force", "force=True")))
     }
 

@@ -234,7 +234,7 @@ impl PyTask {
     /// its orientation), validated again.
     fn with_target(&self, target: &Bound<'_, PyAny>) -> PyResult<Self> {
         let t = vector_of(target, "with_target: target", 3)?;
-        let task = experiments::library::retarget(&self.task, [t[0], t[1], t[2]]).map_err(err)?;
+        let task = ofc_costs::retarget(&self.task, [t[0], t[1], t[2]]).map_err(err)?;
         Ok(Self { task })
     }
 
@@ -291,7 +291,7 @@ impl PyResult_ {
                 clearance_mm: r.clearance.map(|c| c.smallest_mm),
                 coarse: r.coarse,
             },
-            policy: experiments::policy_file(task, &r.policy),
+            policy: ofc_costs::policy_file(task, &r.policy),
         }
     }
 }
@@ -482,7 +482,7 @@ fn plant_config(plant: Option<&Bound<'_, PyAny>>) -> PyResult<plant_sim::PlantCo
 }
 
 /// The most trials `simulate` runs in one call (as `ofc simulate --trials`).
-const MAX_TRIALS: usize = experiments::MAX_TRIALS;
+const MAX_TRIALS: usize = plant_sim::MAX_TRIALS;
 
 /// Runs `policy` on the simulated plant (hold, reach, hold; 500 Hz by
 /// default) for `trials` seeded trials, with the GIL released, as
@@ -505,7 +505,7 @@ fn simulate<'py>(
         )));
     }
     let pf = &policy.pf;
-    let model = experiments::planning_model(pf, "<policy>").map_err(err)?;
+    let model = ofc_costs::planning_model(pf, "<policy>").map_err(err)?;
     let plant = plant_config(plant)?.at_period(pf.meta.dt).map_err(err)?;
     plant.validate_for(pf.meta.joint_names.len()).map_err(err)?;
     let affine = &policy.pf.policy;
@@ -514,15 +514,11 @@ fn simulate<'py>(
         (0..trials)
             .map(|i| {
                 let s = seed.wrapping_add(i as u64);
-                let mut p = plant_sim::Plant::sample(&model, &plant, s);
-                let ep = plant_sim::run_episode(
-                    &model,
-                    &mut p,
-                    &mut plant_sim::OfcController { policy: affine },
-                    &q0,
-                    plant.phases(pf.horizon()),
-                );
-                (s, ep)
+                let c = &mut plant_sim::OfcController { policy: affine };
+                (
+                    s,
+                    plant_sim::run_trial(&model, &plant, s, c, &q0, pf.horizon()),
+                )
             })
             .collect::<Vec<_>>()
     });
@@ -573,7 +569,7 @@ fn check_model(urdf: PathBuf, tip: &str, q0: Option<&Bound<'_, PyAny>>) -> PyRes
         Some(q) => vector(q, "check_model: q0")?,
         None => vec![],
     };
-    experiments::check_model(Path::new(&urdf), tip, &q0, &[]).map_err(err)
+    ofc_costs::check_model(Path::new(&urdf), tip, &q0, &[]).map_err(err)
 }
 
 /// Optimal feedback control (iLQG) for robot arms, after Mitrovic et al.,

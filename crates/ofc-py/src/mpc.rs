@@ -123,8 +123,7 @@ impl PyMpc {
         }
         // The plan must be the task's: every field that defines the robot,
         // the start, the target and the grid (as `ofc simulate --task`).
-        experiments::check_against(&plan.pf, "Mpc: the plan", &task.task, "the task")
-            .map_err(err)?;
+        ofc_costs::check_against(&plan.pf, "Mpc: the plan", &task.task, "the task").map_err(err)?;
         let mut settings = task.task.config.mpc.clone();
         if let Some(m) = knot_spacing {
             settings.knot_spacing = m;

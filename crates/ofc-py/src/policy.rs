@@ -67,7 +67,8 @@ impl PyPolicy {
     /// unless `force=True`, as `ofc solve -o` does.
     #[pyo3(signature = (path, force = false))]
     fn write(&self, path: PathBuf, force: bool) -> PyResult<()> {
-        experiments::write_new(&path, &self.pf.to_json(), force)
+        self.pf
+            .write(&path, force)
             .map_err(|e| err(e.to_string().replace("--force", "force=True")))
     }
 

@@ -31,6 +31,26 @@ pub struct Episode {
     pub penetration: Vec<f64>,
 }
 
+/// The most trials one run may ask for (an experiment's row, `ofc simulate`,
+/// `ofc.simulate`).
+pub const MAX_TRIALS: usize = 100_000;
+
+/// One seeded trial: a plant drawn from `plant` with `seed`
+/// ([`Plant::sample`]), and the episode on it (hold, a reach of `steps`
+/// control periods, hold; [`run_episode`]) under `controller` from `q0`. The
+/// one trial of the command line, the experiments and the Python package.
+pub fn run_trial(
+    planning: &Model,
+    plant: &crate::PlantConfig,
+    seed: u64,
+    controller: &mut dyn Controller,
+    q0: &[f64],
+    steps: usize,
+) -> Episode {
+    let mut p = Plant::sample(planning, plant, seed);
+    run_episode(planning, &mut p, controller, q0, plant.phases(steps))
+}
+
 /// Control periods of `dt` s in `seconds`, rounded: the steps of
 /// [`run_episode`]'s holds.
 pub fn steps_in(seconds: f64, dt: f64) -> usize {

@@ -7,8 +7,8 @@ use std::time::Instant;
 
 use ofc_costs::{LimitKind, ReachResult, Task};
 use plant_sim::{
-    intervention_split, largest_velocity_gain, max_diagonal_gains, run_episode, Controller,
-    Episode, MinJerk, MinJerkPd, OfcController, Plant, PlantConfig,
+    intervention_split, largest_velocity_gain, max_diagonal_gains, Controller, Episode, MinJerk,
+    MinJerkPd, OfcController, PlantConfig,
 };
 use wam_model::Data;
 
@@ -94,14 +94,14 @@ pub fn run_trials<'a>(
 ) -> Vec<Episode> {
     (0..trials)
         .map(|i| {
-            let mut p = Plant::sample(&task.model, plant, seed.wrapping_add(i as u64));
-            let mut c = make();
-            run_episode(
+            let seed = seed.wrapping_add(i as u64);
+            plant_sim::run_trial(
                 &task.model,
-                &mut p,
-                c.as_mut(),
+                plant,
+                seed,
+                make().as_mut(),
                 &task.q0,
-                plant.phases(task.steps),
+                task.steps,
             )
         })
         .collect()
@@ -307,7 +307,7 @@ fn largest_excursion(task: &Task, r: &ReachResult, eps: &[Episode]) -> (f64, usi
 fn policy_file(exp: &str, row: &str, task: &Task, r: &ReachResult) -> (String, String) {
     (
         policy_name(exp, row),
-        crate::policy_file::policy_file(task, &r.policy).to_json(),
+        ofc_costs::policy_file(task, &r.policy).to_json(),
     )
 }
 

@@ -7,9 +7,11 @@ use serde::{Deserialize, Serialize};
 
 use crate::task::Task;
 
+mod build;
 mod file;
 mod fingerprint;
 
+pub use build::{build_library, retarget, solve_entry, BuildProgress, EntrySolve, LibraryBuild};
 pub use file::{LibraryError, LIBRARY_FORMAT, MAX_LIBRARY_BYTES, MAX_LIBRARY_ENTRIES};
 pub use fingerprint::LibraryFingerprint;
 

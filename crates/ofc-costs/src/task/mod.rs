@@ -24,6 +24,7 @@ use crate::terms::{
 mod coarse;
 mod config;
 mod outlook;
+mod policy_file;
 mod report;
 mod stability;
 mod validate;
@@ -34,6 +35,7 @@ pub use config::{
     StartConfig, TargetConfig, TaskConfig, ThrowConfig, ViaConfig, Weights, COARSE_FACTOR,
     MIN_COARSE_STEPS,
 };
+pub use policy_file::{check_against, planning_model, policy_file};
 pub use report::{
     Clearance, CoarseStage, HitError, LimitKind, LimitViolation, PlanIssue, ReachResult, ThrowError,
 };
@@ -158,6 +160,15 @@ pub enum TaskError {
         value: String,
         /// What is wrong.
         reason: String,
+    },
+    /// A policy file that was not solved for the task, or whose planning
+    /// model cannot be rebuilt.
+    #[error("{what}: {message}")]
+    Policy {
+        /// The policy (and the task) it is about.
+        what: String,
+        /// What differs, or why.
+        message: String,
     },
     /// The target is farther from the first joint than the arm can reach.
     #[error("[target] position {target:?} is {distance:.3} m from the arm's first joint, beyond its reach of {reach:.3} m")]

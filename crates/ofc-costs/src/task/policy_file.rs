@@ -5,11 +5,11 @@
 use ofc_policy::{PlanningModel, PolicyFile, PolicyMeta, FORMAT};
 use wam_model::Model;
 
-use crate::error::ExperimentError;
+use super::{Task, TaskError};
 
 /// The policy file of `policy`, solved for `task`: the law and everything needed
 /// to run it (the URDF text, friction, rotor inertia, gravity, integrator).
-pub fn policy_file(task: &ofc_costs::Task, policy: &ilqg::AffinePolicy) -> PolicyFile {
+pub fn policy_file(task: &Task, policy: &ilqg::AffinePolicy) -> PolicyFile {
     let m = &task.model;
     let meta = PolicyMeta {
         format: FORMAT.into(),
@@ -38,8 +38,8 @@ pub fn policy_file(task: &ofc_costs::Task, policy: &ilqg::AffinePolicy) -> Polic
     }
 }
 
-fn invalid(what: &str, message: String) -> ExperimentError {
-    ExperimentError::Invalid {
+fn invalid(what: &str, message: String) -> TaskError {
+    TaskError::Policy {
         what: what.to_string(),
         message,
     }
@@ -47,7 +47,7 @@ fn invalid(what: &str, message: String) -> ExperimentError {
 
 /// The planning model a policy file carries (`ofc-policy/2`), rebuilt: the
 /// robot `simulate` runs the policy on when no task is given.
-pub fn planning_model(pf: &PolicyFile, name: &str) -> Result<Model, ExperimentError> {
+pub fn planning_model(pf: &PolicyFile, name: &str) -> Result<Model, TaskError> {
     let Some(pm) = &pf.meta.planning_model else {
         return Err(invalid(
             name,
@@ -85,9 +85,9 @@ pub fn planning_model(pf: &PolicyFile, name: &str) -> Result<Model, ExperimentEr
 pub fn check_against(
     pf: &PolicyFile,
     name: &str,
-    task: &ofc_costs::Task,
+    task: &Task,
     task_name: &str,
-) -> Result<(), ExperimentError> {
+) -> Result<(), TaskError> {
     let mismatch = |field: &str, policy: String, in_task: String| {
         Err(invalid(
             &format!("{name} and {task_name}"),
