@@ -75,9 +75,8 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             });
         }
         check_finite("u_init", u_init)?;
-        if problem.noise().is_some() && self.noise_w.len() != kk * nu {
-            self.noise_w.resize(kk * nu, 0.0);
-            self.noise_w_prev.resize(kk * nu, 0.0);
+        if problem.noise().is_some() && self.noise.w.len() != kk * nu {
+            self.noise.resize(kk * nu);
         }
         self.sol.cost_history.clear();
         self.sol.iterations = 0;

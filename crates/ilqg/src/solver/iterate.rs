@@ -59,7 +59,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
         // them (`checking`), and the solve ends if none moved.
         let settle = problem.noise().is_some() && s.noise_weights == NoiseWeights::Settled;
         let mut checking = false;
-        self.noise_frozen = false;
+        self.noise.frozen = false;
         let status = 'solve: {
             for iter in (self.sol.iterations + 1)..=s.max_iterations {
                 if let Some(limit) = s.time_limit_s {
@@ -89,10 +89,10 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
                 let mut settled = false;
                 if settle {
                     if checking {
-                        settled = self.noise_weights_settled(s.noise_weight_tol);
+                        settled = self.noise.settled(s.noise_weight_tol);
                         checking = false;
                     }
-                    self.noise_frozen = true;
+                    self.noise.frozen = true;
                 }
                 if problem.noise().is_some() {
                     // The expected cost of the current plan under this pass's noise
@@ -358,22 +358,6 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
     /// Keeps the current noise weights aside and lets the next backward pass
     /// recompute them ([`NoiseWeights::Settled`]).
     fn begin_noise_check(&mut self) {
-        self.noise_w_prev.copy_from_slice(&self.noise_w);
-        self.noise_frozen = false;
-    }
-
-    /// Whether the recomputed weights moved by at most `tol` of the largest.
-    fn noise_weights_settled(&self, tol: f64) -> bool {
-        let largest = self
-            .noise_w
-            .iter()
-            .chain(&self.noise_w_prev)
-            .fold(0.0f64, |m, w| m.max(w.abs()));
-        let moved = self
-            .noise_w
-            .iter()
-            .zip(&self.noise_w_prev)
-            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-        moved <= tol * largest
+        self.noise.begin_check();
     }
 }

@@ -32,7 +32,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
         let nz = nx + nu;
         let stored = self.stored_structure();
         let stride = self.fz_stride();
-        let noisy = problem.noise().is_some() && self.noise_w.len() == kk * nu;
+        let noisy = problem.noise().is_some() && self.noise.w.len() == kk * nu;
         let (p, p_next) = self.kkt_p.split_at_mut(nx);
         p_next.copy_from_slice(&self.lin.lx[kk * nx..(kk + 1) * nx]);
         let mut scale = 0.0f64;
@@ -51,7 +51,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
                 let mut lu = self.lin.lu[k * nu + i];
                 if noisy {
                     // The noise terms' expected cost Σ w u² is part of the objective.
-                    lu += 2.0 * self.noise_w[k * nu + i] * self.sol.u[k * nu + i];
+                    lu += 2.0 * self.noise.w[k * nu + i] * self.sol.u[k * nu + i];
                 }
                 let fu_p = dot(col, p_next);
                 g[k * nu + i] = lu + fu_p;

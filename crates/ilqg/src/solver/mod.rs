@@ -35,6 +35,7 @@ mod forward;
 mod iterate;
 mod kkt;
 mod linearize;
+mod noise;
 mod phases;
 mod schedule;
 pub(crate) mod solution;
@@ -87,13 +88,9 @@ pub struct Solver<D: Dynamics, C: Cost> {
     /// Per extra thread: workspaces and scratch (x_next, then nx × nz).
     #[cfg_attr(not(feature = "parallel"), allow(dead_code))]
     pool: Vec<(D::Workspace, C::Workspace, Vec<f64>)>,
-    /// With control noise: its weights ½ σ_j² d_kj from the last backward
-    /// pass (K·nu), and the deterministic part of the current cost.
-    noise_w: Vec<f64>,
-    /// The weights before their latest update ([`NoiseWeights::Settled`]).
-    noise_w_prev: Vec<f64>,
-    /// Whether the backward pass keeps `noise_w` instead of recomputing it.
-    noise_frozen: bool,
+    /// With control noise: its weights from the last backward pass.
+    noise: noise::NoiseTerms,
+    /// The deterministic part of the current cost.
     cost_det: f64,
     /// The costate recursion's two knots (2·nx), for the KKT residuals.
     kkt_p: Vec<f64>,
@@ -202,9 +199,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
             u_start: vec![0.0; kk * nu],
             x_start: vec![0.0; (kk + 1) * nx],
             pool: Vec::new(),
-            noise_w: vec![0.0; noise_len],
-            noise_w_prev: vec![0.0; noise_len],
-            noise_frozen: false,
+            noise: noise::NoiseTerms::new(noise_len),
             cost_det: f64::NAN,
             kkt_p: vec![0.0; 2 * nx],
             kkt_g: vec![0.0; kk * nu],
@@ -246,9 +241,8 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
         self.x_start.resize((h + 1) * nx, 0.0);
         self.sol.resize(h);
         self.best.resize(h);
-        if !self.noise_w.is_empty() || self.noise_w.capacity() > 0 {
-            self.noise_w.resize(h * nu, 0.0);
-            self.noise_w_prev.resize(h * nu, 0.0);
+        if !self.noise.w.is_empty() || self.noise.w.capacity() > 0 {
+            self.noise.resize(h * nu);
         }
         Ok(())
     }
@@ -439,7 +433,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
                 self.sol.x.copy_from_slice(&self.x_start);
                 self.sol.cost = j0;
                 self.cost_det = j0;
-                self.noise_w.fill(0.0);
+                self.noise.w.fill(0.0);
                 self.sol.k_ff.fill(0.0);
                 self.sol.gains.fill(0.0);
                 let second = self.run_strategy(problem, observer, start, BoundsStrategy::BoxQp);
@@ -525,7 +519,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
     fn record_nominal(&mut self, j: f64) -> f64 {
         self.sol.cost = j;
         self.cost_det = j;
-        self.noise_w.fill(0.0);
+        self.noise.w.fill(0.0);
         self.sol.cost_history.push(j);
         j
     }
@@ -533,7 +527,7 @@ impl<D: Dynamics, C: Cost> Solver<D, C> {
     /// Σ_k Σ_j ½ σ_j² d_kj u_kj²: the control noise's part of the expected
     /// cost of controls `u` under the last backward pass (0 without noise).
     fn noise_cost(&self, u: &[f64]) -> f64 {
-        self.noise_w.iter().zip(u).map(|(w, v)| w * v * v).sum()
+        self.noise.cost(u)
     }
 
     fn finish(&mut self, status: Status, start: Instant) -> &Solution {
