@@ -9,6 +9,7 @@ use std::path::{Path, PathBuf};
 
 mod batch;
 mod mpc;
+mod pickle;
 mod policy;
 use mpc::PyMpc;
 use policy::{gains_array, u_array, x_array, PyPolicy};

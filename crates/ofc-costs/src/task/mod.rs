@@ -12,7 +12,7 @@ use ilqg::{
     StateBox,
 };
 use serde::{Deserialize, Serialize};
-use wam_model::{Data, Model, ModelError};
+use wam_model::{Data, Model};
 
 use crate::arm::ArmDynamics;
 use crate::collision::TaskConstraints;
@@ -23,6 +23,8 @@ use crate::terms::{
 
 mod coarse;
 mod config;
+mod error;
+mod issues;
 mod outlook;
 mod policy_file;
 mod report;
@@ -35,6 +37,8 @@ pub use config::{
     StartConfig, TargetConfig, TaskConfig, ThrowConfig, ViaConfig, Weights, COARSE_FACTOR,
     MIN_COARSE_STEPS,
 };
+use error::invalid;
+pub use error::{parse_toml, read_toml, TaskError};
 pub use policy_file::{check_against, planning_model, policy_file};
 pub use report::{
     Clearance, CoarseStage, HitError, LimitKind, LimitViolation, PlanIssue, ReachResult, ThrowError,
@@ -76,119 +80,9 @@ pub const MAX_COLLISION_SPHERES: usize = 200;
 /// The largest task, plant or experiment file read (bytes).
 pub const MAX_CONFIG_BYTES: u64 = 1024 * 1024;
 
-/// Reads a TOML configuration file with the project's bounds
-/// ([`MAX_CONFIG_BYTES`], a regular file), refusing JSON (a policy file given
-/// where a task goes), and parses it; errors name the file and are short.
-pub fn read_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, TaskError> {
-    let text =
-        wam_model::read_text_file(path, MAX_CONFIG_BYTES).map_err(|source| TaskError::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
-    parse_toml(&text, &path.display().to_string())
-}
-
-/// Parses TOML text (see [`read_toml`]); `name` labels the errors.
-pub fn parse_toml<T: serde::de::DeserializeOwned>(text: &str, name: &str) -> Result<T, TaskError> {
-    if text.trim_start().starts_with('{') {
-        return Err(TaskError::Toml {
-            path: name.to_string(),
-            message: "this is JSON (a policy file?), not a TOML configuration".into(),
-        });
-    }
-    toml::from_str(text).map_err(|e| TaskError::Toml {
-        path: name.to_string(),
-        message: shorten_lines(&e.to_string()),
-    })
-}
-
-/// Each line of a parser's message cut to 200 characters: its excerpt of a
-/// long line must not print the whole line.
-fn shorten_lines(message: &str) -> String {
-    message
-        .lines()
-        .map(|l| {
-            if l.chars().count() > 200 {
-                let mut s: String = l.chars().take(200).collect();
-                s.push_str(" …");
-                s
-            } else {
-                l.to_string()
-            }
-        })
-        .collect::<Vec<_>>()
-        .join("\n")
-}
-
 /// The paper's joint-velocity cap used where no velocity limit is configured
 /// (rad/s); see docs/ofc-costs.md.
 pub const DEFAULT_VELOCITY_CAP: f64 = 3.0;
-
-/// Everything that can be wrong with a task.
-#[derive(Debug, thiserror::Error)]
-pub enum TaskError {
-    /// The task file could not be read.
-    #[error("cannot read task file {path}: {source}")]
-    Io {
-        /// The file.
-        path: PathBuf,
-        /// Why.
-        source: std::io::Error,
-    },
-    /// TOML syntax, an unknown or missing key, or a value of the wrong type.
-    #[error("{path}: {message}")]
-    Toml {
-        /// The file (or `<string>`).
-        path: String,
-        /// toml's message (names the key and line).
-        message: String,
-    },
-    /// The robot could not be loaded.
-    #[error("robot.urdf {path}: {source}")]
-    Model {
-        /// The URDF.
-        path: PathBuf,
-        /// Why.
-        source: ModelError,
-    },
-    /// A value out of range or inconsistent with the robot.
-    #[error("{key} = {value}: {reason}")]
-    Invalid {
-        /// The config key, e.g. `limits.q_min`.
-        key: String,
-        /// The offending value.
-        value: String,
-        /// What is wrong.
-        reason: String,
-    },
-    /// A policy file that was not solved for the task, or whose planning
-    /// model cannot be rebuilt.
-    #[error("{what}: {message}")]
-    Policy {
-        /// The policy (and the task) it is about.
-        what: String,
-        /// What differs, or why.
-        message: String,
-    },
-    /// The target is farther from the first joint than the arm can reach.
-    #[error("[target] position {target:?} is {distance:.3} m from the arm's first joint, beyond its reach of {reach:.3} m")]
-    OutOfReach {
-        /// The target position.
-        target: [f64; 3],
-        /// Its distance from the first joint.
-        distance: f64,
-        /// The arm's reach (sum of link lengths plus the tool offset).
-        reach: f64,
-    },
-}
-
-fn invalid(key: &str, value: impl std::fmt::Debug, reason: impl Into<String>) -> TaskError {
-    TaskError::Invalid {
-        key: key.to_string(),
-        value: format!("{value:?}"),
-        reason: reason.into(),
-    }
-}
 
 /// Limits in force for a task (all n entries).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
