@@ -170,6 +170,133 @@ pub(crate) fn build(
     base: Option<&str>,
     tip: &str,
 ) -> Result<Model, ModelError> {
+    check_names(robot)?;
+    let links: HashMap<&str, &urdf_rs::Link> =
+        robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
+    let (path, base_name) = chain_path(robot, &links, base, tip)?;
+
+    // Children of every link (for merging fixed subtrees and detecting branches).
+    let mut children: HashMap<&str, Vec<&urdf_rs::Joint>> = HashMap::new();
+    for j in &robot.joints {
+        children.entry(j.parent.link.as_str()).or_default().push(j);
+    }
+    let on_path: std::collections::HashSet<&str> = path.iter().map(|j| j.name.as_str()).collect();
+
+    let mut joints: Vec<Joint> = Vec::new();
+    let mut frozen: Vec<String> = Vec::new();
+    let (mut q_min, mut q_max, mut qd_max, mut tau_max) = (vec![], vec![], vec![], vec![]);
+    let (mut viscous, mut coulomb) = (vec![], vec![]);
+    // Transform from the current body frame (or base) to the frame reached so far.
+    let mut pending = Placement::IDENTITY;
+    let mut chain_links: Vec<ChainLink> = Vec::new();
+    for j in &path {
+        // Where j's parent link sits: on the current body, at `pending`.
+        chain_links.push(ChainLink {
+            name: j.parent.link.clone(),
+            body: joints.len().checked_sub(1),
+            placement: pending,
+        });
+        let origin = Placement::from_xyz_rpy(j.origin.xyz.0, j.origin.rpy.0);
+        // The parent link of j is either the base or a link already folded into
+        // the current body through `pending`.
+        let parent_link = j.parent.link.as_str();
+        // Inertia of everything rigid at the parent link (off the chain): add it to
+        // the current body, expressed through `pending`. The base's is irrelevant.
+        if let Some(last) = joints.last_mut() {
+            let sub = rigid_subtree(parent_link, &links, &children, &on_path, 0, &mut frozen)?;
+            last.inertia
+                .add_assign(&sub.transformed(&pending.rot, pending.pos));
+        } else {
+            // What hangs off the base does not move: its inertia is irrelevant
+            // (but its numbers are checked, and its moving joints noted).
+            rigid_subtree(parent_link, &links, &children, &on_path, 0, &mut frozen)?;
+        }
+        pending = pending.compose(&origin);
+        use urdf_rs::JointType as T;
+        let kind = match j.joint_type {
+            T::Fixed => continue,
+            T::Prismatic => JointKind::Prismatic,
+            _ => JointKind::Revolute,
+        };
+        let MovingJoint {
+            axis,
+            lo,
+            hi,
+            vel,
+            eff,
+            damping,
+            friction,
+        } = moving_joint(j)?;
+        joints.push(Joint {
+            name: j.name.clone(),
+            kind,
+            placement: pending,
+            axis,
+            inertia: SpatialInertia::default(),
+        });
+        pending = Placement::IDENTITY;
+        q_min.push(lo);
+        q_max.push(hi);
+        qd_max.push(vel);
+        tau_max.push(eff);
+        viscous.push(damping);
+        coulomb.push(friction);
+    }
+    if joints.is_empty() {
+        return Err(ModelError::NoJoints {
+            base: base_name,
+            tip: tip.to_string(),
+        });
+    }
+    // The tip link and its rigid subtree belong to the last body too.
+    let sub = rigid_subtree(tip, &links, &children, &on_path, 0, &mut frozen)?;
+    joints
+        .last_mut()
+        .expect("non-empty")
+        .inertia
+        .add_assign(&sub.transformed(&pending.rot, pending.pos));
+
+    chain_links.push(ChainLink {
+        name: tip.to_string(),
+        body: Some(joints.len() - 1),
+        placement: pending,
+    });
+    let n = joints.len();
+    let model = Model {
+        robot_name: robot.name.clone(),
+        base_link: base_name,
+        tip_link: tip.to_string(),
+        joints,
+        tool: pending,
+        q_min,
+        q_max,
+        qd_max,
+        tau_max,
+        friction: Friction {
+            viscous,
+            coulomb,
+            steepness: PAPER_STEEPNESS,
+            enabled: true,
+        },
+        armature: vec![0.0; n],
+        gravity: [0.0, 0.0, -STANDARD_GRAVITY],
+        frozen_joints: frozen,
+        chain_links,
+    };
+    // A singular mass matrix means some joint moves nothing.
+    let mut data = crate::Data::new(&model);
+    let mut m = vec![0.0; n * n];
+    crate::mass_matrix(&model, &mut data, &vec![0.0; n], &mut m);
+    if let Err(k) = crate::linalg::cholesky_in_place(&mut m, n) {
+        return Err(ModelError::SingularMassMatrix {
+            joint: model.joints[k].name.clone(),
+        });
+    }
+    Ok(model)
+}
+
+/// The URDF's size, and its link and joint names unique.
+fn check_names(robot: &urdf_rs::Robot) -> Result<(), ModelError> {
     if robot.joints.len() > MAX_URDF_JOINTS {
         return Err(ModelError::TooLarge {
             what: "joints",
@@ -195,8 +322,17 @@ pub(crate) fn build(
             });
         }
     }
-    let links: HashMap<&str, &urdf_rs::Link> =
-        robot.links.iter().map(|l| (l.name.as_str(), l)).collect();
+    Ok(())
+}
+
+/// The joints from `base` (or the root) to `tip`, base first, each of a
+/// supported kind with a finite origin, and the base link's name.
+fn chain_path<'r>(
+    robot: &'r urdf_rs::Robot,
+    links: &HashMap<&str, &urdf_rs::Link>,
+    base: Option<&str>,
+    tip: &'r str,
+) -> Result<(Vec<&'r urdf_rs::Joint>, String), ModelError> {
     let available = || {
         robot
             .links
@@ -294,228 +430,146 @@ pub(crate) fn build(
         }
         check_origin(j)?;
     }
+    Ok((path, base_name))
+}
 
-    // Children of every link (for merging fixed subtrees and detecting branches).
-    let mut children: HashMap<&str, Vec<&urdf_rs::Joint>> = HashMap::new();
-    for j in &robot.joints {
-        children.entry(j.parent.link.as_str()).or_default().push(j);
+// Inertia of a link plus everything attached below it off the chain,
+// expressed in that link's frame. A moving joint off the chain (a gripper's
+// fingers, a second arm) is frozen at its zero position, as a reduced model
+// would (Pinocchio's buildReducedModel): its subtree becomes fixed mass,
+// and its name goes into `frozen`.
+fn rigid_subtree(
+    link: &str,
+    links: &HashMap<&str, &urdf_rs::Link>,
+    children: &HashMap<&str, Vec<&urdf_rs::Joint>>,
+    on_path: &std::collections::HashSet<&str>,
+    depth: usize,
+    frozen: &mut Vec<String>,
+) -> Result<SpatialInertia, ModelError> {
+    let mut total = match links.get(link) {
+        Some(l) => link_inertia(l)?,
+        None => SpatialInertia::default(),
+    };
+    if depth > 10_000 {
+        return Ok(total);
     }
-    let on_path: std::collections::HashSet<&str> = path.iter().map(|j| j.name.as_str()).collect();
-
-    // Inertia of a link plus everything attached below it off the chain,
-    // expressed in that link's frame. A moving joint off the chain (a gripper's
-    // fingers, a second arm) is frozen at its zero position, as a reduced model
-    // would (Pinocchio's buildReducedModel): its subtree becomes fixed mass,
-    // and its name goes into `frozen`.
-    fn rigid_subtree(
-        link: &str,
-        links: &HashMap<&str, &urdf_rs::Link>,
-        children: &HashMap<&str, Vec<&urdf_rs::Joint>>,
-        on_path: &std::collections::HashSet<&str>,
-        depth: usize,
-        frozen: &mut Vec<String>,
-    ) -> Result<SpatialInertia, ModelError> {
-        let mut total = match links.get(link) {
-            Some(l) => link_inertia(l)?,
-            None => SpatialInertia::default(),
-        };
-        if depth > 10_000 {
-            return Ok(total);
+    for j in children.get(link).map(|v| v.as_slice()).unwrap_or(&[]) {
+        if on_path.contains(j.name.as_str()) {
+            continue;
         }
-        for j in children.get(link).map(|v| v.as_slice()).unwrap_or(&[]) {
-            if on_path.contains(j.name.as_str()) {
-                continue;
-            }
-            check_origin(j)?;
-            if j.joint_type != urdf_rs::JointType::Fixed {
-                frozen.push(j.name.clone());
-            }
-            let sub = rigid_subtree(&j.child.link, links, children, on_path, depth + 1, frozen)?;
-            let pl = Placement::from_xyz_rpy(j.origin.xyz.0, j.origin.rpy.0);
-            total.add_assign(&sub.transformed(&pl.rot, pl.pos));
+        check_origin(j)?;
+        if j.joint_type != urdf_rs::JointType::Fixed {
+            frozen.push(j.name.clone());
         }
-        Ok(total)
+        let sub = rigid_subtree(&j.child.link, links, children, on_path, depth + 1, frozen)?;
+        let pl = Placement::from_xyz_rpy(j.origin.xyz.0, j.origin.rpy.0);
+        total.add_assign(&sub.transformed(&pl.rot, pl.pos));
     }
+    Ok(total)
+}
 
-    let mut joints: Vec<Joint> = Vec::new();
-    let mut frozen: Vec<String> = Vec::new();
-    let (mut q_min, mut q_max, mut qd_max, mut tau_max) = (vec![], vec![], vec![], vec![]);
-    let (mut viscous, mut coulomb) = (vec![], vec![]);
-    // Transform from the current body frame (or base) to the frame reached so far.
-    let mut pending = Placement::IDENTITY;
-    let mut chain_links: Vec<ChainLink> = Vec::new();
-    for j in &path {
-        // Where j's parent link sits: on the current body, at `pending`.
-        chain_links.push(ChainLink {
-            name: j.parent.link.clone(),
-            body: joints.len().checked_sub(1),
-            placement: pending,
+/// What a moving joint of the chain brings: its unit axis, position limits
+/// (±∞ for a continuous joint), velocity and effort limits (∞ when the file
+/// gives 0) and its URDF damping and friction.
+struct MovingJoint {
+    axis: crate::spatial::Vec3,
+    lo: f64,
+    hi: f64,
+    vel: f64,
+    eff: f64,
+    damping: f64,
+    friction: f64,
+}
+
+/// Joint `j`'s axis, limits and dynamics, each finite and in range.
+fn moving_joint(j: &urdf_rs::Joint) -> Result<MovingJoint, ModelError> {
+    use urdf_rs::JointType as T;
+    let ax = j.axis.xyz.0;
+    let norm = crate::spatial::dot3(ax, ax).sqrt();
+    if !(norm.is_finite() && norm > 1e-12) {
+        return Err(ModelError::InvalidAxis {
+            joint: j.name.clone(),
+            axis: ax,
         });
-        let origin = Placement::from_xyz_rpy(j.origin.xyz.0, j.origin.rpy.0);
-        // The parent link of j is either the base or a link already folded into
-        // the current body through `pending`.
-        let parent_link = j.parent.link.as_str();
-        // Inertia of everything rigid at the parent link (off the chain): add it to
-        // the current body, expressed through `pending`. The base's is irrelevant.
-        if let Some(last) = joints.last_mut() {
-            let sub = rigid_subtree(parent_link, &links, &children, &on_path, 0, &mut frozen)?;
-            last.inertia
-                .add_assign(&sub.transformed(&pending.rot, pending.pos));
-        } else {
-            // What hangs off the base does not move: its inertia is irrelevant
-            // (but its numbers are checked, and its moving joints noted).
-            rigid_subtree(parent_link, &links, &children, &on_path, 0, &mut frozen)?;
-        }
-        pending = pending.compose(&origin);
-        use urdf_rs::JointType as T;
-        let kind = match j.joint_type {
-            T::Fixed => continue,
-            T::Prismatic => JointKind::Prismatic,
-            _ => JointKind::Revolute,
-        };
-        let ax = j.axis.xyz.0;
-        let norm = crate::spatial::dot3(ax, ax).sqrt();
-        if !(norm.is_finite() && norm > 1e-12) {
-            return Err(ModelError::InvalidAxis {
+    }
+    let axis = crate::spatial::scale3(1.0 / norm, ax);
+    let lim = &j.limit;
+    let is_continuous = j.joint_type == T::Continuous;
+    if !is_continuous && lim.lower == 0.0 && lim.upper == 0.0 && lim.velocity == 0.0 {
+        return Err(ModelError::MissingLimit {
+            joint: j.name.clone(),
+            kind: kind_name(&j.joint_type),
+        });
+    }
+    let (lo, hi) = if is_continuous {
+        (f64::NEG_INFINITY, f64::INFINITY)
+    } else {
+        (lim.lower, lim.upper)
+    };
+    // A file's limits are finite numbers (a continuous joint's position
+    // limits are not read; 0 velocity or effort means "none given").
+    let unread = if is_continuous { 2 } else { 0 };
+    let limits = [
+        (lim.lower, "lower"),
+        (lim.upper, "upper"),
+        (lim.velocity, "velocity"),
+        (lim.effort, "effort"),
+    ];
+    if let Some(&(value, field)) = limits[unread..].iter().find(|(v, _)| !v.is_finite()) {
+        return Err(ModelError::InvalidLimit {
+            joint: j.name.clone(),
+            field,
+            value,
+        });
+    }
+    if lo.is_nan() || hi.is_nan() || lo > hi {
+        return Err(ModelError::InvalidLimit {
+            joint: j.name.clone(),
+            field: "lower > upper",
+            value: lo,
+        });
+    }
+    let positive_or_inf = |v: f64, field: &'static str| -> Result<f64, ModelError> {
+        if v.is_nan() || v < 0.0 {
+            Err(ModelError::InvalidLimit {
                 joint: j.name.clone(),
-                axis: ax,
-            });
-        }
-        let axis = crate::spatial::scale3(1.0 / norm, ax);
-        let lim = &j.limit;
-        let is_continuous = j.joint_type == T::Continuous;
-        if !is_continuous && lim.lower == 0.0 && lim.upper == 0.0 && lim.velocity == 0.0 {
-            return Err(ModelError::MissingLimit {
-                joint: j.name.clone(),
-                kind: kind_name(&j.joint_type),
-            });
-        }
-        let (lo, hi) = if is_continuous {
-            (f64::NEG_INFINITY, f64::INFINITY)
+                field,
+                value: v,
+            })
+        } else if v == 0.0 {
+            Ok(f64::INFINITY)
         } else {
-            (lim.lower, lim.upper)
-        };
-        // A file's limits are finite numbers (a continuous joint's position
-        // limits are not read; 0 velocity or effort means "none given").
-        let unread = if is_continuous { 2 } else { 0 };
-        let limits = [
-            (lim.lower, "lower"),
-            (lim.upper, "upper"),
-            (lim.velocity, "velocity"),
-            (lim.effort, "effort"),
-        ];
-        if let Some(&(value, field)) = limits[unread..].iter().find(|(v, _)| !v.is_finite()) {
+            Ok(v)
+        }
+    };
+    let vel = positive_or_inf(lim.velocity, "velocity")?;
+    let eff = positive_or_inf(lim.effort, "effort")?;
+    let (damping, friction) = j
+        .dynamics
+        .as_ref()
+        .map(|d| (d.damping, d.friction))
+        .unwrap_or((0.0, 0.0));
+    for (v, field) in [
+        (damping, "dynamics damping"),
+        (friction, "dynamics friction"),
+    ] {
+        if !(v.is_finite() && v >= 0.0) {
             return Err(ModelError::InvalidLimit {
                 joint: j.name.clone(),
                 field,
-                value,
+                value: v,
             });
         }
-        if lo.is_nan() || hi.is_nan() || lo > hi {
-            return Err(ModelError::InvalidLimit {
-                joint: j.name.clone(),
-                field: "lower > upper",
-                value: lo,
-            });
-        }
-        let positive_or_inf = |v: f64, field: &'static str| -> Result<f64, ModelError> {
-            if v.is_nan() || v < 0.0 {
-                Err(ModelError::InvalidLimit {
-                    joint: j.name.clone(),
-                    field,
-                    value: v,
-                })
-            } else if v == 0.0 {
-                Ok(f64::INFINITY)
-            } else {
-                Ok(v)
-            }
-        };
-        let vel = positive_or_inf(lim.velocity, "velocity")?;
-        let eff = positive_or_inf(lim.effort, "effort")?;
-        let (damping, friction) = j
-            .dynamics
-            .as_ref()
-            .map(|d| (d.damping, d.friction))
-            .unwrap_or((0.0, 0.0));
-        for (v, field) in [
-            (damping, "dynamics damping"),
-            (friction, "dynamics friction"),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(ModelError::InvalidLimit {
-                    joint: j.name.clone(),
-                    field,
-                    value: v,
-                });
-            }
-        }
-        joints.push(Joint {
-            name: j.name.clone(),
-            kind,
-            placement: pending,
-            axis,
-            inertia: SpatialInertia::default(),
-        });
-        pending = Placement::IDENTITY;
-        q_min.push(lo);
-        q_max.push(hi);
-        qd_max.push(vel);
-        tau_max.push(eff);
-        viscous.push(damping);
-        coulomb.push(friction);
     }
-    if joints.is_empty() {
-        return Err(ModelError::NoJoints {
-            base: base_name,
-            tip: tip.to_string(),
-        });
-    }
-    // The tip link and its rigid subtree belong to the last body too.
-    let sub = rigid_subtree(tip, &links, &children, &on_path, 0, &mut frozen)?;
-    joints
-        .last_mut()
-        .expect("non-empty")
-        .inertia
-        .add_assign(&sub.transformed(&pending.rot, pending.pos));
-
-    chain_links.push(ChainLink {
-        name: tip.to_string(),
-        body: Some(joints.len() - 1),
-        placement: pending,
-    });
-    let n = joints.len();
-    let model = Model {
-        robot_name: robot.name.clone(),
-        base_link: base_name,
-        tip_link: tip.to_string(),
-        joints,
-        tool: pending,
-        q_min,
-        q_max,
-        qd_max,
-        tau_max,
-        friction: Friction {
-            viscous,
-            coulomb,
-            steepness: PAPER_STEEPNESS,
-            enabled: true,
-        },
-        armature: vec![0.0; n],
-        gravity: [0.0, 0.0, -STANDARD_GRAVITY],
-        frozen_joints: frozen,
-        chain_links,
-    };
-    // A singular mass matrix means some joint moves nothing.
-    let mut data = crate::Data::new(&model);
-    let mut m = vec![0.0; n * n];
-    crate::mass_matrix(&model, &mut data, &vec![0.0; n], &mut m);
-    if let Err(k) = crate::linalg::cholesky_in_place(&mut m, n) {
-        return Err(ModelError::SingularMassMatrix {
-            joint: model.joints[k].name.clone(),
-        });
-    }
-    Ok(model)
+    Ok(MovingJoint {
+        axis,
+        lo,
+        hi,
+        vel,
+        eff,
+        damping,
+        friction,
+    })
 }
 
 #[cfg(test)]
