@@ -211,7 +211,7 @@ pub fn plan_figure(task: &ofc_costs::Task, result: &ofc_costs::ReachResult) -> S
         "Plan: {:?} after {} iterations, cost {:.4}, tool error {:.2} mm",
         s.status, s.iterations, result.cost.total, result.error_mm
     );
-    with_tool_path(&title, panels, task, &result.policy.x_nominal(), &[])
+    with_tool_path(&title, panels, task, result.policy.x_nominal(), &[])
 }
 
 /// `panels` over t [s], followed for a task with via points, a hit, a throw
@@ -246,7 +246,7 @@ pub fn trials_figure(
     episodes: &[plant_sim::Episode],
 ) -> String {
     let panels = trial_panels(&task.model, task.dt, policy, episodes);
-    with_tool_path(title, panels, task, &policy.x_nominal(), episodes)
+    with_tool_path(title, panels, task, policy.x_nominal(), episodes)
 }
 
 /// [`trials_figure`] for a model and control period (a policy without a task).

@@ -250,13 +250,7 @@ impl PlantConfig {
 
     /// Checks every range.
     pub fn validate(&self) -> Result<(), PlantError> {
-        let bad = |key, value: f64, reason: &str| {
-            Err(PlantError::Invalid {
-                key,
-                value: value.to_string(),
-                reason: reason.to_string(),
-            })
-        };
+        let bad = invalid;
         if let Some(dt) = self.dt {
             if !(dt.is_finite() && (1e-5..=1.0).contains(&dt)) {
                 return bad("dt", dt, "must be between 1e-5 and 1 s");
@@ -353,6 +347,12 @@ impl PlantConfig {
                 );
             }
         }
+        self.validate_contacts()
+    }
+
+    /// The obstacle and the push, each number finite and in range.
+    fn validate_contacts(&self) -> Result<(), PlantError> {
+        let bad = invalid;
         if let Some(o) = &self.obstacle {
             if let Some(v) = o
                 .center
@@ -430,6 +430,15 @@ impl PlantConfig {
 fn toml_from_str(text: &str) -> Result<PlantConfig, String> {
     // The plant section may stand alone or under [plant] in a larger file.
     toml::from_str(text).map_err(|e: toml::de::Error| e.to_string())
+}
+
+/// A plant value out of range, named.
+fn invalid(key: &'static str, value: f64, reason: &str) -> Result<(), PlantError> {
+    Err(PlantError::Invalid {
+        key,
+        value: value.to_string(),
+        reason: reason.to_string(),
+    })
 }
 
 #[cfg(test)]

@@ -16,20 +16,7 @@ pub(super) fn computation(exp: &Experiment) -> Section {
         "| task | integrator | iterations | line-search trials / iteration | linearise | backward | forward | **ms / iteration** |\n|---|---|---|---|---|---|---|---|\n",
     );
     for (tr, task) in &exp.tasks {
-        let row = |md: &mut String, label: &str, r: &ReachResult| {
-            let s = &r.solution;
-            let it = s.iterations.max(1) as f64;
-            let _ = writeln!(
-                md,
-                "| {} | {label} | {} | {:.0} | {:.2} | {:.3} | {:.4} |",
-                tr.name,
-                s.iterations,
-                1e3 * s.timings.total_s,
-                1e3 * s.timings.total_s / it,
-                1e3 * s.timings.linearize_s / it,
-                r.cost.total
-            );
-        };
+        let row = |md: &mut String, label: &str, r: &ReachResult| table_row(md, &tr.name, label, r);
         let (cold, _) = solve(task, &format!("{} cold", tr.name));
         row(
             &mut md,
@@ -102,44 +89,12 @@ pub(super) fn computation(exp: &Experiment) -> Section {
             format!("{}.cold_iterations", tr.name),
             cold.solution.iterations as f64,
         );
-        // Finite differences (the paper's choice) vs analytic derivatives, like for
-        // like: the same capped number of iterations from the same start (the early
-        // iterations need more line-search trials than the average of a whole
-        // solve), and the linearisation of the same trajectory, the converged
-        // analytic plan, best of LINEARISE_REPEATS.
-        let capped = |d: ofc_costs::Derivatives| {
-            variant(task, |c| {
-                c.solver.derivatives = d;
-                c.settings_mut().max_iterations = cc.fd_max_iterations;
-            })
-        };
-        let an_task = capped(ofc_costs::Derivatives::Analytic);
-        let fd_task = capped(ofc_costs::Derivatives::FiniteDifference);
-        let (an, _) = solve(&an_task, &format!("{} analytic, capped", tr.name));
-        let (fd, _) = solve(&fd_task, &format!("{} finite differences", tr.name));
-        for (label, r) in [("analytic", &an), ("finite differences", &fd)] {
-            row(
-                &mut md,
-                &format!("{label} (capped at {} iterations)", cc.fd_max_iterations),
-                r,
-            );
-        }
-        let per_total =
-            |r: &ReachResult| r.solution.timings.total_s / r.solution.iterations.max(1) as f64;
-        let it_ratio = per_total(&fd) / per_total(&an);
-        let lin_an = best_linearisation(&an_task, cold.solution.u_nominal());
-        let lin_fd = best_linearisation(&fd_task, cold.solution.u_nominal());
-        let lin_ratio = lin_fd / lin_an;
-        sec.headline
-            .insert(format!("{}.fd_linearize_speedup", tr.name), lin_ratio);
-        sec.headline
-            .insert(format!("{}.fd_iteration_speedup", tr.name), it_ratio);
-        let _ = writeln!(
-            md,
-            "| {} | analytic vs finite differences (linearisation: {:.2} vs {:.2} ms, best of {LINEARISE_REPEATS} along the plan) | | | **{it_ratio:.1}× per iteration** | **{lin_ratio:.1}× per linearisation** | |",
-            tr.name,
-            1e3 * lin_an,
-            1e3 * lin_fd
+        analytic_vs_fd(
+            &mut md,
+            &mut sec,
+            (&tr.name, task),
+            cc,
+            cold.solution.u_nominal(),
         );
         schemes.push_str(&scheme_rows(tr, task, cold.solution.u_nominal(), &mut sec));
         per_iteration.push_str(&iteration_rows(tr, task, cc.iteration_repeats, &mut sec));
@@ -317,4 +272,68 @@ pub(super) fn best_linearisation(task: &Task, u: &[f64]) -> f64 {
             t.elapsed().as_secs_f64()
         })
         .fold(f64::INFINITY, f64::min)
+}
+
+/// One row of the Sec. IV-C table: iterations, time, time per iteration and
+/// per linearisation, final cost.
+fn table_row(md: &mut String, name: &str, label: &str, r: &ReachResult) {
+    let s = &r.solution;
+    let it = s.iterations.max(1) as f64;
+    let _ = writeln!(
+        md,
+        "| {} | {label} | {} | {:.0} | {:.2} | {:.3} | {:.4} |",
+        name,
+        s.iterations,
+        1e3 * s.timings.total_s,
+        1e3 * s.timings.total_s / it,
+        1e3 * s.timings.linearize_s / it,
+        r.cost.total
+    );
+}
+
+/// The finite-difference rows: analytic against finite-difference
+/// derivatives, capped solves and the linearisation along the plan `plan_u`.
+fn analytic_vs_fd(
+    md: &mut String,
+    sec: &mut Section,
+    (name, task): (&str, &Task),
+    cc: &crate::config::ComputationConfig,
+    plan_u: &[f64],
+) {
+    // Finite differences (the paper's choice) vs analytic derivatives, like for
+    // like: the same capped number of iterations from the same start (the early
+    // iterations need more line-search trials than the average of a whole
+    // solve), and the linearisation of the same trajectory, the converged
+    // analytic plan, best of LINEARISE_REPEATS.
+    let capped = |d: ofc_costs::Derivatives| {
+        variant(task, |c| {
+            c.solver.derivatives = d;
+            c.settings_mut().max_iterations = cc.fd_max_iterations;
+        })
+    };
+    let an_task = capped(ofc_costs::Derivatives::Analytic);
+    let fd_task = capped(ofc_costs::Derivatives::FiniteDifference);
+    let (an, _) = solve(&an_task, &format!("{} analytic, capped", name));
+    let (fd, _) = solve(&fd_task, &format!("{} finite differences", name));
+    for (label, r) in [("analytic", &an), ("finite differences", &fd)] {
+        let label = format!("{label} (capped at {} iterations)", cc.fd_max_iterations);
+        table_row(md, name, &label, r);
+    }
+    let per_total =
+        |r: &ReachResult| r.solution.timings.total_s / r.solution.iterations.max(1) as f64;
+    let it_ratio = per_total(&fd) / per_total(&an);
+    let lin_an = best_linearisation(&an_task, plan_u);
+    let lin_fd = best_linearisation(&fd_task, plan_u);
+    let lin_ratio = lin_fd / lin_an;
+    sec.headline
+        .insert(format!("{}.fd_linearize_speedup", name), lin_ratio);
+    sec.headline
+        .insert(format!("{}.fd_iteration_speedup", name), it_ratio);
+    let _ = writeln!(
+        md,
+        "| {} | analytic vs finite differences (linearisation: {:.2} vs {:.2} ms, best of {LINEARISE_REPEATS} along the plan) | | | **{it_ratio:.1}× per iteration** | **{lin_ratio:.1}× per linearisation** | |",
+        name,
+        1e3 * lin_an,
+        1e3 * lin_fd
+    );
 }

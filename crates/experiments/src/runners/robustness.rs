@@ -87,50 +87,14 @@ pub(super) fn robustness(exp: &Experiment, trials: usize) -> Section {
             let plant = cfg.at_period(task.dt).expect("checked when loaded");
             let fixed = run_policy(task, &plant, trials, seed, &r.policy);
             let stoch = run_policy(task, &plant, trials, seed, &rs.policy);
-            let mut mpc_eps = vec![];
-            let mut mpc_hold = vec![];
-            let timing = crate::mpc::mpc_trials(
-                task,
-                &r.policy,
-                &plant,
-                trials,
-                seed,
-                &rc.mpc,
-                &mut |_, ep| {
-                    mpc_eps.push(Cell::of(task, std::slice::from_ref(ep)));
-                    mpc_hold.push(ep.end_error_mm(task.target_position));
-                },
-            );
-            if rc.mpc.hold_knots > 0 && !mpc_hold.is_empty() {
-                let gravity: Vec<f64> = fixed
-                    .iter()
-                    .map(|ep| ep.end_error_mm(task.target_position))
-                    .collect();
-                let (a, b) = (mean_std(&mpc_hold).0, mean_std(&gravity).0);
-                sec.headline
-                    .insert(format!("{}.mpc_after_hold_mm.{}", tr.name, slug(label)), a);
-                hold_lines.push(format!(
-                    "{} on {label}: MPC {a:.2} mm, fixed policy then gravity compensation {b:.2} mm",
-                    tr.name
-                ));
+            let at = (label.as_str(), &plant, fixed.as_slice());
+            let (mpc_cell, hold_line, timing) =
+                mpc_cell(exp, (&tr.name, task), &r, at, trials, &mut sec);
+            hold_lines.extend(hold_line);
+            if let Some(t) = timing {
+                mpc_timing.solve_s.extend(t.solve_s);
+                mpc_timing.missed_deadlines += t.missed_deadlines;
             }
-            let mpc_cell = match timing {
-                Ok(t) => {
-                    mpc_timing.solve_s.extend(t.solve_s);
-                    mpc_timing.missed_deadlines += t.missed_deadlines;
-                    Cell {
-                        err: mpc_eps.iter().flat_map(|c| c.err.clone()).collect(),
-                        energy: mpc_eps.iter().flat_map(|c| c.energy.clone()).collect(),
-                    }
-                }
-                Err(e) => {
-                    crate::console::warn(format_args!("{}: MPC on {label}: {e}", tr.name));
-                    Cell {
-                        err: vec![f64::NAN],
-                        energy: vec![f64::NAN],
-                    }
-                }
-            };
             let ffpd = run_trials(task, &plant, trials, seed, c_star(task, &r, mjc));
             for (row, cell) in rows.iter_mut().zip([
                 Cell::of(task, &fixed),
@@ -160,46 +124,9 @@ pub(super) fn robustness(exp: &Experiment, trials: usize) -> Section {
         // Rounding sensitivity (issue #14): the same solve with the backward
         // pass's other product order, on the second plant (the heavier one).
         if n >= 7 && exp.plants.len() >= 2 {
-            let (label, cfg) = &exp.plants[1];
-            let plant = cfg.at_period(task.dt).expect("checked when loaded");
-            let other = |t: &Task| variant(t, |c| c.settings_mut().structured_products = true);
-            let (r2, _) = solve(&other(task), &format!("{} (other rounding)", tr.name));
-            let (rs2, _) = solve_from(
-                &other(&noisy),
-                Some(r2.solution.u_nominal()),
-                &format!("{} (stochastic, other rounding)", tr.name),
-            );
-            let mean_err = |p: &ilqg::AffinePolicy| {
-                mean_std(&Cell::of(task, &run_policy(task, &plant, trials, seed, p)).err).0
-            };
-            let mpc_err = |p: &ilqg::AffinePolicy| {
-                let mut e = vec![];
-                let _ =
-                    crate::mpc::mpc_trials(task, p, &plant, trials, seed, &rc.mpc, &mut |_, ep| {
-                        e.push(ep.final_error_mm(task.target_position));
-                    });
-                mean_std(&e).0
-            };
-            let rows = [
-                ("fixed policy", mean_err(&r.policy), mean_err(&r2.policy)),
-                (
-                    "stochastic terms",
-                    mean_err(&rs.policy),
-                    mean_err(&rs2.policy),
-                ),
-                ("MPC", mpc_err(&r.policy), mpc_err(&r2.policy)),
-            ];
-            let cells: Vec<String> = rows
-                .iter()
-                .map(|(what, a, b)| format!("{what} {a:.2} → {b:.2} mm (Δ {:.2})", (a - b).abs()))
-                .collect();
-            for (what, a, b) in rows {
-                sec.headline.insert(
-                    format!("{}.rounding_delta_mm.{}", tr.name, slug(what)),
-                    (a - b).abs(),
-                );
-            }
-            rounding.push(format!("{} on {label}: {}", tr.name, cells.join("; ")));
+            let line =
+                rounding_sensitivity(exp, (&tr.name, task), &noisy, (&r, &rs), trials, &mut sec);
+            rounding.push(line);
         }
     }
     let _ = writeln!(
@@ -228,4 +155,116 @@ pub(super) fn robustness(exp: &Experiment, trials: usize) -> Section {
     }
     sec.markdown = md;
     sec
+}
+
+/// The fixed policy, the stochastic terms and MPC on the second plant, solved
+/// with the backward pass's other product order (`structured_products`): the
+/// report line, the differences into the headline.
+fn rounding_sensitivity(
+    exp: &Experiment,
+    (name, task): (&str, &Task),
+    noisy: &Task,
+    (r, rs): (&ReachResult, &ReachResult),
+    trials: usize,
+    sec: &mut Section,
+) -> String {
+    let (rc, seed) = (&exp.config.robustness, exp.config.seed);
+    let (label, cfg) = &exp.plants[1];
+    let plant = cfg.at_period(task.dt).expect("checked when loaded");
+    let other = |t: &Task| variant(t, |c| c.settings_mut().structured_products = true);
+    let (r2, _) = solve(&other(task), &format!("{} (other rounding)", name));
+    let (rs2, _) = solve_from(
+        &other(noisy),
+        Some(r2.solution.u_nominal()),
+        &format!("{} (stochastic, other rounding)", name),
+    );
+    let mean_err = |p: &ilqg::AffinePolicy| {
+        mean_std(&Cell::of(task, &run_policy(task, &plant, trials, seed, p)).err).0
+    };
+    let mpc_err = |p: &ilqg::AffinePolicy| {
+        let mut e = vec![];
+        let _ = crate::mpc::mpc_trials(task, p, &plant, trials, seed, &rc.mpc, &mut |_, ep| {
+            e.push(ep.final_error_mm(task.target_position));
+        });
+        mean_std(&e).0
+    };
+    let rows = [
+        ("fixed policy", mean_err(&r.policy), mean_err(&r2.policy)),
+        (
+            "stochastic terms",
+            mean_err(&rs.policy),
+            mean_err(&rs2.policy),
+        ),
+        ("MPC", mpc_err(&r.policy), mpc_err(&r2.policy)),
+    ];
+    let cells: Vec<String> = rows
+        .iter()
+        .map(|(what, a, b)| format!("{what} {a:.2} → {b:.2} mm (Δ {:.2})", (a - b).abs()))
+        .collect();
+    for (what, a, b) in rows {
+        sec.headline.insert(
+            format!("{}.rounding_delta_mm.{}", name, slug(what)),
+            (a - b).abs(),
+        );
+    }
+    format!("{} on {label}: {}", name, cells.join("; "))
+}
+
+/// MPC's trials of one task on one plant: its cell, the line on the hold
+/// after the reach (with `hold_knots`), and the re-plans' cost (`None` if
+/// MPC could not run, with a warning).
+fn mpc_cell(
+    exp: &Experiment,
+    (name, task): (&str, &Task),
+    r: &ReachResult,
+    (label, plant, fixed): (&str, &PlantConfig, &[Episode]),
+    trials: usize,
+    sec: &mut Section,
+) -> (Cell, Option<String>, Option<ofc_costs::MpcStats>) {
+    let (rc, seed) = (&exp.config.robustness, exp.config.seed);
+    let mut mpc_eps = vec![];
+    let mut mpc_hold = vec![];
+    let timing = crate::mpc::mpc_trials(
+        task,
+        &r.policy,
+        plant,
+        trials,
+        seed,
+        &rc.mpc,
+        &mut |_, ep| {
+            mpc_eps.push(Cell::of(task, std::slice::from_ref(ep)));
+            mpc_hold.push(ep.end_error_mm(task.target_position));
+        },
+    );
+    let mut hold_line = None;
+    if rc.mpc.hold_knots > 0 && !mpc_hold.is_empty() {
+        let gravity: Vec<f64> = fixed
+            .iter()
+            .map(|ep| ep.end_error_mm(task.target_position))
+            .collect();
+        let (a, b) = (mean_std(&mpc_hold).0, mean_std(&gravity).0);
+        sec.headline
+            .insert(format!("{}.mpc_after_hold_mm.{}", name, slug(label)), a);
+        hold_line = Some(format!(
+            "{} on {label}: MPC {a:.2} mm, fixed policy then gravity compensation {b:.2} mm",
+            name
+        ));
+    }
+    match timing {
+        Ok(t) => {
+            let cell = Cell {
+                err: mpc_eps.iter().flat_map(|c| c.err.clone()).collect(),
+                energy: mpc_eps.iter().flat_map(|c| c.energy.clone()).collect(),
+            };
+            (cell, hold_line, Some(t))
+        }
+        Err(e) => {
+            crate::console::warn(format_args!("{}: MPC on {label}: {e}", name));
+            let cell = Cell {
+                err: vec![f64::NAN],
+                energy: vec![f64::NAN],
+            };
+            (cell, hold_line, None)
+        }
+    }
 }

@@ -80,7 +80,7 @@ pub(super) fn throw(exp: &Experiment, trials: usize) -> Section {
         );
         outlook::put_plan_figures(&mut sec, &tr.name, &r, mean_std(&rest).0);
         if figure_panels.is_none() {
-            let panels = crate::figures::tool_path_panels(task, &r.policy.x_nominal(), &eps);
+            let panels = crate::figures::tool_path_panels(task, r.policy.x_nominal(), &eps);
             figure_panels = Some(panels);
         }
         sec.files.push(policy_file(name, &tr.name, task, &r));

@@ -103,7 +103,7 @@ pub(super) fn via(exp: &Experiment, trials: usize) -> Section {
         if figure_panels.is_none() {
             figure_panels = Some(crate::figures::tool_path_panels(
                 task,
-                &r.policy.x_nominal(),
+                r.policy.x_nominal(),
                 &eps,
             ));
         }

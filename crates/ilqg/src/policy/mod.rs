@@ -117,7 +117,7 @@ impl AffinePolicy {
         u_min: Vec<f64>,
         u_max: Vec<f64>,
     ) -> Result<Self, PolicyError> {
-        let horizon = if nu == 0 { 0 } else { u_nominal.len() / nu };
+        let horizon = u_nominal.len().checked_div(nu).unwrap_or(0);
         let p = Self {
             nx,
             nu,

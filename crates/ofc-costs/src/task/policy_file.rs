@@ -94,9 +94,6 @@ pub fn check_against(
             format!("{field} differs: {policy} in the policy, {in_task} in the task"),
         ))
     };
-    let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * (1.0 + a.abs().max(b.abs()));
-    let close_all =
-        |a: &[f64], b: &[f64]| a.len() == b.len() && a.iter().zip(b).all(|(x, y)| close(*x, *y));
     if pf.horizon() != task.steps {
         return mismatch(
             "K (steps)",
@@ -176,61 +173,81 @@ pub fn check_against(
             task.model.friction.enabled.to_string(),
         );
     }
-    if let Some(pm) = &pf.meta.planning_model {
-        let m = &task.model;
-        if pm.urdf_xml != *task.urdf_xml {
-            let at = pm
-                .urdf_xml
-                .lines()
-                .zip(task.urdf_xml.lines())
-                .position(|(a, b)| a != b)
-                .unwrap_or(
-                    pm.urdf_xml
-                        .lines()
-                        .count()
-                        .min(task.urdf_xml.lines().count()),
-                );
-            return mismatch(
-                "the URDF",
-                format!("{} bytes", pm.urdf_xml.len()),
-                format!(
-                    "{} bytes ({}), first different at line {}",
-                    task.urdf_xml.len(),
-                    task.urdf_path.display(),
-                    at + 1
-                ),
+    match &pf.meta.planning_model {
+        Some(pm) => check_planning_model(pm, task, &mismatch),
+        None => Ok(()),
+    }
+}
+
+/// The close-enough test of two recorded numbers (1e-9 relative).
+fn close(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-9 * (1.0 + a.abs().max(b.abs()))
+}
+
+fn close_all(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| close(*x, *y))
+}
+
+/// The planning model a policy records against the task's robot: the URDF
+/// text, the base link, gravity, friction and rotor inertia.
+fn check_planning_model(
+    pm: &PlanningModel,
+    task: &Task,
+    mismatch: &dyn Fn(&str, String, String) -> Result<(), TaskError>,
+) -> Result<(), TaskError> {
+    let m = &task.model;
+    if pm.urdf_xml != *task.urdf_xml {
+        let at = pm
+            .urdf_xml
+            .lines()
+            .zip(task.urdf_xml.lines())
+            .position(|(a, b)| a != b)
+            .unwrap_or(
+                pm.urdf_xml
+                    .lines()
+                    .count()
+                    .min(task.urdf_xml.lines().count()),
             );
+        return mismatch(
+            "the URDF",
+            format!("{} bytes", pm.urdf_xml.len()),
+            format!(
+                "{} bytes ({}), first different at line {}",
+                task.urdf_xml.len(),
+                task.urdf_path.display(),
+                at + 1
+            ),
+        );
+    }
+    if pm.base_link != task.config.robot.base {
+        return mismatch(
+            "base link",
+            format!("{:?}", pm.base_link),
+            format!("{:?}", task.config.robot.base),
+        );
+    }
+    if !close_all(&pm.gravity, &m.gravity) {
+        return mismatch(
+            "gravity",
+            format!("{:?}", pm.gravity),
+            format!("{:?}", m.gravity),
+        );
+    }
+    for (field, a, b) in [
+        ("viscous friction", &pm.viscous, &m.friction.viscous),
+        ("Coulomb friction", &pm.coulomb, &m.friction.coulomb),
+        ("armature", &pm.armature, &m.armature),
+    ] {
+        if !close_all(a, b) {
+            return mismatch(field, format!("{a:?}"), format!("{b:?}"));
         }
-        if pm.base_link != task.config.robot.base {
-            return mismatch(
-                "base link",
-                format!("{:?}", pm.base_link),
-                format!("{:?}", task.config.robot.base),
-            );
-        }
-        if !close_all(&pm.gravity, &m.gravity) {
-            return mismatch(
-                "gravity",
-                format!("{:?}", pm.gravity),
-                format!("{:?}", m.gravity),
-            );
-        }
-        for (field, a, b) in [
-            ("viscous friction", &pm.viscous, &m.friction.viscous),
-            ("Coulomb friction", &pm.coulomb, &m.friction.coulomb),
-            ("armature", &pm.armature, &m.armature),
-        ] {
-            if !close_all(a, b) {
-                return mismatch(field, format!("{a:?}"), format!("{b:?}"));
-            }
-        }
-        if !close(pm.steepness, m.friction.steepness) {
-            return mismatch(
-                "friction steepness",
-                pm.steepness.to_string(),
-                m.friction.steepness.to_string(),
-            );
-        }
+    }
+    if !close(pm.steepness, m.friction.steepness) {
+        return mismatch(
+            "friction steepness",
+            pm.steepness.to_string(),
+            m.friction.steepness.to_string(),
+        );
     }
     Ok(())
 }

@@ -77,22 +77,7 @@ pub fn run(a: Args) -> Result<(), ExperimentError> {
     outputs.check(a.force)?;
     experiments::check_trials(a.trials)?;
     let t = Task::from_toml_file(&a.task)?;
-    let mut settings = t.config.mpc.clone();
-    if let Some(m) = a.knot_spacing {
-        settings.knot_spacing = m;
-    }
-    if let Some(i) = a.iterations {
-        settings.iterations = i;
-    }
-    if let Some(c) = a.max_knots {
-        settings.max_knots = c;
-    }
-    if let Some(h) = a.hold_knots {
-        settings.hold_knots = h;
-    }
-    if let Some(n) = a.line_search_steps {
-        settings.line_search_steps = n;
-    }
+    let settings = settings_of(&a, &t);
     let plant = experiments::read_plant(a.plant.as_deref())?.at_period(t.dt)?;
     plant.validate_for(t.nq())?;
     let r = t.solve(&mut ());
@@ -168,32 +153,7 @@ pub fn run(a: Args) -> Result<(), ExperimentError> {
         num(fs, 3)
     );
     if plant.hold_after > 0.0 {
-        let (ha, hs) = stat(&|t| t.after_hold_error_mm);
-        let (fa, fs) = stat(&|t| t.fixed_policy_after_hold_error_mm);
-        say!(
-            "after the {} s hold: error {} ± {} mm ({}; the fixed policy, then gravity compensation: {} ± {} mm)",
-            num(plant.hold_after, 2),
-            num(ha, 3),
-            num(hs, 3),
-            if settings.hold_knots > 0 {
-                format!(
-                    "re-planned to the target over a {} s window",
-                    num(settings.hold_window_s(t.dt), 2)
-                )
-            } else {
-                "gravity compensation, --hold-knots 0".to_string()
-            },
-            num(fa, 3),
-            num(fs, 3)
-        );
-        if settings.hold_knots > 0 && ha > fa + 1.0 {
-            warn(format_args!(
-                "the receding hold ended {} mm from the target, gravity compensation {} mm ({} knots per window)",
-                num(ha, 1),
-                num(fa, 1),
-                settings.hold_knots
-            ));
-        }
+        print_hold(&plant, &settings, &t, &stat)?;
     }
     if experiments::measures::has_measures(&t) {
         say!("under MPC:");
@@ -226,6 +186,67 @@ pub fn run(a: Args) -> Result<(), ExperimentError> {
             a.force,
         )?;
         say!("wrote {}", j.display());
+    }
+    Ok(())
+}
+
+/// The task's `[mpc]` with the command line's overrides.
+fn settings_of(a: &Args, t: &Task) -> ofc_costs::MpcSettings {
+    let mut settings = t.config.mpc.clone();
+    if let Some(m) = a.knot_spacing {
+        settings.knot_spacing = m;
+    }
+    if let Some(i) = a.iterations {
+        settings.iterations = i;
+    }
+    if let Some(c) = a.max_knots {
+        settings.max_knots = c;
+    }
+    if let Some(h) = a.hold_knots {
+        settings.hold_knots = h;
+    }
+    if let Some(n) = a.line_search_steps {
+        settings.line_search_steps = n;
+    }
+    settings
+}
+
+/// The mean and standard deviation of a trial figure.
+type Stat<'a> = dyn Fn(&dyn Fn(&Trial) -> f64) -> (f64, f64) + 'a;
+
+/// The errors at the end of the hold after the reach, MPC's (re-planned, or
+/// gravity compensation without a receding hold) and the fixed policy's.
+fn print_hold(
+    plant: &plant_sim::PlantConfig,
+    settings: &ofc_costs::MpcSettings,
+    t: &Task,
+    stat: &Stat<'_>,
+) -> Result<(), ExperimentError> {
+    let (ha, hs) = stat(&|t| t.after_hold_error_mm);
+    let (fa, fs) = stat(&|t| t.fixed_policy_after_hold_error_mm);
+    say!(
+        "after the {} s hold: error {} ± {} mm ({}; the fixed policy, then gravity compensation: {} ± {} mm)",
+        num(plant.hold_after, 2),
+        num(ha, 3),
+        num(hs, 3),
+        if settings.hold_knots > 0 {
+            format!(
+                "re-planned to the target over a {} s window",
+                num(settings.hold_window_s(t.dt), 2)
+            )
+        } else {
+            "gravity compensation, --hold-knots 0".to_string()
+        },
+        num(fa, 3),
+        num(fs, 3)
+    );
+    if settings.hold_knots > 0 && ha > fa + 1.0 {
+        warn(format_args!(
+            "the receding hold ended {} mm from the target, gravity compensation {} mm ({} knots per window)",
+            num(ha, 1),
+            num(fa, 1),
+            settings.hold_knots
+        ));
     }
     Ok(())
 }

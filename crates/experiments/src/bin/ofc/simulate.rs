@@ -92,7 +92,7 @@ pub fn simulate(a: Args) -> Result<(), ExperimentError> {
     };
     let plant = experiments::read_plant(a.plant.as_deref())?.at_period(pf.meta.dt)?;
     plant.validate_for(model.nq())?;
-    let (n, kk) = (model.nq(), pf.horizon());
+    let kk = pf.horizon();
     let started = Instant::now();
     let mut last_note = Instant::now();
     let (mut kept, mut trials) = (
@@ -125,22 +125,15 @@ pub fn simulate(a: Args) -> Result<(), ExperimentError> {
                 ),
             });
         }
-        let (mut largest, mut beyond) = (0.0f64, 0.0f64);
-        for k in 0..=kk {
-            let x = ep.state(ep.reach_start + k);
-            for j in 0..n {
-                let d = (x[j] - policy.x(k)[j]).abs();
-                largest = largest.max(d);
-                if d > deviation.0 {
-                    deviation = (d, j);
-                }
-                let out = (model.q_min[j] - x[j]).max(x[j] - model.q_max[j]);
-                beyond = beyond.max(out);
-                if out > excursion.0 {
-                    excursion = (out, j, i + 1, k as f64 * pf.meta.dt);
-                }
-            }
-        }
+        let (largest, beyond) = scan_deviations(
+            &ep,
+            policy,
+            &model,
+            i + 1,
+            pf.meta.dt,
+            &mut deviation,
+            &mut excursion,
+        );
         // What the task is for besides its target (the task's own measures,
         // on the executed trial).
         let measures = task
@@ -187,18 +180,7 @@ pub fn simulate(a: Args) -> Result<(), ExperimentError> {
         crate::measures::print_summary(t, trials.iter().map(|tr| &tr.measures))?;
     }
     if excursion.0 > 0.0 {
-        let (d, j, trial, t) = excursion;
-        let m = &model;
-        warn(format_args!(
-            "on the plant, {} leaves its position limit [{}, {}] rad by {} rad (trial {trial}, t = {} s into the reach): \
-             the feedback law tracks the plan, not the limits; a plan that touches a limit needs room for the \
-             plant's deviations ([limits] margin with mode = \"hard\", or stiffer barriers with mode = \"paper\")",
-            m.joints[j].name,
-            num(m.q_min[j], 3),
-            num(m.q_max[j], 3),
-            num(d, 4),
-            num(t, 3)
-        ));
+        warn_excursion(&model, excursion);
     }
     if let Some(plot) = &a.plot {
         let title = format!(
@@ -207,9 +189,9 @@ pub fn simulate(a: Args) -> Result<(), ExperimentError> {
             kept.len()
         );
         let svg = match &task {
-            Some(t) => experiments::figures::trials_figure(&title, t, &policy, &kept),
+            Some(t) => experiments::figures::trials_figure(&title, t, policy, &kept),
             None => {
-                experiments::figures::trials_figure_for(&title, &model, pf.meta.dt, &policy, &kept)
+                experiments::figures::trials_figure_for(&title, &model, pf.meta.dt, policy, &kept)
             }
         };
         experiments::write_new(plot, &svg, a.force)?;
@@ -221,4 +203,50 @@ pub fn simulate(a: Args) -> Result<(), ExperimentError> {
         say!("wrote {}", json.display());
     }
     Ok(())
+}
+
+/// Trial `trial`'s largest |q − q̄| and largest excursion beyond a position
+/// limit along the reach; the worst over all trials so far kept in
+/// `deviation` (rad, joint) and `excursion` (rad, joint, trial, t).
+fn scan_deviations(
+    ep: &Episode,
+    policy: &ilqg::AffinePolicy,
+    model: &wam_model::Model,
+    trial: usize,
+    dt: f64,
+    deviation: &mut (f64, usize),
+    excursion: &mut (f64, usize, usize, f64),
+) -> (f64, f64) {
+    let n = model.nq();
+    let (mut largest, mut beyond) = (0.0f64, 0.0f64);
+    for k in 0..=policy.horizon() {
+        let x = ep.state(ep.reach_start + k);
+        for j in 0..n {
+            let d = (x[j] - policy.x(k)[j]).abs();
+            largest = largest.max(d);
+            if d > deviation.0 {
+                *deviation = (d, j);
+            }
+            let out = (model.q_min[j] - x[j]).max(x[j] - model.q_max[j]);
+            beyond = beyond.max(out);
+            if out > excursion.0 {
+                *excursion = (out, j, trial, k as f64 * dt);
+            }
+        }
+    }
+    (largest, beyond)
+}
+
+/// The warning for a trial that left a position limit.
+fn warn_excursion(m: &wam_model::Model, (d, j, trial, t): (f64, usize, usize, f64)) {
+    warn(format_args!(
+        "on the plant, {} leaves its position limit [{}, {}] rad by {} rad (trial {trial}, t = {} s into the reach): \
+         the feedback law tracks the plan, not the limits; a plan that touches a limit needs room for the \
+         plant's deviations ([limits] margin with mode = \"hard\", or stiffer barriers with mode = \"paper\")",
+        m.joints[j].name,
+        num(m.q_min[j], 3),
+        num(m.q_max[j], 3),
+        num(d, 4),
+        num(t, 3)
+    ));
 }
