@@ -47,13 +47,13 @@ pub struct MpcSettings {
     /// holds at the target, always this long ahead, with regulator terms
     /// ([`crate::HoldTerms`]). Default 50 (0.1 s at 2 ms); 0: no hold, the
     /// robot's gravity compensation takes over at the end of the reach, as in
-    /// the paper. A plan given to [`ReachMpc::replan`] longer than the reach
+    /// the paper. A plan given to [`ReachMpc::replan`](super::ReachMpc::replan) longer than the reach
     /// carries the hold's ticks.
     pub hold_knots: usize,
 }
 
 impl MpcSettings {
-    /// Checks every range (the task loader and [`ReachMpc::new`] both call
+    /// Checks every range (the task loader and [`ReachMpc::new`](super::ReachMpc::new) both call
     /// it; that `knot_spacing` divides the reach's steps is checked by the
     /// latter, which knows the task).
     pub fn validate(&self) -> Result<(), TaskError> {
