@@ -187,10 +187,20 @@ pub fn remove_temporaries() {
 mod tests {
     use super::*;
 
+    /// The tests that write through [`write_new`] take turns: the interrupt
+    /// test's [`remove_temporaries`] removes every temporary in flight in the
+    /// process, another test's too.
+    static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+    fn one_at_a_time() -> std::sync::MutexGuard<'static, ()> {
+        ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
     /// Of writers racing to one new path without `force`, exactly one
     /// succeeds; the others are refused and no temporary file is left.
     #[test]
     fn concurrent_writers_cannot_both_succeed() {
+        let _turn = one_at_a_time();
         let dir = std::env::temp_dir().join(format!("ofc-race-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
@@ -226,6 +236,7 @@ mod tests {
     /// nothing once they are done.
     #[test]
     fn an_interrupt_removes_the_temporaries_in_flight() {
+        let _turn = one_at_a_time();
         let dir = std::env::temp_dir().join(format!("ofc-interrupt-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let tmp = dir.join(".x.json.tmp-1-1");
@@ -240,6 +251,7 @@ mod tests {
 
     #[test]
     fn an_existing_file_is_kept_without_force_and_a_link_always() {
+        let _turn = one_at_a_time();
         let dir = std::env::temp_dir().join(format!("ofc-keep-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).unwrap();
