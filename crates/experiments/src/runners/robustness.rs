@@ -92,8 +92,7 @@ pub(super) fn robustness(exp: &Experiment, trials: usize) -> Section {
                 mpc_cell(exp, (&tr.name, task), &r, at, trials, &mut sec);
             hold_lines.extend(hold_line);
             if let Some(t) = timing {
-                mpc_timing.solve_s.extend(t.solve_s);
-                mpc_timing.missed_deadlines += t.missed_deadlines;
+                mpc_timing.extend(&t);
             }
             let ffpd = run_trials(task, &plant, trials, seed, c_star(task, &r, mjc));
             for (row, cell) in rows.iter_mut().zip([

@@ -318,6 +318,12 @@ impl AffinePolicy {
     #[inline]
     pub fn control(&self, k: usize, x: &[f64], u: &mut [f64]) {
         self.control_unclamped(k, x, u);
+        self.clamp_to_limits(u);
+    }
+
+    /// `u = clamp(u, u_min, u_max)`.
+    #[inline]
+    fn clamp_to_limits(&self, u: &mut [f64]) {
         for ((ui, lo), hi) in u.iter_mut().zip(&self.u_min).zip(&self.u_max) {
             *ui = ui.clamp(*lo, *hi);
         }
@@ -358,9 +364,7 @@ impl AffinePolicy {
                 u[i] += gains[j * nu + i] * dx;
             }
         }
-        for ((ui, lo), hi) in u.iter_mut().zip(&self.u_min).zip(&self.u_max) {
-            *ui = ui.clamp(*lo, *hi);
-        }
+        self.clamp_to_limits(u);
     }
 
     /// The feedforward part only, `clamp(ū_k)` (open loop).
