@@ -800,6 +800,20 @@ fn cases() -> Vec<Case> {
             says: &["mpc.line_search_steps", "12", "11"],
         },
         Case {
+            name: "a disturbance observer gain above one per tick",
+            setup: |d| write_task(d, |t| t + "\n[mpc]\ndisturbance_gain = 2.0\n"),
+            args: &["mpc", "task.toml", "--trials", "1"],
+            code: 1,
+            says: &["mpc.disturbance_gain", "2", "between 0 and 1"],
+        },
+        Case {
+            name: "a negative hold posture weight",
+            setup: |d| write_task(d, |t| t + "\n[mpc]\nhold_posture_weight = -1.0\n"),
+            args: &["mpc", "task.toml", "--trials", "1"],
+            code: 1,
+            says: &["mpc.hold_posture_weight", "-1", "between 0 and 1e9"],
+        },
+        Case {
             name: "a push on too few joints",
             setup: |d| {
                 write_task(d, |t| t);

@@ -31,6 +31,7 @@ fn kept_rows(experiment: &str) -> Option<&'static [&'static str]> {
         "table4" => &["t_down", "t_front, explicit Euler", "t_down, hard limits"],
         "computation" => &["wam4_center"],
         "robustness" => &["wam4 t_center", "wam7 t_right"],
+        "rest" => &["wam7 t_center"],
         _ => return None,
     })
 }
@@ -157,8 +158,8 @@ fn reduced_pipeline_writes_a_complete_sane_report() {
     let files = experiments::experiment_files(&configs.join("experiments")).unwrap();
     assert_eq!(
         files.len(),
-        15,
-        "one experiment file per table/figure, robustness, via points, a hit, a throw and an obstacle"
+        16,
+        "one experiment file per table/figure, robustness, MPC at rest, via points, a hit, a throw and an obstacle"
     );
     experiments::run_all(&files, &out, None, false).unwrap();
     let report = experiments::check::Report::load(&out).unwrap();

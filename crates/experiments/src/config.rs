@@ -32,6 +32,9 @@ pub enum Kind {
     /// Robustness beyond the paper: the fixed policy, the stochastic terms,
     /// MPC and FF+PD on plants further from the model.
     Robustness,
+    /// MPC at rest: the reach's end and a receding hold after it on a plant
+    /// heavier than the model (its `[robustness]` plants and MPC settings).
+    Rest,
     /// Beyond reaching (Sec. V's outlook): via-point tasks, the distance at
     /// each point on the plan and on the plant, and the tool path.
     Via,
@@ -453,7 +456,7 @@ impl Experiment {
                 }
             }
         }
-        if config.kind == Kind::Robustness && plants.is_empty() {
+        if matches!(config.kind, Kind::Robustness | Kind::Rest) && plants.is_empty() {
             return Err(bad(
                 "robustness.plants",
                 "at least one plant is needed".into(),

@@ -92,14 +92,22 @@ pub struct ViaTerm {
 /// knot, `dt Σ w_h |r(q_k) − r_tar|²`, and the energy measured from a torque
 /// reference (gravity at the held posture), `dt Σ w_e |u_k − u_ref|²` in place
 /// of `w_e |u_k|²`: a window that holds the arm where it is, not one that lets
-/// it sag until the window's end. Not split out by [`ReachingCost::breakdown`]
-/// (a reach's report).
+/// it sag until the window's end. Two joint-space terms hold what the tool
+/// target leaves free (a 7-DoF arm's null space, which a plant heavier than
+/// the model otherwise lets drift at a steady speed): the held posture in the
+/// tool task's null space ([`crate::terms::JointPosture`], `dt Σ w_q (q_k −
+/// q_ref)ᵀ N (q_k − q_ref)`), and a damping `dt Σ w_qd |q̇_k|²`. Not split
+/// out by [`ReachingCost::breakdown`] (a reach's report).
 #[derive(Clone, Debug)]
 pub struct HoldTerms {
     /// w_h (1/(m² s)) and r_tar.
     pub position: TargetPosition,
     /// u_ref (N m), one per joint.
     pub u_ref: Vec<f64>,
+    /// w_q (1/(rad² s)), q_ref (the plan's final posture) and N.
+    pub posture: crate::terms::JointPosture,
+    /// w_qd (s/rad²); 0: no damping term.
+    pub damping: SquaredNorm,
 }
 
 /// The cost of a trajectory split by term (the same numbers the solver sees).
@@ -344,7 +352,8 @@ impl Cost for ReachingCost {
         let energy = self.energy.value_about(u, &h.u_ref);
         wam_model::forward_kinematics(&self.model, &mut ws.data, q);
         let position = h.position.value(ws.data.tool_position());
-        self.dt * (energy + p[1] + p[2] + p[3] + position) + via
+        let joints = h.posture.value(q) + h.damping.value(qd);
+        self.dt * (energy + p[1] + p[2] + p[3] + position + joints) + via
     }
 
     fn running_derivatives(
@@ -377,12 +386,21 @@ impl Cost for ReachingCost {
                     .energy
                     .add_derivatives_about(u, &h.u_ref, lu, luu.rb_mut());
                 wam_model::tool_jacobian(&self.model, &mut ws.data, q, &mut ws.jac);
-                e + h.position.add_derivatives(
-                    ws.data.tool_position(),
-                    &ws.jac,
-                    lq,
-                    lxx.rb_mut().submatrix_mut(0, 0, n, n),
-                )
+                let joints =
+                    h.posture
+                        .add_derivatives(q, lq, lxx.rb_mut().submatrix_mut(0, 0, n, n))
+                        + h.damping.add_derivatives(
+                            qd,
+                            lqd,
+                            lxx.rb_mut().submatrix_mut(n, n, n, n),
+                        );
+                e + joints
+                    + h.position.add_derivatives(
+                        ws.data.tool_position(),
+                        &ws.jac,
+                        lq,
+                        lxx.rb_mut().submatrix_mut(0, 0, n, n),
+                    )
             }
         };
         v += self

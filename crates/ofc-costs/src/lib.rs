@@ -47,8 +47,8 @@ pub use library::{
     MAX_LIBRARY_ENTRIES,
 };
 pub use mpc::{
-    ticks_until_ready, with_hold, MpcController, MpcSettings, MpcStats, PlanSwitch, ReachMpc,
-    MAX_LINE_SEARCH_STEPS,
+    ticks_until_ready, with_hold, DisturbanceObserver, MpcController, MpcSettings, MpcStats,
+    PlanSwitch, ReachMpc, DISTURBANCE_BOUND, MAX_LINE_SEARCH_STEPS,
 };
 pub use task::{
     check_against, parse_toml, planning_model, policy_file, reach_of, read_toml, task_settings,

@@ -384,3 +384,166 @@ impl SoftStartStop {
         self.scale * w
     }
 }
+
+/// A joint posture held in the tool task's null space:
+/// `w (q − q_ref)ᵀ N (q − q_ref)`, N = I − Jᵀ(J Jᵀ + λ² I)⁻¹ J the projector
+/// onto the joint motions that leave the tool where it is, at q_ref (J: the
+/// rows of the tool Jacobian the task constrains; λ = 1e-3 keeps N defined
+/// at a singular posture). Constant N: the term is quadratic. It holds what a
+/// tool target leaves free (a 7-DoF arm's elbow, a position target's wrist)
+/// without pulling the tool away from the target.
+#[derive(Clone, Debug, PartialEq)]
+pub struct JointPosture {
+    /// w (1/(rad² s) in a running cost).
+    pub weight: f64,
+    /// q_ref (rad).
+    pub q_ref: Vec<f64>,
+    /// N (n×n, column-major, symmetric).
+    pub metric: Vec<f64>,
+}
+
+impl JointPosture {
+    /// No posture term (w = 0, n joints).
+    pub fn none(n: usize) -> Self {
+        Self {
+            weight: 0.0,
+            q_ref: vec![0.0; n],
+            metric: vec![0.0; n * n],
+        }
+    }
+
+    /// The posture `q_ref` with weight `weight` in the null space of the
+    /// first `rows` rows (3: position, 6: pose) of the 6×n tool Jacobian
+    /// `jac` (column-major) at q_ref.
+    pub fn in_null_space(weight: f64, q_ref: &[f64], jac: &[f64], rows: usize) -> Self {
+        let mut p = Self::none(q_ref.len());
+        p.weight = weight;
+        p.set_in_null_space(q_ref, jac, rows);
+        p
+    }
+
+    /// Moves the posture to `q_ref` and N to the null space there (in place,
+    /// no allocation; `rows` ≤ 6).
+    pub fn set_in_null_space(&mut self, q_ref: &[f64], jac: &[f64], rows: usize) {
+        let n = q_ref.len();
+        let rows = rows.min(6);
+        let j = |r: usize, c: usize| jac[6 * c + r];
+        // A = J Jᵀ + λ² I (rows × rows), by Cholesky: A = C Cᵀ.
+        let mut ch = [0.0; 36];
+        for r in 0..rows {
+            for s in 0..=r {
+                let a = (0..n).map(|c| j(r, c) * j(s, c)).sum::<f64>()
+                    + if r == s { 1e-6 } else { 0.0 };
+                let v = a - (0..s).map(|t| ch[r * 6 + t] * ch[s * 6 + t]).sum::<f64>();
+                ch[r * 6 + s] = if r == s {
+                    v.max(1e-12).sqrt()
+                } else {
+                    v / ch[s * 6 + s]
+                };
+            }
+        }
+        // Columns of A⁻¹ J: solve C Cᵀ y = J e_c for every joint c.
+        let mut y = [0.0; 6];
+        for c in 0..n {
+            for r in 0..rows {
+                y[r] =
+                    (j(r, c) - (0..r).map(|t| ch[r * 6 + t] * y[t]).sum::<f64>()) / ch[r * 6 + r];
+            }
+            for r in (0..rows).rev() {
+                y[r] = (y[r] - (r + 1..rows).map(|t| ch[t * 6 + r] * y[t]).sum::<f64>())
+                    / ch[r * 6 + r];
+            }
+            // Column c of N: e_c − Jᵀ y.
+            for i in 0..n {
+                let jt_y: f64 = (0..rows).map(|r| j(r, i) * y[r]).sum();
+                self.metric[i + c * n] = if i == c { 1.0 } else { 0.0 } - jt_y;
+            }
+        }
+        self.q_ref.copy_from_slice(q_ref);
+    }
+
+    /// `w (q − q_ref)ᵀ N (q − q_ref)`.
+    pub fn value(&self, q: &[f64]) -> f64 {
+        if self.weight == 0.0 {
+            return 0.0;
+        }
+        let n = q.len();
+        let mut v = 0.0;
+        for c in 0..n {
+            let dc = q[c] - self.q_ref[c];
+            for i in 0..n {
+                v += (q[i] - self.q_ref[i]) * self.metric[i + c * n] * dc;
+            }
+        }
+        self.weight * v
+    }
+
+    /// Adds `2 w N (q − q_ref)` to `g` and `2 w N` to `h`; returns the value.
+    pub fn add_derivatives(&self, q: &[f64], g: &mut [f64], mut h: MatMut<'_, f64>) -> f64 {
+        if self.weight == 0.0 {
+            return 0.0;
+        }
+        let n = q.len();
+        let w2 = 2.0 * self.weight;
+        for c in 0..n {
+            let dc = q[c] - self.q_ref[c];
+            for i in 0..n {
+                let m = self.metric[i + c * n];
+                g[i] += w2 * m * dc;
+                h[(i, c)] += w2 * m;
+            }
+        }
+        self.value(q)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// N is the projector onto J's null space: J N = 0, N² = N, N = Nᵀ, and
+    /// the term's derivatives are those of its quadratic form.
+    #[test]
+    fn the_null_space_posture_projects_out_the_tool_task() {
+        let n = 7;
+        // A 6×7 Jacobian with no structure (column-major).
+        let jac: Vec<f64> = (0..6 * n)
+            .map(|i| ((i * 37 % 11) as f64 - 5.0) / 7.0)
+            .collect();
+        for rows in [3, 6] {
+            let q_ref = vec![0.1; n];
+            let p = JointPosture::in_null_space(2.0, &q_ref, &jac, rows);
+            let m = |i: usize, c: usize| p.metric[i + c * n];
+            for r in 0..rows {
+                for c in 0..n {
+                    let jn: f64 = (0..n).map(|i| jac[6 * i + r] * m(i, c)).sum();
+                    assert!(jn.abs() < 1e-5, "rows {rows}: (J N)[{r},{c}] = {jn}");
+                }
+            }
+            for i in 0..n {
+                for c in 0..n {
+                    let nn: f64 = (0..n).map(|t| m(i, t) * m(t, c)).sum();
+                    assert!((nn - m(i, c)).abs() < 1e-5 && (m(i, c) - m(c, i)).abs() < 1e-12);
+                }
+            }
+            let trace: f64 = (0..n).map(|i| m(i, i)).sum();
+            assert!((trace - (n - rows) as f64).abs() < 1e-4, "rank {trace}");
+            let q: Vec<f64> = (0..n).map(|i| 0.3 * i as f64).collect();
+            let (mut g, mut h) = (vec![0.0; n], ilqg::faer::Mat::<f64>::zeros(n, n));
+            let v = p.add_derivatives(&q, &mut g, h.as_mut());
+            assert_eq!(v, p.value(&q));
+            for i in 0..n {
+                let mut qp = q.clone();
+                qp[i] += 1e-6;
+                let mut qm = q.clone();
+                qm[i] -= 1e-6;
+                let fd = (p.value(&qp) - p.value(&qm)) / 2e-6;
+                assert!(
+                    (fd - g[i]).abs() < 1e-6 * (1.0 + fd.abs()),
+                    "{i}: {fd} vs {}",
+                    g[i]
+                );
+            }
+        }
+    }
+}

@@ -224,6 +224,8 @@ proptest! {
         cost.hold = Some(ofc_costs::HoldTerms {
             position: ofc_costs::terms::TargetPosition { weight: w, target: [0.4, 0.1, 0.3] },
             u_ref: (0..7).map(|i| 5.0 - i as f64).collect(),
+            posture: ofc_costs::terms::JointPosture::none(7),
+            damping: ofc_costs::terms::SquaredNorm { weight: 0.0 },
         });
         let h = 1e-6;
         prop_assume!(!near_kink(&cost, &x, 10.0 * h));

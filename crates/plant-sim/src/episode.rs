@@ -138,6 +138,12 @@ pub fn run_episode(
     ep
 }
 
+/// The window over which [`Episode::end_joint_speed`] averages (s): 20 ms,
+/// ten periods at 500 Hz, long enough that the period-to-period jitter torque
+/// noise gives a light wrist (the WAM7's last joint: ±0.2 rad/s at 0.05 N m)
+/// averages out, short against any drift.
+pub const REST_WINDOW_S: f64 = 0.02;
+
 impl Episode {
     /// The first sample whose true state is not finite (the plant's
     /// integration diverged there), if any: an episode with one has no
@@ -176,6 +182,49 @@ impl Episode {
     pub fn final_velocity(&self) -> f64 {
         let x = self.state(self.reach_end);
         x[self.n..].iter().map(|v| v * v).sum::<f64>().sqrt()
+    }
+
+    /// The samples recorded (states).
+    pub fn samples(&self) -> usize {
+        self.x.len() / (2 * self.n).max(1)
+    }
+
+    /// Largest |q̇_i| at sample s (rad/s).
+    pub fn largest_joint_speed(&self, s: usize) -> f64 {
+        let x = self.state(s);
+        x[self.n..].iter().fold(0.0, |m, v| m.max(v.abs()))
+    }
+
+    /// Largest mean joint speed over the `samples` periods that end at sample
+    /// s, `max_i |q_i(s) − q_i(s − samples)| / (samples · dt)` (rad/s): the
+    /// arm's motion, without the period-to-period jitter that torque noise
+    /// gives a light joint's velocity.
+    pub fn largest_mean_joint_speed(&self, s: usize, samples: usize) -> f64 {
+        if s == 0 {
+            return 0.0;
+        }
+        let samples = samples.clamp(1, s);
+        let (a, b) = (self.state(s - samples), self.state(s));
+        (0..self.n).fold(0.0f64, |m, i| m.max((b[i] - a[i]).abs())) / (samples as f64 * self.dt)
+    }
+
+    /// Largest mean joint speed over the episode's last [`REST_WINDOW_S`]
+    /// (rad/s): whether the arm is at rest at its end.
+    pub fn end_joint_speed(&self) -> f64 {
+        let samples = (REST_WINDOW_S / self.dt).round().max(1.0) as usize;
+        self.largest_mean_joint_speed(self.samples().saturating_sub(1), samples)
+    }
+
+    /// Largest joint-angle limit violation (rad) from sample `from` on.
+    pub fn position_violation_from(&self, from: usize, q_min: &[f64], q_max: &[f64]) -> f64 {
+        let mut p = 0.0f64;
+        for s in from..self.samples() {
+            let x = self.state(s);
+            for i in 0..self.n {
+                p = p.max((x[i] - q_max[i]).max(q_min[i] - x[i]));
+            }
+        }
+        p
     }
 
     /// Largest |u| commanded over the episode (N m).

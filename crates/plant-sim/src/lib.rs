@@ -45,7 +45,7 @@ pub use controllers::{
     largest_velocity_gain, max_diagonal_gains, Controller, MinJerkPd, OfcController,
     OpenLoopController,
 };
-pub use episode::{run_episode, run_trial, steps_in, Episode, Phases, MAX_TRIALS};
+pub use episode::{run_episode, run_trial, steps_in, Episode, Phases, MAX_TRIALS, REST_WINDOW_S};
 pub use intervention::{intervention_split, InterventionSplit};
 pub use minjerk::MinJerk;
 pub use plant::Plant;

@@ -21,7 +21,7 @@ use crate::error::ExperimentError;
 pub type Headline = BTreeMap<String, BTreeMap<String, f64>>;
 
 /// The sections every report of the shipped experiments has, by title prefix.
-pub const SECTIONS: [&str; 15] = [
+pub const SECTIONS: [&str; 16] = [
     "Table II",
     "Table III",
     "Table IV",
@@ -33,6 +33,7 @@ pub const SECTIONS: [&str; 15] = [
     "Minimum intervention",
     "Fig. 3",
     "Robustness beyond the paper",
+    "MPC at rest",
     "Beyond reaching: via points",
     "Beyond reaching: a hit",
     "Beyond reaching: a throw",

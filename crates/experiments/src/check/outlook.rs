@@ -9,6 +9,26 @@ pub(super) fn claims(report: &Report) -> Vec<Finding> {
     let h = |s: &str, k: &str| report.get(s, k).unwrap_or(f64::NAN);
     let mut claim =
         |what: &str, passed: bool, detail: String| out.push(finding(what, passed, detail));
+    for t in ["wam7-t_center", "wam7-t_left", "wam7-t_right"] {
+        let m = |k: &str| h("rest", &format!("{t}.mpc.heavy.{k}"));
+        let fixed = h("rest", &format!("{t}.fixed-policy.heavy.error_at_t_mm"));
+        let (at_t, speed_t) = (m("error_at_t_mm"), m("speed_at_t"));
+        let (after, speed, violation) = (
+            m("error_after_hold_mm"),
+            m("speed_after_hold"),
+            m("violation_in_hold"),
+        );
+        claim(
+            &format!("MPC at rest, {t} on the heavy plant: the reach ends at most 0.2 rad/s per joint and nearer the target than the fixed policy"),
+            speed_t <= 0.2 && at_t < fixed,
+            format!("{speed_t} rad/s; {at_t} mm against {fixed} mm"),
+        );
+        claim(
+            &format!("MPC at rest, {t}: after a 2 s receding hold the tool is within 1 mm, every joint at most 0.05 rad/s, inside the limits"),
+            after <= 1.0 && speed <= 0.05 && violation <= 0.0,
+            format!("{after} mm, {speed} rad/s, violation {violation} rad"),
+        );
+    }
     for arm in ["wam7", "wam4", "panda"] {
         let row = format!("{arm}, three via points");
         let plan: Vec<f64> = (0..3)

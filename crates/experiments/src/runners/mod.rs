@@ -28,6 +28,7 @@ mod obstacle;
 mod orientation;
 mod outlook;
 mod reaching;
+mod rest;
 mod robustness;
 mod spread;
 mod steepness;
@@ -359,7 +360,7 @@ pub fn output_files(exp: &Experiment) -> Vec<String> {
             }))
             .collect(),
         Kind::Compliance => figures(&["contact"]).into_iter().chain(first()).collect(),
-        Kind::Computation | Kind::Intervention => vec![],
+        Kind::Computation | Kind::Intervention | Kind::Rest => vec![],
         Kind::Steepness => figures(&["steepness"]),
         Kind::Hit => std::iter::once(csv_name(name)).chain(rows()).collect(),
         Kind::Via | Kind::Throw | Kind::Obstacle => figures(&["path"])
@@ -393,6 +394,7 @@ pub fn run(exp: &Experiment, trials: Option<usize>) -> Section {
         Kind::Intervention => intervention::intervention(exp, trials),
         Kind::Steepness => steepness::steepness(exp, trials),
         Kind::Robustness => robustness::robustness(exp, trials),
+        Kind::Rest => rest::rest(exp, trials),
         Kind::Via => via::via(exp, trials),
         Kind::Hit => hit::hit(exp, trials),
         Kind::Throw => throw::throw(exp, trials),

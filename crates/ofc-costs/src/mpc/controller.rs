@@ -10,14 +10,18 @@ use std::time::Instant;
 use ilqg::AffinePolicy;
 use serde::Serialize;
 
-use super::{MpcSettings, ReachMpc};
+use super::{DisturbanceObserver, MpcSettings, ReachMpc};
 use crate::task::{Task, TaskError};
 
 /// The law in force and the next plan, applied from its first tick:
-/// `u = clamp(ū_k + L_k (x − x̄_k))` of the newest plan whose tick has come.
-/// Two buffers of the whole plan, swapped (a switch allocates nothing).
+/// `u = clamp(ū_k + L_k (x − x̄_k))` of the newest plan whose tick has come,
+/// less the disturbance observer's estimate when there is one
+/// ([`DisturbanceObserver`], `[mpc] disturbance_gain`). Two buffers of the
+/// whole plan, swapped (a switch allocates nothing).
 #[derive(Clone, Debug)]
 pub struct PlanSwitch {
+    /// The disturbance observer of the control side, if any.
+    observer: Option<DisturbanceObserver>,
     active: AffinePolicy,
     next: AffinePolicy,
     /// The tick from which `next` applies (`None`: nothing pending).
@@ -32,12 +36,24 @@ impl PlanSwitch {
     /// In force: `plan` (the whole reach on the control grid, and any hold).
     pub fn new(plan: AffinePolicy) -> Self {
         Self {
+            observer: None,
             next: plan.clone(),
             active: plan,
             next_from: None,
             active_from: 0,
             switched: 0,
         }
+    }
+
+    /// With the disturbance observer `observer` on the torques it gives.
+    pub fn with_observer(mut self, observer: Option<DisturbanceObserver>) -> Self {
+        self.observer = observer;
+        self
+    }
+
+    /// The disturbance observer, if any.
+    pub fn observer(&self) -> Option<&DisturbanceObserver> {
+        self.observer.as_ref()
     }
 
     /// The tick from which the plan in force applies (0 for the first).
@@ -75,6 +91,9 @@ impl PlanSwitch {
         let switched = self.advance(tick);
         self.active
             .control(tick.min(self.active.horizon() - 1), x, u);
+        if let Some(o) = self.observer.as_mut() {
+            o.apply(tick, x, u);
+        }
         switched
     }
 
@@ -101,6 +120,9 @@ impl PlanSwitch {
         self.next_from = None;
         self.active_from = 0;
         self.switched = 0;
+        if let Some(o) = self.observer.as_mut() {
+            o.reset();
+        }
     }
 }
 
@@ -204,11 +226,12 @@ impl MpcController {
         if hold_ticks == 0 {
             settings.hold_knots = 0;
         }
+        let observer = DisturbanceObserver::for_task(task, &settings);
         let planner = ReachMpc::new(task, offline, settings)?;
         let initial = super::with_hold(offline, hold_ticks);
         Ok(Self {
             planner,
-            law: PlanSwitch::new(initial.clone()),
+            law: PlanSwitch::new(initial.clone()).with_observer(observer),
             initial,
             dt: task.dt,
             hold_ticks,
@@ -259,6 +282,11 @@ impl MpcController {
             }
         }
         self.law.control(tick, x, u);
+    }
+
+    /// The disturbance observer's estimate d̂ (N m), if it runs.
+    pub fn disturbance_estimate(&self) -> Option<&[f64]> {
+        self.law.observer().map(DisturbanceObserver::estimate)
     }
 
     /// The plan in force.

@@ -26,9 +26,11 @@ use crate::task::{Task, TaskError};
 
 mod checks;
 mod controller;
+mod observer;
 mod settings;
 use checks::{check_grid, check_replay};
 pub use controller::{ticks_until_ready, MpcController, MpcStats, PlanSwitch};
+pub use observer::{DisturbanceObserver, DISTURBANCE_BOUND};
 pub use settings::{MpcSettings, MAX_LINE_SEARCH_STEPS};
 
 impl std::fmt::Debug for ReachMpc {
@@ -121,6 +123,14 @@ impl Planner {
                 let problem = Box::new(problem);
                 Ok((Planner::Hard { problem, solver }, plan, mu))
             }
+        }
+    }
+
+    /// The hold's regulator terms, if this planner has them.
+    fn hold_terms_mut(&mut self) -> Option<&mut HoldTerms> {
+        match self {
+            Planner::Soft { problem, .. } => problem.cost.hold.as_mut(),
+            Planner::Hard { problem, .. } => problem.cost_mut().hold.as_mut(),
         }
     }
 
@@ -351,6 +361,20 @@ impl Level {
                 target: task.target_position,
             },
             u_ref,
+            posture: {
+                let mut jac = vec![0.0; 6 * n];
+                wam_model::tool_jacobian(&task.model, &mut data, &x_end[..n], &mut jac);
+                let rows = if task.target_rotation.is_some() { 6 } else { 3 };
+                crate::terms::JointPosture::in_null_space(
+                    settings.hold_posture_weight,
+                    &x_end[..n],
+                    &jac,
+                    rows,
+                )
+            },
+            damping: crate::terms::SquaredNorm {
+                weight: settings.hold_damping_weight,
+            },
         };
         let warm = Warm::Controls(hold.gravity_compensation().repeat(window));
         let solved = Planner::solved(
@@ -386,6 +410,22 @@ pub struct ReachMpc {
     steps: usize,
     /// Re-plans whose solve diverged since construction or [`Self::reset`].
     failed: usize,
+    /// Where the hold's posture is anchored at its first re-plan.
+    anchor: PostureAnchor,
+}
+
+/// The hold's posture term is anchored where the hold starts (the measured
+/// posture at its first re-plan, and the tool task's null space there), not
+/// at the offline plan's x̄_K: re-plans during the reach move the arm along
+/// its null space, and pulling it back to x̄_K's posture would pull the
+/// tool off the target (measured: 16 mm on the Panda under the heavy plant).
+struct PostureAnchor {
+    model: std::sync::Arc<wam_model::Model>,
+    data: wam_model::Data,
+    jac: Vec<f64>,
+    /// Tool Jacobian rows the target constrains (3, or 6 for a pose).
+    rows: usize,
+    anchored: bool,
 }
 
 impl ReachMpc {
@@ -436,6 +476,13 @@ impl ReachMpc {
             hold,
             steps: task.steps,
             failed: 0,
+            anchor: PostureAnchor {
+                model: task.model.clone(),
+                data: wam_model::Data::new(&task.model),
+                jac: vec![0.0; 6 * task.nq()],
+                rows: if task.target_rotation.is_some() { 6 } else { 3 },
+                anchored: false,
+            },
         })
     }
 
@@ -448,6 +495,7 @@ impl ReachMpc {
         }
         self.handed_over = false;
         self.failed = 0;
+        self.anchor.anchored = false;
     }
 
     /// Re-plans whose solve diverged (NaN) since construction or
@@ -482,6 +530,15 @@ impl ReachMpc {
             let h = (tick - self.steps) / m;
             if tick >= out.horizon() || h < hold.start {
                 return false;
+            }
+            let a = &mut self.anchor;
+            if !a.anchored {
+                let n = a.model.nq();
+                wam_model::tool_jacobian(&a.model, &mut a.data, &x[..n], &mut a.jac);
+                if let Some(terms) = hold.planner.hold_terms_mut() {
+                    terms.posture.set_in_null_space(&x[..n], &a.jac, a.rows);
+                }
+                a.anchored = true;
             }
             let shift = h - hold.start;
             let done = hold.replan_window(0, shift, h, self.steps, x, out);

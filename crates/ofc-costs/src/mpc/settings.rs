@@ -50,6 +50,26 @@ pub struct MpcSettings {
     /// the paper. A plan given to [`ReachMpc::replan`](super::ReachMpc::replan) longer than the reach
     /// carries the hold's ticks.
     pub hold_knots: usize,
+    /// The receding hold's posture weight w_q (1/(rad² s)): `dt Σ w_q |q_k −
+    /// q̄_K|²` about the plan's final posture ([`crate::HoldTerms`]). It holds
+    /// the joints the tool target leaves free (a 7-DoF arm's null space),
+    /// which a plant heavier than the model otherwise turns at a steady
+    /// speed. Default 1e3 (docs/plant-sim.md, "The receding hold"); 0: none.
+    pub hold_posture_weight: f64,
+    /// The receding hold's joint damping w_qd (s/rad²): `dt Σ w_qd |q̇_k|²`.
+    /// Default 1e1; 0: none.
+    pub hold_damping_weight: f64,
+    /// Gain β per tick of the joint-torque disturbance observer
+    /// ([`super::DisturbanceObserver`]), whose estimate is subtracted from
+    /// the torques during the receding hold (integral action: the hold ends
+    /// at the target on a plant heavier than the model). Default 0.02 (a
+    /// time constant of 50 ticks, 0.1 s at 500 Hz); 0: none.
+    pub disturbance_gain: f64,
+    /// Compensate the estimate during the reach too, from its first tick
+    /// (false: from the end of the reach; it is estimated from the start
+    /// either way). Default true. Switching it on mid-reach would apply the
+    /// estimate as a torque step: a jolt of several mm, measured.
+    pub disturbance_in_reach: bool,
 }
 
 impl MpcSettings {
@@ -84,6 +104,21 @@ impl MpcSettings {
         )?;
         in_range("mpc.max_knots", self.max_knots, 1, max)?;
         in_range("mpc.hold_knots", self.hold_knots, 0, max)?;
+        for (key, w) in [
+            ("mpc.hold_posture_weight", self.hold_posture_weight),
+            ("mpc.hold_damping_weight", self.hold_damping_weight),
+        ] {
+            if !(w.is_finite() && (0.0..=1e9).contains(&w)) {
+                return Err(bad(key, w.to_string(), "must be between 0 and 1e9".into()));
+            }
+        }
+        if !(self.disturbance_gain.is_finite() && (0.0..=1.0).contains(&self.disturbance_gain)) {
+            return Err(bad(
+                "mpc.disturbance_gain",
+                self.disturbance_gain.to_string(),
+                "must be between 0 and 1 (per control tick)".into(),
+            ));
+        }
         if let Some(b) = self.time_budget_s {
             if !(b.is_finite() && b > 0.0) {
                 return Err(bad(
@@ -139,8 +174,21 @@ impl MpcSettings {
         } else {
             "; after the reach gravity compensation".to_string()
         };
+        let observer = if self.disturbance_gain > 0.0 {
+            format!(
+                "; a torque disturbance observer (gain {} per tick) compensated {}",
+                self.disturbance_gain,
+                if self.disturbance_in_reach {
+                    "from the start of the reach"
+                } else {
+                    "after the reach"
+                }
+            )
+        } else {
+            String::new()
+        };
         format!(
-            "{grid}; {} iteration(s) and {} line-search step length(s) per re-plan{hold}",
+            "{grid}; {} iteration(s) and {} line-search step length(s) per re-plan{hold}{observer}",
             self.iterations, self.line_search_steps
         )
     }
@@ -155,6 +203,10 @@ impl Default for MpcSettings {
             line_search_steps: 1,
             max_knots: 80,
             hold_knots: 50,
+            hold_posture_weight: 1e3,
+            hold_damping_weight: 1e1,
+            disturbance_gain: 0.02,
+            disturbance_in_reach: true,
         }
     }
 }

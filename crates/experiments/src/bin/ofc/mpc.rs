@@ -60,6 +60,11 @@ struct Trial {
     /// At the end of the hold after the reach (mm).
     after_hold_error_mm: f64,
     fixed_policy_after_hold_error_mm: f64,
+    /// The largest joint speed at the end of the reach (rad/s).
+    speed_at_t: f64,
+    /// The largest joint speed at the end of the hold, averaged over its last
+    /// 20 ms (rad/s; `plant_sim::REST_WINDOW_S`).
+    speed_after_hold: f64,
     /// What the task is for besides its target (via points, a hit, a throw,
     /// obstacles), under MPC.
     #[serde(flatten)]
@@ -116,6 +121,8 @@ pub fn run(a: Args) -> Result<(), ExperimentError> {
                 fixed_policy_error_mm: f64::NAN,
                 after_hold_error_mm: ep.end_error_mm(t.target_position),
                 fixed_policy_after_hold_error_mm: f64::NAN,
+                speed_at_t: ep.largest_joint_speed(ep.reach_end),
+                speed_after_hold: ep.end_joint_speed(),
                 measures: TaskMeasures::of(&t, ep),
                 fixed_policy: TaskMeasures::default(),
             });
@@ -142,11 +149,13 @@ pub fn run(a: Args) -> Result<(), ExperimentError> {
     let (me, se) = stat(&|t| t.error_mm);
     let (mn, sn) = stat(&|t| t.energy);
     let (fe, fs) = stat(&|t| t.fixed_policy_error_mm);
+    let (st, _) = stat(&|t| t.speed_at_t);
     say!(
-        "{} trials: error {} ± {} mm, energy {} ± {} N m (the fixed policy on the same plants: {} ± {} mm)",
+        "{} trials: error {} ± {} mm, largest joint speed at T {} rad/s, energy {} ± {} N m (the fixed policy on the same plants: {} ± {} mm)",
         a.trials,
         num(me, 3),
         num(se, 3),
+        num(st, 3),
         num(mn, 0),
         num(sn, 0),
         num(fe, 3),
@@ -224,11 +233,13 @@ fn print_hold(
 ) -> Result<(), ExperimentError> {
     let (ha, hs) = stat(&|t| t.after_hold_error_mm);
     let (fa, fs) = stat(&|t| t.fixed_policy_after_hold_error_mm);
+    let (sa, _) = stat(&|t| t.speed_after_hold);
     say!(
-        "after the {} s hold: error {} ± {} mm ({}; the fixed policy, then gravity compensation: {} ± {} mm)",
+        "after the {} s hold: error {} ± {} mm, largest joint speed {} rad/s ({}; the fixed policy, then gravity compensation: {} ± {} mm)",
         num(plant.hold_after, 2),
         num(ha, 3),
         num(hs, 3),
+        num(sa, 3),
         if settings.hold_knots > 0 {
             format!(
                 "re-planned to the target over a {} s window",
