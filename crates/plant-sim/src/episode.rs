@@ -208,11 +208,16 @@ impl Episode {
         (0..self.n).fold(0.0f64, |m, i| m.max((b[i] - a[i]).abs())) / (samples as f64 * self.dt)
     }
 
-    /// Largest mean joint speed over the episode's last [`REST_WINDOW_S`]
-    /// (rad/s): whether the arm is at rest at its end.
-    pub fn end_joint_speed(&self) -> f64 {
+    /// Largest mean joint speed over the [`REST_WINDOW_S`] that end at
+    /// sample s (rad/s): whether the arm is at rest there.
+    pub fn rest_joint_speed(&self, s: usize) -> f64 {
         let samples = (REST_WINDOW_S / self.dt).round().max(1.0) as usize;
-        self.largest_mean_joint_speed(self.samples().saturating_sub(1), samples)
+        self.largest_mean_joint_speed(s, samples)
+    }
+
+    /// [`Self::rest_joint_speed`] at the episode's end.
+    pub fn end_joint_speed(&self) -> f64 {
+        self.rest_joint_speed(self.samples().saturating_sub(1))
     }
 
     /// Largest joint-angle limit violation (rad) from sample `from` on.

@@ -19,7 +19,7 @@ pub(super) fn claims(report: &Report) -> Vec<Finding> {
             m("violation_in_hold"),
         );
         claim(
-            &format!("MPC at rest, {t} on the heavy plant: the reach ends at most 0.2 rad/s per joint and nearer the target than the fixed policy"),
+            &format!("MPC at rest, {t} on the heavy plant: the reach ends at most 0.2 rad/s per joint (mean of the trials) and nearer the target than the fixed policy"),
             speed_t <= 0.2 && at_t < fixed,
             format!("{speed_t} rad/s; {at_t} mm against {fixed} mm"),
         );

@@ -31,11 +31,13 @@ impl Measures {
         );
     }
 
-    /// Means (largest for speeds and violations: "every trial").
-    fn cells(&self) -> [f64; 6] {
+    /// Means over the trials, and the worst trial's speed at T and at the
+    /// end of the hold and its violation ("every trial").
+    fn cells(&self) -> [f64; 7] {
         let max = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(*x));
         [
             mean_std(&self.error_t).0,
+            mean_std(&self.speed_t).0,
             max(&self.speed_t),
             mean_std(&self.error_end).0,
             max(&self.speed_end),
@@ -55,9 +57,12 @@ pub(super) fn rest(exp: &Experiment, trials: usize) -> Section {
         md,
         "{trials} trials per row. MPC: re-planned {}; \
          the hold's posture weight {} in the tool task's null space and damping {} (`[mpc]`, docs/plant-sim.md). \
-         Speeds are the largest joint's (rad/s), the largest over the trials; at the end of the hold both the \
-         mean over the last {} ms and the last period's. Violation: the largest joint-angle limit violation \
-         (rad) during the hold.\n",
+         Speeds are the largest joint's (rad/s). At T: the mean over the trials and the worst trial (the \
+         paper's plans stop the wrist from 3-4 rad/s within the last 20 ms, so the speed at T moves with the \
+         tick at which each re-plan applies). At the end of the hold: the worst trial's mean over the last {} ms, \
+         and beside it its last period's (the plant's torque noise makes the WAM7's light last joint jitter by \
+         about 0.2 rad/s from one period to the next). Violation: the largest joint-angle limit violation (rad) \
+         during the hold, over the trials.\n",
         rc.mpc.describe(t0.steps, t0.dt),
         rc.mpc.hold_posture_weight,
         rc.mpc.hold_damping_weight,
@@ -65,9 +70,9 @@ pub(super) fn rest(exp: &Experiment, trials: usize) -> Section {
     );
     let _ = writeln!(
         md,
-        "| target | plant | controller | error at T [mm] | speed at T | error after the hold [mm] | speed at its end (mean) | (last period) | violation |"
+        "| target | plant | controller | error at T [mm] | speed at T | (worst trial) | error after the hold [mm] | speed at its end (mean) | (last period) | violation |"
     );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|");
     for (tr, task) in &exp.tasks {
         let (r, _) = solve(task, &tr.name);
         for (label, plant) in &exp.plants {
@@ -103,8 +108,8 @@ pub(super) fn rest(exp: &Experiment, trials: usize) -> Section {
                 let c = m.cells();
                 let _ = writeln!(
                     md,
-                    "| {} | {label}, {hold_s} s hold | {controller} | {:.2} | {:.3} | {:.2} | {:.3} | {:.3} | {:.3} |",
-                    tr.name, c[0], c[1], c[2], c[3], c[4], c[5]
+                    "| {} | {label}, {hold_s} s hold | {controller} | {:.2} | {:.3} | {:.3} | {:.2} | {:.3} | {:.3} | {:.3} |",
+                    tr.name, c[0], c[1], c[2], c[3], c[4], c[5], c[6]
                 );
                 let key = |what: &str| {
                     format!(
@@ -117,9 +122,10 @@ pub(super) fn rest(exp: &Experiment, trials: usize) -> Section {
                 for (what, v) in [
                     ("error_at_t_mm", c[0]),
                     ("speed_at_t", c[1]),
-                    ("error_after_hold_mm", c[2]),
-                    ("speed_after_hold", c[3]),
-                    ("violation_in_hold", c[5]),
+                    ("speed_at_t_worst", c[2]),
+                    ("error_after_hold_mm", c[3]),
+                    ("speed_after_hold", c[4]),
+                    ("violation_in_hold", c[6]),
                 ] {
                     sec.headline.insert(key(what), v);
                 }
