@@ -8,6 +8,7 @@ use ilqg::{
 };
 
 use super::checks::{check_grid, check_replay};
+use super::correction::Correction;
 use super::MpcSettings;
 use crate::arm::ArmDynamics;
 use crate::collision::TaskConstraints;
@@ -145,6 +146,9 @@ pub(super) struct Level {
     pub(super) replan_settings: Settings,
     /// The plan and μ before the reach, for [`ReachMpc::reset`].
     pub(super) initial: (AffinePolicy, f64),
+    /// The coarse grid's correction of the fine plan (`[mpc]
+    /// coarse_correction`); `None` on the fine grid and the hold.
+    pub(super) correction: Option<Correction>,
 }
 
 impl Level {
@@ -171,6 +175,7 @@ impl Level {
             knots: plan.horizon(),
             planner,
             initial: (plan.clone(), mu),
+            correction: None,
             plan,
             start: 0,
             mu,
@@ -257,7 +262,12 @@ impl Level {
         let mut law = |k: usize, xk: &[f64], uk: &mut [f64]| {
             plan.control_unclamped((k + shift).min(last), xk, uk)
         };
-        match self.planner.solve(j, self.knots - j, x, s, &mut law) {
+        // A correction's re-plan starts in the coarse plan's frame.
+        let x0 = match self.correction.as_mut() {
+            Some(c) => c.shifted(base + start * self.spacing, x),
+            None => x,
+        };
+        match self.planner.solve(j, self.knots - j, x0, s, &mut law) {
             Ok(sol) if sol.status != ilqg::Status::NonFinite && sol.cost.is_finite() => {
                 self.mu = sol.mu;
                 self.plan.copy_from_solution(sol);
@@ -268,6 +278,9 @@ impl Level {
                 let tick0 = base + start * m;
                 let len = (self.plan.horizon() * m).min(out.horizon().saturating_sub(tick0));
                 self.plan.upsample_into(m, 0, len, out, tick0);
+                if let Some(c) = &self.correction {
+                    c.add_to(out, tick0, len, tick0, 1);
+                }
                 true
             }
             _ => false,

@@ -21,6 +21,7 @@ use crate::task::{Task, TaskError};
 
 mod checks;
 mod controller;
+mod correction;
 mod level;
 mod observer;
 mod settings;
@@ -106,13 +107,17 @@ impl ReachMpc {
         let knots = task.steps / m;
         let mut levels = vec![Level::new(task, offline, m, &settings, "mpc.knot_spacing")?];
         if let Some(c) = settings.coarse_factor(knots) {
-            levels.push(Level::new(
-                task,
-                offline,
-                c * m,
-                &settings,
-                "mpc.max_knots",
-            )?);
+            let mut coarse = Level::new(task, offline, c * m, &settings, "mpc.max_knots")?;
+            if settings.coarse_correction {
+                coarse.correction = Some(correction::Correction::new(
+                    &levels[0].initial.0,
+                    m,
+                    &coarse.initial.0,
+                    c * m,
+                    task.steps,
+                ));
+            }
+            levels.push(coarse);
         }
         let hold = if settings.hold_knots > 0 {
             Some(Level::hold(
@@ -224,6 +229,9 @@ impl ReachMpc {
                 coarse
                     .plan
                     .upsample_into(c, from, end - j, &mut fine.plan, 0);
+                if let Some(cc) = &coarse.correction {
+                    cc.add_to(&mut fine.plan, 0, end - j, j * m, m);
+                }
                 fine.start = j;
                 fine.mu = coarse.mu;
                 self.handed_over = true;

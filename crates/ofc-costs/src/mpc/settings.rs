@@ -42,6 +42,16 @@ pub struct MpcSettings {
     /// the fine grid. Default 80: the paper's 1.6 s reach on 20 ms knots, its
     /// last 0.16 s on the task's 2 ms grid.
     pub max_knots: usize,
+    /// The coarse grid's re-plans correct the fine plan rather than replace
+    /// it (default true): a re-plan is solved from the measured state less
+    /// the offset between the fine offline plan and the coarse grid's plan
+    /// before the reach (the coarse discretisation's error), and what it
+    /// writes is the fine plan plus the coarse plan's change since before the
+    /// reach (`mpc/correction.rs`). Without a deviation it is the fixed
+    /// policy; false: the coarse plan itself, whose 20 ms discretisation moves
+    /// a throw's release velocity and an arm's final approach (docs/ofc-costs.md,
+    /// "Grids").
+    pub coarse_correction: bool,
     /// The receding hold after the reach: knots (of `knot_spacing` ticks) of a
     /// window re-planned every tick from the measured state while the arm
     /// holds at the target, always this long ahead, with regulator terms
@@ -158,11 +168,16 @@ impl MpcSettings {
         let ms = |ticks: usize| format!("{} ms", (1e3 * dt * ticks as f64 * 1e3).round() / 1e3);
         let grid = match self.coarse_factor(knots) {
             Some(c) => format!(
-                "on {} knots for the last {} ({} s), {} knots before",
+                "on {} knots for the last {} ({} s), {} knots before{}",
                 ms(m),
                 self.max_knots,
                 (dt * (self.max_knots * m) as f64 * 1e3).round() / 1e3,
-                ms(c * m)
+                ms(c * m),
+                if self.coarse_correction {
+                    " (as corrections of the fine plan)"
+                } else {
+                    ""
+                }
             ),
             None => format!("on {} knots", ms(m)),
         };
@@ -202,6 +217,7 @@ impl Default for MpcSettings {
             time_budget_s: None,
             line_search_steps: 1,
             max_knots: 80,
+            coarse_correction: true,
             hold_knots: 50,
             hold_posture_weight: 1e3,
             hold_damping_weight: 1e1,

@@ -34,6 +34,10 @@ pub struct Args {
     /// remaining: a coarser grid).
     #[arg(long)]
     max_knots: Option<usize>,
+    /// Overrides `[mpc] coarse_correction` (true: the coarse grid's re-plans
+    /// correct the fine plan; false: they replace it).
+    #[arg(long)]
+    coarse_correction: Option<bool>,
     /// Overrides `[mpc] hold_knots` (a receding hold after the reach: the
     /// window's knots; 0: gravity compensation).
     #[arg(long)]
@@ -210,6 +214,9 @@ fn settings_of(a: &Args, t: &Task) -> ofc_costs::MpcSettings {
     }
     if let Some(c) = a.max_knots {
         settings.max_knots = c;
+    }
+    if let Some(c) = a.coarse_correction {
+        settings.coarse_correction = c;
     }
     if let Some(h) = a.hold_knots {
         settings.hold_knots = h;
