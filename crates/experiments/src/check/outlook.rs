@@ -91,13 +91,15 @@ pub(super) fn claims(report: &Report) -> Vec<Finding> {
         );
     }
     // Under MPC (re-planned on the plant, timing-dependent: loose bounds).
-    // No claim for the throw: its release is re-planned on the coarse grid
-    // and lands ~10 cm off on the WAM7 (docs/ofc-costs.md, "Beyond reaching
-    // under MPC"); the report shows it.
+    // The throw's release is re-planned on the coarse grid, as a correction
+    // of the fine plan (`[mpc] coarse_correction`): the WAM7's lands within
+    // 1 cm, the WAM4's 1.4 cm off (docs/ofc-costs.md, "Beyond reaching under
+    // MPC"); the claim is the issue's 3 cm, on the WAM7.
     let mpc = [
         ("via", "wam7, three via points"),
         ("hit", "wam7, 1.5 m/s along +x"),
         ("obstacle", "wam7, centre reach around a sphere"),
+        ("throw", "wam7, 1.5 m in front"),
     ];
     for (section, row) in mpc {
         let key = |k: &str| format!("{row}.mpc.{k}");
@@ -111,6 +113,10 @@ pub(super) fn claims(report: &Report) -> Vec<Finding> {
                     e.iter().all(|e| *e < 15.0),
                     format!("{e:?} mm"),
                 )
+            }
+            "throw" => {
+                let l = h(section, &key("landing_error_mm"));
+                ("lands within 3 cm", l < 30.0, format!("{l} mm"))
             }
             "hit" => {
                 let v = h(section, &key("hit_velocity_error_m_s"));
