@@ -13,6 +13,10 @@ pub struct TaskMeasures {
     /// |r(q_k) − r_via| at each via point's knot (mm).
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub via_errors_mm: Vec<f64>,
+    /// The angle of R_viaᵀ R(q_k) at each via point given as a pose (rad;
+    /// `None` for a position).
+    #[serde(skip_serializing_if = "no_pose")]
+    pub via_orientation_errors_rad: Vec<Option<f64>>,
     /// A hit's tool velocity at T and its error.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub hit: Option<ofc_costs::HitError>,
@@ -41,11 +45,17 @@ impl TaskMeasures {
         let at = |k: usize| ep.state(ep.reach_start + k);
         Self {
             via_errors_mm: task.via_errors_mm(|k| &at(k)[..n]),
+            via_orientation_errors_rad: task.via_orientation_errors_rad(|k| &at(k)[..n]),
             hit: task.hit_error(ep.state(ep.reach_end)),
             throw: task.throw().and_then(|th| task.throw_error(at(th.knot))),
             clearance: task.clearance(|k| &at(k)[..n], 0..=ep.reach_end - ep.reach_start),
         }
     }
+}
+
+/// No via point is a pose (the JSON then leaves the key out).
+fn no_pose(e: &[Option<f64>]) -> bool {
+    e.iter().all(Option::is_none)
 }
 
 /// Whether `task` has anything to measure besides its target.

@@ -2,7 +2,7 @@
 //!
 //! `v* = w_p |r(q_K) − r_tar|² + w_v |q̇_K|² [+ w_o |log(R_tarᵀ R(q_K))|²]
 //!      + dt Σ_{k=0}^{K−1} ( w_e |u_k|² + P(q_k) + V(q̇_k) + w*_v(k) |q̇_k|² )
-//!      [+ Σ_via w_i |r(q_{k_i}) − r_i|²] [+ w_hit |Jₚ(q_K) q̇_K − v_tar|²]
+//!      [+ Σ_via w_i |r(q_{k_i}) − r_i|² (+ w_o,i |log(R_iᵀ R(q_{k_i}))|²)] [+ w_hit |Jₚ(q_K) q̇_K − v_tar|²]
 //!      [+ w_throw |l_xy(r(q_{k_r}), Jₚ q̇_{k_r}) − l_tar|²]`,
 //!
 //! the last sum over the via points (the paper's outlook, Sec. V): point
@@ -78,15 +78,7 @@ pub struct ThrowTerm {
     pub landing: ThrowLanding,
 }
 
-/// A via point's term: the tool at `position.target` at the absolute knot
-/// `knot` (the problem's knot plus [`ReachingCost::knot_offset`]).
-#[derive(Clone, Debug)]
-pub struct ViaTerm {
-    /// The knot (1 ≤ knot ≤ K − 1).
-    pub knot: usize,
-    /// Its weight and point.
-    pub position: TargetPosition,
-}
+pub use crate::via_term::ViaTerm;
 
 /// A hold's running terms, beside the reach's: the tool at the target at every
 /// knot, `dt Σ w_h |r(q_k) − r_tar|²`, and the energy measured from a torque
@@ -254,7 +246,7 @@ impl ReachingCost {
         for k in 0..kk {
             if let Some(v) = self.via_at(k) {
                 wam_model::forward_kinematics(&self.model, &mut data, &x[2 * n * k..2 * n * k + n]);
-                b.via_points += v.position.value(data.tool_position());
+                b.via_points += v.value(&data);
             }
             if let Some(t) = self.throw_at(k) {
                 let xk = &x[2 * n * k..2 * n * (k + 1)];
@@ -336,7 +328,7 @@ impl Cost for ReachingCost {
         let via = match self.via_at(k) {
             Some(v) => {
                 wam_model::forward_kinematics(&self.model, &mut ws.data, q);
-                v.position.value(ws.data.tool_position())
+                v.value(&ws.data)
             }
             None => 0.0,
         } + self.throw_at(k).map_or(0.0, |t| {
@@ -438,11 +430,12 @@ impl Cost for ReachingCost {
         // A via point's term is a point cost, not multiplied by dt.
         if let Some(via) = self.via_at(k) {
             wam_model::tool_jacobian(&self.model, &mut ws.data, q, &mut ws.jac);
-            v += via.position.add_derivatives(
-                ws.data.tool_position(),
+            v += via.add_derivatives(
+                &ws.data,
                 &ws.jac,
                 &mut lx[..n],
                 lxx.rb_mut().submatrix_mut(0, 0, n, n),
+                &mut ws.je,
             );
         }
         if let Some(t) = self.throw_at(k) {

@@ -37,6 +37,7 @@ pub mod orientation;
 mod task;
 pub mod terms;
 pub mod throw;
+mod via_term;
 
 pub use arm::{Arm, ArmDynamics, ArmDynamicsWorkspace, ArmWorkspace, Derivatives, Integrator};
 pub use check_model::check_model;

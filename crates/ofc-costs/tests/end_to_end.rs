@@ -252,6 +252,56 @@ fn a_plan_passes_its_via_points() {
     );
 }
 
+/// A via point given as a pose (`[[via]] pose`): the plan passes it in its
+/// orientation too. The pose is the position-only plan's tool frame at that
+/// knot turned by 0.4 rad about the base z axis; the plan with the pose ends
+/// within `[target] orientation_tolerance` of it, the position-only plan 0.4 rad
+/// away.
+#[test]
+fn a_plan_passes_a_via_pose_in_its_orientation() {
+    let configs = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs");
+    let text = std::fs::read_to_string(configs.join("tasks/wam7_via.toml"))
+        .unwrap()
+        .replace("steps = 800", "steps = 200");
+    let t = Task::from_toml_str(&text, &configs.join("tasks")).unwrap();
+    let r0 = t.solve(&mut ());
+    assert!(r0.converged() && r0.issues.is_empty(), "{:?}", r0.issues);
+    assert!(r0.via_orientation_errors_rad.iter().all(Option::is_none));
+    let k = t.via_points[1].knot;
+    let mut data = wam_model::Data::new(&t.model);
+    wam_model::forward_kinematics(&t.model, &mut data, &r0.solution.x(k)[..t.nq()]);
+    let r = data.tool_rotation();
+    let (c, s) = (0.4f64.cos(), 0.4f64.sin());
+    let rz = [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]];
+    let turned: [[f64; 3]; 3] =
+        std::array::from_fn(|i| std::array::from_fn(|j| (0..3).map(|m| rz[i][m] * r[m][j]).sum()));
+    let p = t.via_points[1].position;
+    let pose: [[f64; 4]; 4] = std::array::from_fn(|i| {
+        if i == 3 {
+            [0.0, 0.0, 0.0, 1.0]
+        } else {
+            [turned[i][0], turned[i][1], turned[i][2], p[i]]
+        }
+    });
+    let posed = t
+        .variant(|c| {
+            c.via[1].position = None;
+            c.via[1].pose = Some(pose);
+        })
+        .unwrap();
+    let before = posed.via_orientation_errors_rad(|k| &r0.solution.x(k)[..7])[1].unwrap();
+    assert!((before - 0.4).abs() < 1e-9, "{before} rad");
+    let r1 = posed.solve(&mut ());
+    assert!(r1.converged() && r1.issues.is_empty(), "{:?}", r1.issues);
+    let after = r1.via_orientation_errors_rad[1].expect("a pose");
+    assert!(
+        after < posed.config.target.orientation_tolerance,
+        "{after} rad"
+    );
+    assert!(r1.via_orientation_errors_rad[0].is_none());
+    assert!(r1.via_errors_mm[1] < 1e3 * posed.via_points[1].tolerance);
+}
+
 /// A via point of weight 0 changes nothing: its term adds exactly 0 to the
 /// cost and its derivatives, so the plan is bit-identical to the plan without
 /// it (docs/ofc-costs.md, "Via points").

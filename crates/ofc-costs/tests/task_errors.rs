@@ -115,10 +115,39 @@ fn bad_via_points_are_named() {
         ),
         ("t = 0.8\nposition = [0.3, 0.2, 0.5]\nwhen = 3", "when"),
         ("position = [0.3, 0.2, 0.5]", "t"),
+        ("t = 0.8", "via[0].position"),
+        (
+            "t = 0.8\nposition = [0.3, 0.2, 0.5]\npose = [[1.0, 0.0, 0.0, 0.3], [0.0, 1.0, 0.0, 0.2], [0.0, 0.0, 1.0, 0.5], [0.0, 0.0, 0.0, 1.0]]",
+            "via[0].pose",
+        ),
+        (
+            "t = 0.8\npose = [[1.0, 0.1, 0.0, 0.3], [0.0, 1.0, 0.0, 0.2], [0.0, 0.0, 1.0, 0.5], [0.0, 0.0, 0.0, 1.0]]",
+            "via[0].pose",
+        ),
+        (
+            "t = 0.8\npose = [[1.0, 0.0, 0.0, 3.0], [0.0, 1.0, 0.0, 0.2], [0.0, 0.0, 1.0, 0.5], [0.0, 0.0, 0.0, 1.0]]",
+            "via[0].pose",
+        ),
+        (
+            "t = 0.8\npose = [[1.0, 0.0, 0.0, 0.3], [0.0, 1.0, 0.0, 0.2], [0.0, 0.0, 1.0, 0.5], [0.0, 0.0, 0.0, 1.0]]\norientation_weight = -1.0",
+            "via[0].orientation_weight",
+        ),
+        (
+            "t = 0.8\nposition = [0.3, 0.2, 0.5]\norientation_weight = 10.0",
+            "via[0].orientation_weight",
+        ),
     ] {
         let e = err(&via(body));
         assert!(e.contains(key), "{body}: {e}");
     }
+    let posed = via("t = 0.8\npose = [[1.0, 0.0, 0.0, 0.3], [0.0, 1.0, 0.0, 0.2], [0.0, 0.0, 1.0, 0.5], [0.0, 0.0, 0.0, 1.0]]");
+    let posed = Task::from_toml_str(&posed, &configs()).unwrap();
+    let v = &posed.via_points[0];
+    assert_eq!(
+        (v.position, v.orientation_weight),
+        ([0.3, 0.2, 0.5], 5000.0)
+    );
+    assert!(v.rotation.is_some());
     let two = format!(
         "{}\n[[via]]\nt = 0.4\nposition = [0.3, 0.2, 0.5]\n",
         via("t = 0.8\nposition = [0.3, 0.2, 0.5]")

@@ -270,6 +270,7 @@ proptest! {
         cost.via_points = vec![ofc_costs::ViaTerm {
             knot: k + offset,
             position: ofc_costs::terms::TargetPosition { weight: w, target },
+            orientation: None,
         }];
         let h = 1e-6;
         prop_assume!(!near_kink(&cost, &x, 10.0 * h));
@@ -523,6 +524,54 @@ proptest! {
                 let gn: f64 = (0..3).map(|r| 2.0 * wp * jr[r][i] * jr[r][j]).sum::<f64>()
                     + (3..6).map(|r| 2.0 * wo * jr[r][i] * jr[r][j]).sum::<f64>();
                 prop_assert!((gn - lxx[(i, j)]).abs() < 1e-4 * (1.0 + gn.abs()), "GN ({}, {}): {} vs {}", i, j, lxx[(i, j)], gn);
+            }
+        }
+    }
+
+    /// A via point given as a pose (`[[via]] pose`): its orientation term at
+    /// its knot matches central differences in the gradient and adds the
+    /// Gauss–Newton 2 w JₚᵀJₚ + 2 w_o J_eᵀJ_e to the joint-angle block, as
+    /// the target's pose does at K.
+    #[test]
+    fn via_pose_derivatives_match_central_differences((x, u, k) in state_near_limits()) {
+        let task = full_task();
+        let plain = task.cost();
+        let mut cost = plain.clone();
+        let (w, wo) = (2e4, 40.0);
+        let target = [0.45, -0.1, 0.35];
+        let rotation = plain.target_orientation.as_ref().unwrap().rotation;
+        let orientation = TargetOrientation { weight: wo, rotation };
+        cost.via_points = vec![ofc_costs::ViaTerm {
+            knot: k,
+            position: ofc_costs::terms::TargetPosition { weight: w, target },
+            orientation: Some(orientation.clone()),
+        }];
+        let h = 1e-6;
+        prop_assume!(!near_kink(&cost, &x, 10.0 * h));
+        let model = cost.model();
+        let angle = {
+            let mut d = wam_model::Data::new(model);
+            wam_model::forward_kinematics(model, &mut d, &x[..7]);
+            let e = orientation.error(&d.tool_rotation());
+            (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt()
+        };
+        // At a half turn log(R_viaᵀ R) has two values: no derivative there.
+        prop_assume!(angle < 3.0);
+        let with = checked_running_gradient(&cost, &x, &u, k, h)?;
+        let without = checked_running_gradient(&plain, &x, &u, k, h)?;
+        let residual = |q: &[f64]| {
+            let mut d = wam_model::Data::new(model);
+            wam_model::forward_kinematics(model, &mut d, q);
+            let (p, e) = (d.tool_position(), orientation.error(&d.tool_rotation()));
+            [p[0] - target[0], p[1] - target[1], p[2] - target[2], e[0], e[1], e[2]]
+        };
+        let jr = joint_jacobian(&x, h, residual);
+        for i in 0..7 {
+            for j in 0..7 {
+                let gn: f64 = (0..3).map(|r| 2.0 * w * jr[r][i] * jr[r][j]).sum::<f64>()
+                    + (3..6).map(|r| 2.0 * wo * jr[r][i] * jr[r][j]).sum::<f64>();
+                let added = with.lxx[(i, j)] - without.lxx[(i, j)];
+                prop_assert!((added - gn).abs() < 1e-4 * (1.0 + gn.abs()), "({}, {}): {} vs {}", i, j, added, gn);
             }
         }
     }

@@ -525,17 +525,25 @@ fn default_throw_tolerance() -> f64 {
     0.03
 }
 
-/// One `[[via]]` entry: the tool at `position` at time `t`, a point cost
-/// `w |r(q_k) − r_via|²` at the knot k = round(t / dt) (docs/ofc-costs.md,
-/// "Via points").
+/// One `[[via]]` entry: the tool at `position` (or in `pose`) at time `t`, a
+/// point cost `w |r(q_k) − r_via|² [+ w_o |log(R_viaᵀ R(q_k))|²]` at the knot
+/// k = round(t / dt) (docs/ofc-costs.md, "Via points").
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ViaConfig {
     /// When (s), strictly inside the horizon (0 < t < T, at least one knot
     /// from either end).
     pub t: f64,
-    /// Tool position in the base frame (m).
-    pub position: [f64; 3],
+    /// Tool position in the base frame (m); or give `pose`.
+    #[serde(default)]
+    pub position: Option<[f64; 3]>,
+    /// Homogeneous tool pose in the base frame (rows), as `[target] pose`.
+    #[serde(default)]
+    pub pose: Option<[[f64; 4]; 4]>,
+    /// The orientation weight w_o of a `pose` (1/rad²). Default: `[weights]
+    /// w_o`, the target's.
+    #[serde(default)]
+    pub orientation_weight: Option<f64>,
     /// The weight w (1/m²). Default: `[weights] w_p`, the target's.
     #[serde(default)]
     pub weight: Option<f64>,

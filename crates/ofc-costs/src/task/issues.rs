@@ -56,6 +56,18 @@ pub enum PlanIssue {
         /// Its tolerance (mm).
         tolerance_mm: f64,
     },
+    /// The plan passes a via point given as a pose farther from its
+    /// orientation than `[target] orientation_tolerance`.
+    ViaOrientationMissed {
+        /// The via point's index in `[[via]]`.
+        index: usize,
+        /// Its time (s).
+        t: f64,
+        /// The angle of R_viaᵀ R(q_k) (rad).
+        error_rad: f64,
+        /// The tolerance (rad).
+        tolerance_rad: f64,
+    },
     /// The plan's release sends the object farther from the landing point
     /// than `[throw] tolerance`, or never down to its plane.
     ThrowOff {
@@ -148,6 +160,16 @@ impl std::fmt::Display for PlanIssue {
                 f,
                 "the plan passes via point {index} (t = {t:.3} s) {error_mm:.1} mm away, beyond its tolerance {tolerance_mm:.1} mm \
                  (raise via[{index}].weight, or move the point or its time)"
+            ),
+            PlanIssue::ViaOrientationMissed {
+                index,
+                t,
+                error_rad,
+                tolerance_rad,
+            } => write!(
+                f,
+                "the plan passes via point {index} (t = {t:.3} s) turned {error_rad:.3} rad from its pose, beyond [target] orientation_tolerance = {tolerance_rad} rad \
+                 (raise via[{index}].orientation_weight, or give the pose a time the arm can turn by)"
             ),
             PlanIssue::TooClose {
                 clearance: c,

@@ -155,8 +155,12 @@ pub struct ViaPoint {
     pub knot: usize,
     /// r_via (m).
     pub position: [f64; 3],
+    /// R_via, for a `[[via]] pose`.
+    pub rotation: Option<wam_model::spatial::Mat3>,
     /// w (1/m²).
     pub weight: f64,
+    /// w_o (1/rad²), for a pose.
+    pub orientation_weight: f64,
     /// The distance (m) within which the plan counts as passing it.
     pub tolerance: f64,
     /// Whether the tolerance was given (`[[via]] tolerance`): under hard
@@ -266,13 +270,19 @@ impl Task {
         c.via_points = self
             .via_points
             .iter()
-            .filter(|v| v.weight > 0.0)
+            .filter(|v| v.weight > 0.0 || (v.rotation.is_some() && v.orientation_weight > 0.0))
             .map(|v| crate::cost::ViaTerm {
                 knot: v.knot,
                 position: TargetPosition {
                     weight: v.weight,
                     target: v.position,
                 },
+                orientation: (v.rotation)
+                    .filter(|_| v.orientation_weight > 0.0)
+                    .map(|rotation| TargetOrientation {
+                        weight: v.orientation_weight,
+                        rotation,
+                    }),
             })
             .collect();
         // Obstacles are constraints under hard limits, a barrier otherwise.

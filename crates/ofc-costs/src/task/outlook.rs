@@ -27,18 +27,31 @@ pub(super) fn via_points(
     for (i, v) in config.via.iter().enumerate() {
         let key = |k: &str| format!("via[{i}].{k}");
         let knot = inner_knot(&key("t"), v.t, dt, config)?;
-        if let Some(x) = v.position.iter().find(|x| !x.is_finite()) {
-            return Err(invalid(
-                &key("position"),
-                v.position,
-                format!("contains {x}"),
-            ));
+        let (position, rotation) = match (v.position, &v.pose) {
+            (Some(p), None) => (p, None),
+            (None, Some(t)) => {
+                let (p, r) = super::validate::pose_parts(&key("pose"), t)?;
+                (p, Some(r))
+            }
+            (Some(_), Some(_)) => {
+                return Err(invalid(
+                    &key("pose"),
+                    "position and pose",
+                    "give either position or pose, not both",
+                ))
+            }
+            (None, None) => {
+                return Err(invalid(&key("position"), "{}", "missing position or pose"))
+            }
+        };
+        if let Some(x) = position.iter().find(|x| !x.is_finite()) {
+            return Err(invalid(&key("position"), position, format!("contains {x}")));
         }
-        let (distance, reach) = reach_of(model, v.position);
+        let (distance, reach) = reach_of(model, position);
         if distance > reach {
             return Err(invalid(
-                &key("position"),
-                v.position,
+                &key(if rotation.is_some() { "pose" } else { "position" }),
+                position,
                 format!(
                     "is out of reach: {distance:.3} m from the first joint, the arm reaches {reach:.3} m"
                 ),
@@ -50,6 +63,21 @@ pub(super) fn via_points(
                 &key("weight"),
                 weight,
                 format!("weights must be between 0 and {MAX_WEIGHT:e}"),
+            ));
+        }
+        let orientation_weight = v.orientation_weight.unwrap_or(w.w_o);
+        if !(orientation_weight.is_finite() && (0.0..=MAX_WEIGHT).contains(&orientation_weight)) {
+            return Err(invalid(
+                &key("orientation_weight"),
+                orientation_weight,
+                format!("weights must be between 0 and {MAX_WEIGHT:e}"),
+            ));
+        }
+        if v.orientation_weight.is_some() && rotation.is_none() {
+            return Err(invalid(
+                &key("orientation_weight"),
+                orientation_weight,
+                "weighs a pose's orientation: give pose instead of position",
             ));
         }
         let tolerance = v.tolerance.unwrap_or(config.target.tolerance);
@@ -71,8 +99,10 @@ pub(super) fn via_points(
         }
         via_points.push(ViaPoint {
             knot,
-            position: v.position,
+            position,
+            rotation,
             weight,
+            orientation_weight,
             tolerance,
             hard: v.tolerance.is_some(),
         });

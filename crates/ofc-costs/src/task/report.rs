@@ -43,6 +43,9 @@ pub struct ReachResult {
     /// |r(q_k) − r_via| at each via point's knot (mm), in `Task::via_points`'s
     /// order; empty without via points.
     pub via_errors_mm: Vec<f64>,
+    /// The angle of R_viaᵀ R(q_k) (rad) at each via point's knot, for those
+    /// given as a `pose` (`None` for a position); empty without via points.
+    pub via_orientation_errors_rad: Vec<Option<f64>>,
     /// For a throw (`[throw]`): where the plan's release lands, [`ThrowError`].
     pub throw: Option<ThrowError>,
     /// With obstacles: the smallest clearance along the plan, [`Clearance`].
@@ -198,6 +201,7 @@ impl Task {
             .target_rotation
             .map(|r| crate::orientation::angle_between(&r, &data.tool_rotation()));
         let via_errors_mm = self.via_errors_mm(|k| &solution.x(k)[..n]);
+        let via_orientation_errors_rad = self.via_orientation_errors_rad(|k| &solution.x(k)[..n]);
         let hit = self.hit_error(solution.x(kk));
         let throw = (self.throw.as_ref()).and_then(|t| self.throw_error(solution.x(t.knot)));
         let mut issues = self.issues(&solution, error_mm, orientation_error_rad);
@@ -208,6 +212,22 @@ impl Task {
                     t: v.knot as f64 * self.dt,
                     error_mm: e,
                     tolerance_mm: 1e3 * v.tolerance,
+                });
+            }
+        }
+        let orientation_tolerance = self.config.target.orientation_tolerance;
+        for (i, (v, e)) in self
+            .via_points
+            .iter()
+            .zip(&via_orientation_errors_rad)
+            .enumerate()
+        {
+            if let Some(e) = e.filter(|e| e.is_nan() || *e > orientation_tolerance) {
+                issues.push(PlanIssue::ViaOrientationMissed {
+                    index: i,
+                    t: v.knot as f64 * self.dt,
+                    error_rad: e,
+                    tolerance_rad: orientation_tolerance,
                 });
             }
         }
@@ -245,6 +265,7 @@ impl Task {
             throw,
             hit,
             via_errors_mm,
+            via_orientation_errors_rad,
             orientation_error_rad,
             issues,
             policy,
@@ -277,6 +298,23 @@ impl Task {
 }
 
 impl Task {
+    /// The angle of R_viaᵀ R(q_k) (rad) at each via point's knot k for those
+    /// given as a pose, `None` for the others; `q_at` as for
+    /// [`Self::via_errors_mm`].
+    pub fn via_orientation_errors_rad<'a>(
+        &self,
+        q_at: impl Fn(usize) -> &'a [f64],
+    ) -> Vec<Option<f64>> {
+        let mut data = Data::new(&self.model);
+        (self.via_points.iter())
+            .map(|v| {
+                let r = v.rotation?;
+                wam_model::forward_kinematics(&self.model, &mut data, q_at(v.knot));
+                Some(crate::orientation::angle_between(&r, &data.tool_rotation()))
+            })
+            .collect()
+    }
+
     /// For a hit: the tool velocity at the state `x` = (q, q̇) against
     /// `[target] velocity`; `None` without one.
     pub fn hit_error(&self, x: &[f64]) -> Option<HitError> {

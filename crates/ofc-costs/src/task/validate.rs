@@ -73,13 +73,32 @@ impl Task {
     }
 }
 
-fn check_rotation(r: &wam_model::spatial::Mat3, t: &[[f64; 4]; 4]) -> Result<(), TaskError> {
+/// A `pose` (`key`, its rows `t`) as (position, rotation), the rotation
+/// checked: finite, orthonormal, det +1, the last row [0, 0, 0, 1].
+pub(super) fn pose_parts(
+    key: &str,
+    t: &[[f64; 4]; 4],
+) -> Result<([f64; 3], wam_model::spatial::Mat3), TaskError> {
+    let rot = [
+        [t[0][0], t[0][1], t[0][2]],
+        [t[1][0], t[1][1], t[1][2]],
+        [t[2][0], t[2][1], t[2][2]],
+    ];
+    check_rotation(key, &rot, t)?;
+    Ok(([t[0][3], t[1][3], t[2][3]], rot))
+}
+
+fn check_rotation(
+    key: &str,
+    r: &wam_model::spatial::Mat3,
+    t: &[[f64; 4]; 4],
+) -> Result<(), TaskError> {
     if t.iter().flatten().any(|v| !v.is_finite()) {
-        return Err(invalid("target.pose", t, "contains a non-finite entry"));
+        return Err(invalid(key, t, "contains a non-finite entry"));
     }
     if t[3] != [0.0, 0.0, 0.0, 1.0] {
         return Err(invalid(
-            "target.pose",
+            key,
             t[3],
             "the last row of a homogeneous pose must be [0, 0, 0, 1]",
         ));
@@ -96,7 +115,7 @@ fn check_rotation(r: &wam_model::spatial::Mat3, t: &[[f64; 4]; 4]) -> Result<(),
         + r[0][2] * (r[1][0] * r[2][1] - r[1][1] * r[2][0]);
     if worst > 1e-6 || det < 0.0 {
         return Err(invalid(
-            "target.pose",
+            key,
             r,
             format!(
                 "the rotation part is not a rotation (RᵀR − I up to {worst:.1e}, det {det:.6})"
@@ -391,13 +410,8 @@ fn target(
     let (target_position, target_rotation) = match (&config.target.position, &config.target.pose) {
         (Some(p), None) => (*p, None),
         (None, Some(t)) => {
-            let rot = [
-                [t[0][0], t[0][1], t[0][2]],
-                [t[1][0], t[1][1], t[1][2]],
-                [t[2][0], t[2][1], t[2][2]],
-            ];
-            check_rotation(&rot, t)?;
-            ([t[0][3], t[1][3], t[2][3]], Some(rot))
+            let (p, rot) = pose_parts("target.pose", t)?;
+            (p, Some(rot))
         }
         (Some(_), Some(_)) => {
             return Err(invalid(

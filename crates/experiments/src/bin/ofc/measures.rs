@@ -17,8 +17,17 @@ pub fn print_summary<'a>(
     for (i, v) in task.via_points.iter().enumerate() {
         let e: Vec<f64> = trials.clone().map(|tr| tr.via_errors_mm[i]).collect();
         let (m, s) = experiments::mean_std(&e);
+        let turned = if v.rotation.is_some() {
+            let o: Vec<f64> = (trials.clone())
+                .filter_map(|tr| tr.via_orientation_errors_rad[i])
+                .collect();
+            let (om, os) = experiments::mean_std(&o);
+            format!(", turned {} ± {} rad from its pose", num(om, 3), num(os, 3))
+        } else {
+            String::new()
+        };
         say!(
-            "via point {} at {} s: {} ± {} mm from it",
+            "via point {} at {} s: {} ± {} mm from it{turned}",
             i + 1,
             num(v.knot as f64 * task.dt, 3),
             num(m, 3),

@@ -73,6 +73,10 @@ struct SolveStats<'a> {
     tool_error_mm: f64,
     /// |r(q_k) − r_via| at each via point (mm).
     via_errors_mm: &'a [f64],
+    /// The angle of R_viaᵀ R(q_k) at each via point given as a pose (rad;
+    /// null for a position).
+    #[serde(skip_serializing_if = "no_pose")]
+    via_orientation_errors_rad: &'a [Option<f64>],
     /// A hit's tool velocity at T and its error.
     hit: Option<ofc_costs::HitError>,
     /// A throw's release state, its landing and the landing's error.
@@ -179,6 +183,7 @@ pub fn solve(a: Args) -> Result<(), ExperimentError> {
             cost: r.cost.total,
             tool_error_mm: r.error_mm,
             via_errors_mm: &r.via_errors_mm,
+            via_orientation_errors_rad: &r.via_orientation_errors_rad,
             hit: r.hit,
             throw: r.throw,
             clearance: r.clearance,
@@ -254,7 +259,15 @@ fn summary(
             .via_points
             .iter()
             .zip(&r.via_errors_mm)
-            .map(|(v, e)| format!("{} mm at {} s", num(*e, 3), num(v.knot as f64 * t.dt, 3)))
+            .zip(&r.via_orientation_errors_rad)
+            .map(|((v, e), o)| {
+                let turned = o.map_or(String::new(), |o| format!(" and {} rad", num(o, 3)));
+                format!(
+                    "{} mm{turned} at {} s",
+                    num(*e, 3),
+                    num(v.knot as f64 * t.dt, 3)
+                )
+            })
             .collect();
         format!("; via points {}", each.join(", "))
     };
@@ -487,4 +500,9 @@ fn throw_summary(e: &ofc_costs::ThrowError) -> String {
             num(speed, 3)
         ),
     }
+}
+
+/// No via point is a pose (the JSON then leaves the key out).
+fn no_pose(e: &&[Option<f64>]) -> bool {
+    e.iter().all(Option::is_none)
 }
