@@ -288,6 +288,7 @@ impl PyResult_ {
                 warm_start,
                 stats,
                 via_errors_mm: r.via_errors_mm.clone(),
+                via_orientation_errors_rad: r.via_orientation_errors_rad.clone(),
                 landing_error_mm: r.throw.map(|t| t.error_mm),
                 clearance_mm: r.clearance.map(|c| c.smallest_mm),
                 coarse: r.coarse,
@@ -370,6 +371,13 @@ impl PyResult_ {
     #[getter]
     fn via_errors_mm(&self) -> Vec<f64> {
         self.summary.via_errors_mm.clone()
+    }
+
+    /// The angle of R_viaᵀ R(q̄_k) at each `[[via]]` point's knot (rad), None
+    /// for a point given as a position (a `pose` gives an orientation).
+    #[getter]
+    fn via_orientation_errors_rad(&self) -> Vec<Option<f64>> {
+        self.summary.via_orientation_errors_rad.clone()
     }
 
     /// For a `[throw]`: how far the planned flight lands from `landing` (mm;

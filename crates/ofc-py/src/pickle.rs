@@ -27,6 +27,9 @@ pub(crate) struct ResultSummary {
     /// a throw's landing error, the smallest obstacle clearance (mm).
     #[serde(default)]
     pub(crate) via_errors_mm: Vec<f64>,
+    /// The angle of R_viaᵀ R(q̄_k) at each via point given as a pose (rad).
+    #[serde(default)]
+    pub(crate) via_orientation_errors_rad: Vec<Option<f64>>,
     #[serde(default)]
     pub(crate) landing_error_mm: Option<f64>,
     #[serde(default)]

@@ -292,3 +292,15 @@ def test_a_hard_limit_solve_reports_its_coarse_stage():
     assert r.iterations == len(r.stats)
     config.setdefault("solver", {})["coarse_steps"] = 0
     assert ofc.Task(config, base_dir=WAM4.parent).solve().coarse is None
+
+
+def test_a_via_pose_from_a_dict_is_passed_in_its_orientation():
+    # configs/examples/wam7_via_pose.toml as a dict: its second via point a pose.
+    path = ROOT / "configs/examples/wam7_via_pose.toml"
+    config = tomllib.loads(path.read_text())
+    assert "pose" in config["via"][1] and "position" not in config["via"][1]
+    r = ofc.Task(config, base_dir=path.parent).solve()
+    assert r.converged and not r.issues
+    turned = r.via_orientation_errors_rad
+    assert turned[0] is None and turned[2] is None
+    assert turned[1] < 0.05
