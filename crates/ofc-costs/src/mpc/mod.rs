@@ -5,7 +5,9 @@
 //! [`ReachMpc::replan`] is one re-plan: from the state measured at control
 //! tick k it solves the remaining reach, on knots `knot_spacing` ticks apart
 //! (default 1: the task's own 2 ms grid) — on a coarser grid while more than
-//! `max_knots` remain — with at most `iterations` iLQG iterations (or
+//! `max_knots` remain, whose re-plans correct the fine plan rather than replace
+//! it (`coarse_correction`, `correction.rs`) — with at most `iterations` iLQG
+//! iterations (or
 //! `time_budget_s`) and `line_search_steps` step lengths, warm-started by the
 //! closed-loop rollout of the previous plan; the result, resampled to the
 //! control period, overwrites the plan from tick k on, in place (a re-plan
