@@ -109,6 +109,39 @@ fn solve_then_simulate() {
     let _ = std::fs::remove_file(&task);
 }
 
+/// A plan that ends far from its target because joint limits hold it back:
+/// the advice names the joints at their limits, not the horizon or w_p
+/// (issue #28: the Kinova target with two joints at their lower limits).
+#[test]
+fn a_plan_held_back_by_its_limits_names_them() {
+    // Both of the WAM4's yaw axes kept within ±0.1 rad: the target 0.5 rad to
+    // the side is out of reach inside the limits.
+    let task = short_task("bound.toml", |t| {
+        t.replace(
+            "position = [0.55, 0.0, 0.25]",
+            "position = [0.45, 0.3, 0.3]",
+        )
+        .replace(
+            "mode = \"paper\"",
+            "mode = \"hard\"\nq_min = [-0.1, -2.0, -0.1, -0.9]\nq_max = [0.1, 2.0, 0.1, 3.1]",
+        )
+    });
+    let policy = tmp("bound.json");
+    let _ = std::fs::remove_file(&policy);
+    let out = solve(&task, &policy, &[]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{err}");
+    assert!(
+        err.contains("j1_base_yaw at its upper limit 0.100 rad")
+            && err.contains("j3_shoulder_twist at its upper limit 0.100 rad")
+            && err.contains("these limits hold the tool back"),
+        "{err}"
+    );
+    assert!(!err.contains("raise [weights] w_p"), "{err}");
+    assert!(!policy.exists());
+    let _ = std::fs::remove_file(&task);
+}
+
 #[test]
 fn a_plan_that_leaves_a_limit_is_reported_by_joint() {
     // Velocity limits far below what a 0.32 s reach needs: the soft barriers

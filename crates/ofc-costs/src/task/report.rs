@@ -457,3 +457,34 @@ impl Task {
         })
     }
 }
+
+impl Task {
+    /// The joints at a joint-angle limit in the posture `q`, within the margin
+    /// the solve keeps from it (`[limits] margin` under hard limits,
+    /// `position_margin` under the paper's barriers) plus 1 mrad, each as
+    /// "NAME at its lower limit −2.000 rad": what holds a plan back when it
+    /// ends far from its target with these joints there (`ofc solve`'s advice).
+    pub fn joints_at_limits(&self, q: &[f64]) -> Vec<String> {
+        let l = &self.config.limits;
+        let margin = match l.mode {
+            super::config::LimitsMode::Hard => l.margin,
+            super::config::LimitsMode::Paper => l.position_margin,
+        }
+        .max(0.0)
+            + 1e-3;
+        let names = self.model.joint_names();
+        (q.iter().enumerate())
+            .filter_map(|(i, &v)| {
+                let (lo, hi) = (self.limits.q_min[i], self.limits.q_max[i]);
+                let side = if v - lo <= margin {
+                    Some(("lower", lo))
+                } else if hi - v <= margin {
+                    Some(("upper", hi))
+                } else {
+                    None
+                };
+                side.map(|(s, limit)| format!("{} at its {s} limit {limit:.3} rad", names[i]))
+            })
+            .collect()
+    }
+}

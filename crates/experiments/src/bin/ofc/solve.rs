@@ -163,7 +163,7 @@ pub fn solve(a: Args) -> Result<(), ExperimentError> {
         say!("{summary}");
     }
     warn_limit_violations(&t, &r.limit_violations);
-    check_issues(&r, a.allow_far, a.force_partial)?;
+    check_issues(&t, &r, a.allow_far, a.force_partial)?;
     let json = experiments::policy_file(&t, &r.policy).to_json();
     if to_stdout {
         say!("{json}");
@@ -325,6 +325,7 @@ fn summary(
 
 /// Warns of every issue; refuses the plan unless its flag accepts it.
 fn check_issues(
+    t: &Task,
     r: &ReachResult,
     allow_far: bool,
     force_partial: bool,
@@ -341,7 +342,7 @@ fn check_issues(
     }
     let (mut partial, mut far) = (vec![], vec![]);
     for issue in &r.issues {
-        warn(format_args!("{issue}{}", advice(issue)));
+        warn(format_args!("{issue}{}", advice(t, r, issue)));
         if issue.is_partial() {
             partial.push(issue);
         } else {
@@ -367,8 +368,28 @@ fn check_issues(
     Ok(())
 }
 
-/// The setting to change for an issue.
-fn advice(issue: &PlanIssue) -> &'static str {
+/// The setting to change for an issue. A plan that ends off its target or
+/// pose with joints at their limits is held back by those limits, not by the
+/// horizon or the weights: the advice names them.
+fn advice(t: &Task, r: &ReachResult, issue: &PlanIssue) -> String {
+    if matches!(
+        issue,
+        PlanIssue::FarFromTarget { .. } | PlanIssue::OrientationOff { .. }
+    ) {
+        let bound = t.joints_at_limits(&r.solution.x(t.steps)[..t.nq()]);
+        if !bound.is_empty() {
+            return format!(
+                "; at T {}: these limits hold the tool back, not the horizon or the weights \
+                 (move the target, or change [start] q0 or the limits if the robot allows)",
+                bound.join(", ")
+            );
+        }
+    }
+    static_advice(issue).to_string()
+}
+
+/// The setting to change for an issue, without looking at the plan.
+fn static_advice(issue: &PlanIssue) -> &'static str {
     use ilqg::Status;
     match issue {
         PlanIssue::NotConverged { status, .. } => match status {
