@@ -54,8 +54,8 @@ impl TaskMeasures {
 }
 
 /// No via point is a pose (the JSON then leaves the key out).
-fn no_pose(e: &[Option<f64>]) -> bool {
-    e.iter().all(Option::is_none)
+pub fn no_pose<T: AsRef<[Option<f64>]>>(e: &T) -> bool {
+    e.as_ref().iter().all(Option::is_none)
 }
 
 /// Whether `task` has anything to measure besides its target.

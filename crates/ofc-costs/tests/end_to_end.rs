@@ -271,8 +271,7 @@ fn a_plan_passes_a_via_pose_in_its_orientation() {
     let mut data = wam_model::Data::new(&t.model);
     wam_model::forward_kinematics(&t.model, &mut data, &r0.solution.x(k)[..t.nq()]);
     let r = data.tool_rotation();
-    let (c, s) = (0.4f64.cos(), 0.4f64.sin());
-    let rz = [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]];
+    let rz = wam_model::spatial::axis_angle([0.0, 0.0, 1.0], 0.4);
     let turned: [[f64; 3]; 3] =
         std::array::from_fn(|i| std::array::from_fn(|j| (0..3).map(|m| rz[i][m] * r[m][j]).sum()));
     let p = t.via_points[1].position;

@@ -61,21 +61,18 @@ impl Correction {
 
     /// b_x at control tick `tick` (the last one past the end).
     fn bx(&self, tick: usize) -> &[f64] {
-        let t = tick.min(self.steps);
-        &self.x[t * self.nx..(t + 1) * self.nx]
+        knot(&self.x, self.nx, tick.min(self.steps))
     }
 
     /// b_u at control tick `tick` (the last one past the end).
     fn bu(&self, tick: usize) -> &[f64] {
-        let t = tick.min(self.steps - 1);
-        &self.u[t * self.nu..(t + 1) * self.nu]
+        knot(&self.u, self.nu, tick.min(self.steps - 1))
     }
 
     /// The state `x` measured at control tick `tick`, in the coarse plan's
     /// frame: x − b_x(tick).
     pub(super) fn shifted(&mut self, tick: usize, x: &[f64]) -> &[f64] {
-        let t = tick.min(self.steps);
-        let b = &self.x[t * self.nx..(t + 1) * self.nx];
+        let b = knot(&self.x, self.nx, tick.min(self.steps));
         for ((d, v), b) in self.shifted.iter_mut().zip(x).zip(b) {
             *d = v - b;
         }
@@ -107,6 +104,11 @@ impl Correction {
             }
         }
     }
+}
+
+/// Knot `t` of a knot-major buffer of `n` values per knot.
+fn knot(v: &[f64], n: usize, t: usize) -> &[f64] {
+    &v[t * n..(t + 1) * n]
 }
 
 #[cfg(test)]

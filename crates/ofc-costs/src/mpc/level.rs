@@ -277,13 +277,33 @@ impl Level {
                 let m = self.spacing;
                 let tick0 = base + start * m;
                 let len = (self.plan.horizon() * m).min(out.horizon().saturating_sub(tick0));
-                self.plan.upsample_into(m, 0, len, out, tick0);
-                if let Some(c) = &self.correction {
-                    c.add_to(out, tick0, len, tick0, 1);
-                }
+                self.upsample_into(m, 0, len, out, tick0);
                 true
             }
             _ => false,
+        }
+    }
+
+    /// This grid's plan from its knot `from` on, upsampled by `ratio` into
+    /// `dst`'s knots `at..=at + len` ([`AffinePolicy::upsample_into`]), with
+    /// the coarse grid's correction of the fine plan added (`[mpc]
+    /// coarse_correction`): `dst`'s knots are `spacing / ratio` control ticks
+    /// apart, the first at tick `(start · ratio + from) · spacing / ratio` (a
+    /// correction lives on the coarse grid, whose ticks count from the reach's
+    /// start). Both the write into the control grid and the fine grid's
+    /// hand-over go through here.
+    pub(super) fn upsample_into(
+        &self,
+        ratio: usize,
+        from: usize,
+        len: usize,
+        dst: &mut AffinePolicy,
+        at: usize,
+    ) {
+        self.plan.upsample_into(ratio, from, len, dst, at);
+        if let Some(c) = &self.correction {
+            let stride = self.spacing / ratio;
+            c.add_to(dst, at, len, (self.start * ratio + from) * stride, stride);
         }
     }
 

@@ -228,12 +228,7 @@ impl ReachMpc {
                 let end = (coarse.start + coarse.plan.horizon()) * c;
                 fine.plan.set_horizon(end - j);
                 let from = j - coarse.start * c;
-                coarse
-                    .plan
-                    .upsample_into(c, from, end - j, &mut fine.plan, 0);
-                if let Some(cc) = &coarse.correction {
-                    cc.add_to(&mut fine.plan, 0, end - j, j * m, m);
-                }
+                coarse.upsample_into(c, from, end - j, &mut fine.plan, 0);
                 fine.start = j;
                 fine.mu = coarse.mu;
                 self.handed_over = true;

@@ -57,22 +57,21 @@ pub(super) fn via_points(
                 ),
             ));
         }
-        let weight = v.weight.unwrap_or(w.w_p);
-        if !(weight.is_finite() && (0.0..=MAX_WEIGHT).contains(&weight)) {
-            return Err(invalid(
-                &key("weight"),
-                weight,
-                format!("weights must be between 0 and {MAX_WEIGHT:e}"),
-            ));
-        }
-        let orientation_weight = v.orientation_weight.unwrap_or(w.w_o);
-        if !(orientation_weight.is_finite() && (0.0..=MAX_WEIGHT).contains(&orientation_weight)) {
-            return Err(invalid(
-                &key("orientation_weight"),
-                orientation_weight,
-                format!("weights must be between 0 and {MAX_WEIGHT:e}"),
-            ));
-        }
+        // A weight given here, or the target's, within 0..=MAX_WEIGHT.
+        let weight_of = |name: &str, given: Option<f64>, default: f64| {
+            let w = given.unwrap_or(default);
+            if w.is_finite() && (0.0..=MAX_WEIGHT).contains(&w) {
+                Ok(w)
+            } else {
+                Err(invalid(
+                    &key(name),
+                    w,
+                    format!("weights must be between 0 and {MAX_WEIGHT:e}"),
+                ))
+            }
+        };
+        let weight = weight_of("weight", v.weight, w.w_p)?;
+        let orientation_weight = weight_of("orientation_weight", v.orientation_weight, w.w_o)?;
         if v.orientation_weight.is_some() && rotation.is_none() {
             return Err(invalid(
                 &key("orientation_weight"),

@@ -75,7 +75,7 @@ struct SolveStats<'a> {
     via_errors_mm: &'a [f64],
     /// The angle of R_viaᵀ R(q_k) at each via point given as a pose (rad;
     /// null for a position).
-    #[serde(skip_serializing_if = "no_pose")]
+    #[serde(skip_serializing_if = "experiments::measures::no_pose")]
     via_orientation_errors_rad: &'a [Option<f64>],
     /// A hit's tool velocity at T and its error.
     hit: Option<ofc_costs::HitError>,
@@ -521,9 +521,4 @@ fn throw_summary(e: &ofc_costs::ThrowError) -> String {
             num(speed, 3)
         ),
     }
-}
-
-/// No via point is a pose (the JSON then leaves the key out).
-fn no_pose(e: &&[Option<f64>]) -> bool {
-    e.iter().all(Option::is_none)
 }
