@@ -67,7 +67,10 @@ fn reduced_configs(dir: &Path) -> PathBuf {
         for f in toml_files(&configs.join(sub)) {
             let mut t = read_table(&f);
             if t.contains_key("horizon") {
-                set(&mut t, "horizon", "steps", Value::Integer(STEPS));
+                // The reduced knot spacing, 1.6 s / STEPS, on every horizon.
+                let duration = t["horizon"].get("duration").and_then(Value::as_float);
+                let steps = duration.map_or(STEPS, |d| (STEPS as f64 * d / 1.6).round() as i64);
+                set(&mut t, "horizon", "steps", Value::Integer(steps));
             } else if t.contains_key("robot") {
                 // A task on the default horizon (1.6 s, 800 steps).
                 let mut h = Table::new();

@@ -11,7 +11,10 @@ OfcController does, between holds under gravity compensation of the planning mod
 Prints the tool's final error per policy (docs/ofc-costs.md, "Noise and re-planning").
 With `--task TASK.toml` (the task the policy was solved for) it also measures what the task
 is for besides its target: each `[[via]]` point's distance at its knot and, for a `[throw]`,
-where the object lands from the replayed release state (docs/ofc-costs.md, "Throwing").
+where the object lands from the replayed release state (docs/ofc-costs.md, "Throwing"), and
+for a hit (`[target] velocity`) the tool's speed and direction at T. With `--solve-json
+STATS.json` (what `ofc solve --json` wrote for the policy) it also measures the smallest
+clearance between the solve's collision spheres and its obstacles over the replayed reach.
 Everything the model needs comes from the policy file (URDF text, friction, armature,
 gravity, start, target). Needs pin (pin==4.0.0) and numpy; the project does not need this.
 """
@@ -52,12 +55,19 @@ def main():
     p.add_argument("--substeps", type=int, default=16)
     p.add_argument("--hold-before", type=float, default=0.2)
     p.add_argument("--hold-after", type=float, default=0.4)
-    p.add_argument("--task", help="the task file: also measure its via points and throw")
+    p.add_argument("--task", help="the task file: also measure its via points, hit and throw")
+    p.add_argument("--solve-json", help="`ofc solve --json` of the policy: the collision spheres and "
+                   "obstacles whose clearance to measure")
     a = p.parse_args()
     task = {}
     if a.task:
         with open(a.task, "rb") as f:
             task = tomllib.load(f)
+    spheres, obstacles = [], []
+    if a.solve_json:
+        with open(a.solve_json) as f:
+            stats = json.load(f)
+        spheres, obstacles = stats.get("collision_spheres", []), stats.get("obstacles", [])
     for path in a.policies:
         with open(path) as f:
             pol = json.load(f)
@@ -113,11 +123,37 @@ def main():
             v = pin.getFrameVelocity(truth, dt_, fid, pin.LOCAL_WORLD_ALIGNED).linear
             return dt_.oMf[fid].translation.copy(), np.array(v)
 
+        def hit_summary(vk, want):
+            want = np.array(want, dtype=float)
+            speed = np.linalg.norm(vk)
+            cos = float(np.dot(vk, want) / max(speed * np.linalg.norm(want), 1e-300))
+            angle = math.degrees(math.acos(max(-1.0, min(1.0, cos))))
+            return (f"tool speed {speed:.3f} m/s ({100.0 * (speed / np.linalg.norm(want) - 1.0):+.1f} %), "
+                    f"{angle:.2f} deg off the commanded direction")
         for i, via in enumerate(task.get("via", [])):
             k = round(via["t"] / dt)
-            pk, _ = tool(states[k])
+            pk, vk = tool(states[k])
             d = 1000.0 * np.linalg.norm(pk - np.array(via["position"]))
-            print(f"  via point {i + 1} at {via['t']:.3f} s: {d:.3f} mm from it")
+            at = f", {hit_summary(vk, via['velocity'])}" if "velocity" in via else ""
+            print(f"  via point {i + 1} at {via['t']:.3f} s: {d:.3f} mm from it{at}")
+        hit = task.get("target", {}).get("velocity")
+        if hit is not None:
+            _, vk = tool(states[kk])
+            print(f"  hit at T: {hit_summary(vk, hit)}")
+        if spheres and obstacles:
+            frames = [truth.getFrameId(sp["link"]) for sp in spheres]
+            smallest = (np.inf, None, None)
+            for k, xk in enumerate(states):
+                pin.framesForwardKinematics(truth, dt_, xk[:n])
+                for j, (sp, fr) in enumerate(zip(spheres, frames)):
+                    c = dt_.oMf[fr].act(np.array(sp.get("offset", [0.0, 0.0, 0.0]), dtype=float))
+                    for ob in obstacles:
+                        d = np.linalg.norm(c - np.array(ob["center"])) - ob["radius"] - sp["radius"]
+                        if d < smallest[0]:
+                            smallest = (d, j, k)
+            d, j, k = smallest
+            print(f"  obstacles: smallest clearance {1000.0 * d:.2f} mm (sphere {j} on {spheres[j]['link']}, "
+                  f"knot {k}) over the replayed reach")
         if "throw" in task:
             th = task["throw"]
             pk, vk = tool(states[round(th["t_release"] / dt)])

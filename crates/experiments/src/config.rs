@@ -431,7 +431,7 @@ impl Experiment {
         // have it (a task without it is an error here, not a runner's panic).
         let needs = match config.kind {
             Kind::Via => Some(("[[via]] points", "via")),
-            Kind::Hit => Some(("a [target] velocity", "hit")),
+            Kind::Hit => Some(("a [target] velocity or a [[via]] velocity", "hit")),
             Kind::Throw => Some(("a [throw]", "throw")),
             Kind::Obstacle => Some(("[[obstacle]] spheres", "obstacle")),
             _ => None,
@@ -440,7 +440,7 @@ impl Experiment {
             for (t, task) in &tasks {
                 let has = match config.kind {
                     Kind::Via => !task.via_points.is_empty(),
-                    Kind::Hit => task.config.target.velocity.is_some(),
+                    Kind::Hit => crate::measures::hits(task),
                     Kind::Throw => task.throw().is_some(),
                     _ => task.collisions.is_some(),
                 };

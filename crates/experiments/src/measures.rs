@@ -1,5 +1,5 @@
 //! What a task is for besides its target, measured on one executed trial:
-//! each via point's distance at its knot, a hit's tool velocity at T, a
+//! each via point's distance (and velocity) at its knot, a hit's tool velocity at T, a
 //! throw's landing from the release state, and the smallest obstacle
 //! clearance over the reach (`ofc simulate --task`, `ofc mpc`, the report's
 //! "Beyond reaching" sections).
@@ -17,6 +17,10 @@ pub struct TaskMeasures {
     /// `None` for a position).
     #[serde(skip_serializing_if = "no_pose")]
     pub via_orientation_errors_rad: Vec<Option<f64>>,
+    /// The tool velocity at each via point given a velocity, and its error
+    /// (`None` for the others).
+    #[serde(skip_serializing_if = "no_hit")]
+    pub via_hits: Vec<Option<ofc_costs::HitError>>,
     /// A hit's tool velocity at T and its error.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub hit: Option<ofc_costs::HitError>,
@@ -38,6 +42,13 @@ impl TaskMeasures {
             && self.clearance.is_none()
     }
 
+    /// The hit: at T (`[target] velocity`), else at the first via point given
+    /// a velocity.
+    pub fn the_hit(&self) -> Option<ofc_costs::HitError> {
+        self.hit
+            .or_else(|| self.via_hits.iter().flatten().next().copied())
+    }
+
     /// The measures of `task` on the executed trial `ep` (its reach from
     /// `reach_start` to `reach_end`, the task's knots 0..=K).
     pub fn of(task: &Task, ep: &Episode) -> Self {
@@ -46,6 +57,7 @@ impl TaskMeasures {
         Self {
             via_errors_mm: task.via_errors_mm(|k| &at(k)[..n]),
             via_orientation_errors_rad: task.via_orientation_errors_rad(|k| &at(k)[..n]),
+            via_hits: task.via_hit_errors(at),
             hit: task.hit_error(ep.state(ep.reach_end)),
             throw: task.throw().and_then(|th| task.throw_error(at(th.knot))),
             clearance: task.clearance(|k| &at(k)[..n], 0..=ep.reach_end - ep.reach_start),
@@ -58,10 +70,17 @@ pub fn no_pose<T: AsRef<[Option<f64>]>>(e: &T) -> bool {
     e.as_ref().iter().all(Option::is_none)
 }
 
+/// No via point has a velocity (the JSON then leaves the key out).
+pub fn no_hit(e: &[Option<ofc_costs::HitError>]) -> bool {
+    e.iter().all(Option::is_none)
+}
+
+/// Whether `task` asks for a tool velocity: at T or at a via point.
+pub fn hits(task: &Task) -> bool {
+    task.config.target.velocity.is_some() || task.via_points.iter().any(|v| v.velocity.is_some())
+}
+
 /// Whether `task` has anything to measure besides its target.
 pub fn has_measures(task: &Task) -> bool {
-    !task.via_points.is_empty()
-        || task.config.target.velocity.is_some()
-        || task.throw().is_some()
-        || task.collisions.is_some()
+    !task.via_points.is_empty() || hits(task) || task.throw().is_some() || task.collisions.is_some()
 }

@@ -267,8 +267,7 @@ pub struct CrocoddylRow {
     /// The target's index.
     pub target: usize,
     /// `fddp` or `boxfddp` (tools/crocoddyl_suite.py, soft barriers), or
-    /// `csqp` (a constrained solver's rows with hard limits, in the same
-    /// format: mim-solvers' CSQP in a harness not shipped yet, issue #24).
+    /// `csqp` (mim-solvers' CSQP with hard limits, tools/csqp_suite.py).
     pub solver: String,
     /// Its objective (cost without the barrier terms, paper formula).
     pub objective: f64,

@@ -2,7 +2,7 @@
 //!
 //! `v* = w_p |r(q_K) − r_tar|² + w_v |q̇_K|² [+ w_o |log(R_tarᵀ R(q_K))|²]
 //!      + dt Σ_{k=0}^{K−1} ( w_e |u_k|² + P(q_k) + V(q̇_k) + w*_v(k) |q̇_k|² )
-//!      [+ Σ_via w_i |r(q_{k_i}) − r_i|² (+ w_o,i |log(R_iᵀ R(q_{k_i}))|²)] [+ w_hit |Jₚ(q_K) q̇_K − v_tar|²]
+//!      [+ Σ_via w_i |r(q_{k_i}) − r_i|² (+ w_o,i |log(R_iᵀ R(q_{k_i}))|²) (+ w_v,i |v(x_{k_i}) − v_i|²)] [+ w_hit |Jₚ(q_K) q̇_K − v_tar|²]
 //!      [+ w_throw |l_xy(r(q_{k_r}), Jₚ q̇_{k_r}) − l_tar|²]`,
 //!
 //! the last sum over the via points (the paper's outlook, Sec. V): point
@@ -245,8 +245,8 @@ impl ReachingCost {
         let mut jac = vec![0.0; 6 * n];
         for k in 0..kk {
             if let Some(v) = self.via_at(k) {
-                wam_model::forward_kinematics(&self.model, &mut data, &x[2 * n * k..2 * n * k + n]);
-                b.via_points += v.value(&data);
+                let xk = &x[2 * n * k..2 * n * (k + 1)];
+                b.via_points += v.value(&self.model, &mut data, &mut jac, xk);
             }
             if let Some(t) = self.throw_at(k) {
                 let xk = &x[2 * n * k..2 * n * (k + 1)];
@@ -325,18 +325,16 @@ impl Cost for ReachingCost {
     fn running(&self, ws: &mut ReachingCostWorkspace, k: usize, x: &[f64], u: &[f64]) -> f64 {
         let n = self.model.nq();
         let (q, qd) = x.split_at(n);
-        let via = match self.via_at(k) {
-            Some(v) => {
-                wam_model::forward_kinematics(&self.model, &mut ws.data, q);
-                v.value(&ws.data)
-            }
-            None => 0.0,
-        } + self.throw_at(k).map_or(0.0, |t| {
-            throw_value(&self.model, &mut ws.data, &mut ws.jac, t, x)
-        }) + match (&self.obstacle_barrier, ws.collisions.as_mut()) {
-            (Some(b), Some(cws)) => self.dt * b.value(cws, &mut ws.clearance, q),
-            _ => 0.0,
-        };
+        let via = self
+            .via_at(k)
+            .map_or(0.0, |v| v.value(&self.model, &mut ws.data, &mut ws.jac, x))
+            + self.throw_at(k).map_or(0.0, |t| {
+                throw_value(&self.model, &mut ws.data, &mut ws.jac, t, x)
+            })
+            + match (&self.obstacle_barrier, ws.collisions.as_mut()) {
+                (Some(b), Some(cws)) => self.dt * b.value(cws, &mut ws.clearance, q),
+                _ => 0.0,
+            };
         let Some(h) = &self.hold else {
             return self.dt * self.running_parts(k, q, qd, u).iter().sum::<f64>() + via;
         };
@@ -437,6 +435,10 @@ impl Cost for ReachingCost {
                 lxx.rb_mut().submatrix_mut(0, 0, n, n),
                 &mut ws.je,
             );
+            if let Some(t) = &via.velocity {
+                crate::terms::tool_velocity_q_derivative(&ws.jac, qd, &mut ws.dv_dq);
+                v += t.add_derivatives(&ws.jac, qd, &ws.dv_dq, lx, lxx.rb_mut());
+            }
         }
         if let Some(t) = self.throw_at(k) {
             wam_model::tool_jacobian(&self.model, &mut ws.data, q, &mut ws.jac);

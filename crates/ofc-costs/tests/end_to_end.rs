@@ -417,6 +417,44 @@ fn a_plan_hits_with_the_asked_velocity() {
     );
 }
 
+/// A hit on the way, then braking (`[[via]] velocity`, docs/ofc-costs.md,
+/// "Hitting"): the plan passes the via point at its velocity, then comes to
+/// rest at the target by T, inside the hard limits throughout; the same
+/// task without the velocity passes the point nearly at rest.
+#[test]
+fn a_plan_hits_on_the_way_and_brakes_to_rest() {
+    let configs = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs");
+    let text = std::fs::read_to_string(configs.join("tasks/wam7_hit_brake.toml"))
+        .unwrap()
+        .replace("steps = 1000", "steps = 250");
+    let t = Task::from_toml_str(&text, &configs.join("tasks")).unwrap();
+    let c = t.cost();
+    assert!(c.final_velocity.weight > 0.0 && c.soft_start_stop.weight(249) > 0.0);
+    assert!(c.target_velocity.is_none(), "the hit is the via point's");
+    let r = t.solve(&mut ());
+    assert!(r.converged() && r.issues.is_empty(), "{:?}", r.issues);
+    let h = r.via_hits[0].expect("a via point with a velocity reports it");
+    assert!(h.error < 0.05 && h.angle < 0.05, "{h:?}");
+    assert!(r.hit.is_none());
+    assert!(r.via_errors_mm[0] < 10.0 && r.error_mm < 10.0);
+    let n = t.nq();
+    let rest = r.solution.x(t.steps)[n..]
+        .iter()
+        .fold(0.0f64, |m, v| m.max(v.abs()));
+    assert!(rest < 0.05, "largest joint speed at T {rest} rad/s");
+    assert!(r.max_position_violation < 1e-3 && r.max_velocity_violation < 1e-3);
+    let still = t.variant(|c| c.via[0].velocity = None).unwrap();
+    let slow = still.via_hit_errors(|k| r.solution.x(k));
+    assert!(slow[0].is_none(), "no velocity, nothing to measure");
+    let r0 = still.solve(&mut ());
+    let v0 = t.via_hit_errors(|k| r0.solution.x(k))[0].unwrap();
+    assert!(
+        v0.error > 0.5,
+        "without the velocity the tool passes at {:?} m/s",
+        v0.velocity
+    );
+}
+
 /// A throw (docs/ofc-costs.md, "Throwing"): the plan's release lands within
 /// the tolerance, the arm comes to rest at the target inside the hard limits,
 /// and the landing is the ballistic flight from the release state.

@@ -136,6 +136,22 @@ fn bad_via_points_are_named() {
             "t = 0.8\nposition = [0.3, 0.2, 0.5]\norientation_weight = 10.0",
             "via[0].orientation_weight",
         ),
+        (
+            "t = 0.8\nposition = [0.3, 0.2, 0.5]\nvelocity = [11.0, 0.0, 0.0]",
+            "via[0].velocity",
+        ),
+        (
+            "t = 0.8\nposition = [0.3, 0.2, 0.5]\nvelocity = [nan, 0.0, 0.0]",
+            "via[0].velocity",
+        ),
+        (
+            "t = 0.8\nposition = [0.3, 0.2, 0.5]\nvelocity = [1.0, 0.0, 0.0]\nvelocity_weight = -1.0",
+            "via[0].velocity_weight",
+        ),
+        (
+            "t = 0.8\nposition = [0.3, 0.2, 0.5]\nvelocity_weight = 10.0",
+            "via[0].velocity_weight",
+        ),
     ] {
         let e = err(&via(body));
         assert!(e.contains(key), "{body}: {e}");
@@ -148,6 +164,14 @@ fn bad_via_points_are_named() {
         ([0.3, 0.2, 0.5], 5000.0)
     );
     assert!(v.rotation.is_some());
+    let hit = via("t = 0.8\nposition = [0.3, 0.2, 0.5]\nvelocity = [1.0, 0.0, 0.0]");
+    let hit = Task::from_toml_str(&hit, &configs()).unwrap();
+    let v = &hit.via_points[0];
+    assert_eq!(
+        (v.velocity, v.velocity_weight),
+        (Some([1.0, 0.0, 0.0]), 5000.0),
+        "w_hit by default"
+    );
     let two = format!(
         "{}\n[[via]]\nt = 0.4\nposition = [0.3, 0.2, 0.5]\n",
         via("t = 0.8\nposition = [0.3, 0.2, 0.5]")

@@ -271,6 +271,7 @@ proptest! {
             knot: k + offset,
             position: ofc_costs::terms::TargetPosition { weight: w, target },
             orientation: None,
+            velocity: None,
         }];
         let h = 1e-6;
         prop_assume!(!near_kink(&cost, &x, 10.0 * h));
@@ -528,6 +529,112 @@ proptest! {
         }
     }
 
+    /// A via point's term is the terminal target's, moved to its knot (issue
+    /// #25's "a via point at the final time equals the terminal target";
+    /// `[[via]] t` must lie strictly inside the horizon, so the two terms are
+    /// compared at the same state): with the target's weight and point, the
+    /// via point adds at its knot what the target adds at K, in the value,
+    /// the gradient and the Gauss–Newton block, to rounding.
+    #[test]
+    fn a_via_term_is_the_terminal_target_term_at_its_knot((x, u, k) in state_near_limits()) {
+        let task = full_task();
+        let plain = task.cost();
+        let target = plain.target_position.clone().expect("a position target");
+        let mut via = plain.clone();
+        via.via_points = vec![ofc_costs::ViaTerm {
+            knot: k,
+            position: target.clone(),
+            orientation: None,
+            velocity: None,
+        }];
+        let (with, v1) = running_derivatives(&via, &x, &u, k);
+        let (without, v0) = running_derivatives(&plain, &x, &u, k);
+        // The terminal cost with the target alone, and with nothing.
+        let mut only = plain.clone();
+        only.final_velocity.weight = 0.0;
+        only.target_orientation = None;
+        only.target_velocity = None;
+        only.final_knot_in_running_sum = false;
+        let mut nothing = only.clone();
+        nothing.target_position = None;
+        let mut ws = only.workspace();
+        let (mut lx, mut lxx) = (vec![0.0; 14], Mat::<f64>::zeros(14, 14));
+        let t1 = only.terminal_derivatives(&mut ws, &x, &mut lx, lxx.as_mut());
+        let (mut lx0, mut lxx0) = (vec![0.0; 14], Mat::<f64>::zeros(14, 14));
+        let t0 = nothing.terminal_derivatives(&mut ws, &x, &mut lx0, lxx0.as_mut());
+        prop_assert_eq!(t0, 0.0);
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * (1.0 + b.abs());
+        prop_assert!(close(v1 - v0, t1), "value {} vs {}", v1 - v0, t1);
+        for i in 0..14 {
+            prop_assert!(close(with.lx[i] - without.lx[i], lx[i]), "lx[{}]", i);
+            for j in 0..14 {
+                let added = with.lxx[(i, j)] - without.lxx[(i, j)];
+                prop_assert!(close(added, lxx[(i, j)]), "lxx[({}, {})]: {} vs {}", i, j, added, lxx[(i, j)]);
+            }
+        }
+    }
+
+    /// A via point with a velocity (`[[via]] velocity`, a hit on the way):
+    /// at its knot the value is the cost's plus w_p |r − r_via|² +
+    /// w_v |Jₚ q̇ − v_via|² (not × dt), the gradient in (q, q̇) matches central
+    /// differences, and the term adds the Gauss–Newton 2 w_v GᵀG (G = ∂v/∂x,
+    /// by differences of the tool velocity) to the state block beside the
+    /// position's 2 w_p JₚᵀJₚ.
+    #[test]
+    fn via_velocity_derivatives_match_central_differences((x, u, k) in state_near_limits()) {
+        let task = full_task();
+        let plain = task.cost();
+        let mut cost = plain.clone();
+        let (w, wv) = (2e4, 3e3);
+        let target = [0.45, -0.1, 0.35];
+        let velocity = [1.5, 0.2, -0.3];
+        cost.via_points = vec![ofc_costs::ViaTerm {
+            knot: k,
+            position: ofc_costs::terms::TargetPosition { weight: w, target },
+            orientation: None,
+            velocity: Some(ofc_costs::terms::TargetVelocity { weight: wv, velocity }),
+        }];
+        let h = 1e-6;
+        prop_assume!(!near_kink(&cost, &x, 10.0 * h));
+        let with = checked_running_gradient(&cost, &x, &u, k, h)?;
+        let without = checked_running_gradient(&plain, &x, &u, k, h)?;
+        let model = cost.model();
+        // The tool position and velocity at a state.
+        let tool = |xs: &[f64]| {
+            let mut d = wam_model::Data::new(model);
+            let mut jac = vec![0.0; 42];
+            wam_model::tool_jacobian(model, &mut d, &xs[..7], &mut jac);
+            (d.tool_position(), ofc_costs::terms::tool_velocity(&jac, &xs[7..]))
+        };
+        let (p, v) = tool(&x);
+        let term = w * (0..3).map(|r| (p[r] - target[r]).powi(2)).sum::<f64>()
+            + wv * (0..3).map(|r| (v[r] - velocity[r]).powi(2)).sum::<f64>();
+        let mut ws = cost.workspace();
+        let (a, b) = (cost.running(&mut ws, k, &x, &u), plain.running(&mut ws, k, &x, &u));
+        prop_assert!((a - b - term).abs() < 1e-9 * (1.0 + term), "{} vs {}", a - b, term);
+        // G = ∂(r, v)/∂x by central differences.
+        let mut g = [[[0.0; 14]; 3]; 2];
+        for j in 0..14 {
+            let (mut xp, mut xm) = (x.clone(), x.clone());
+            xp[j] += h;
+            xm[j] -= h;
+            let ((pp, vp), (pm, vm)) = (tool(&xp), tool(&xm));
+            for r in 0..3 {
+                g[0][r][j] = (pp[r] - pm[r]) / (2.0 * h);
+                g[1][r][j] = (vp[r] - vm[r]) / (2.0 * h);
+            }
+        }
+        for i in 0..14 {
+            for j in 0..14 {
+                let gn = (0..3)
+                    .map(|r| 2.0 * w * g[0][r][i] * g[0][r][j] + 2.0 * wv * g[1][r][i] * g[1][r][j])
+                    .sum::<f64>();
+                let added = with.lxx[(i, j)] - without.lxx[(i, j)];
+                prop_assert!((added - gn).abs() < 1e-4 * (1.0 + gn.abs()), "({}, {}): {} vs {}", i, j, added, gn);
+            }
+        }
+    }
+
     /// A via point given as a pose (`[[via]] pose`): its orientation term at
     /// its knot matches central differences in the gradient and adds the
     /// Gauss–Newton 2 w JₚᵀJₚ + 2 w_o J_eᵀJ_e to the joint-angle block, as
@@ -545,6 +652,7 @@ proptest! {
             knot: k,
             position: ofc_costs::terms::TargetPosition { weight: w, target },
             orientation: Some(orientation.clone()),
+            velocity: None,
         }];
         let h = 1e-6;
         prop_assume!(!near_kink(&cost, &x, 10.0 * h));

@@ -137,5 +137,30 @@ pub(super) fn claims(report: &Report) -> Vec<Finding> {
             detail,
         );
     }
+    out.push(braking_hit(report));
     out
+}
+
+/// The hit with a planned braking phase: the hit criteria (speed
+/// 5 %, direction 3°, 5 mm), and after it the arm inside its angle limits and
+/// within 0.1 rad/s of the 3 rad/s velocity cap the plan keeps (the plant's
+/// fixed feedback law does not enforce the cap; the WAM's own limits are
+/// 2.4–38 rad/s).
+fn braking_hit(report: &Report) -> Finding {
+    let row = "wam7, 1.5 m/s along +x, then braking to rest by 2.0 s";
+    let k = |key: &str| {
+        report
+            .get("hit", &format!("{row}.{key}"))
+            .unwrap_or(f64::NAN)
+    };
+    let (speed, angle, e) = (k("speed_error_m_s"), k("angle_rad"), k("error_mm"));
+    let (qa, qv) = (
+        k("after_hit_position_excursion_rad"),
+        k("after_hit_velocity_excursion_rad_s"),
+    );
+    finding(
+        "Beyond reaching: the wam7 plant hits on the way within 5 % of the speed, 3° and 5 mm, then brakes to rest inside its angle limits and within 0.1 rad/s of its velocity limits",
+        speed.abs() < 0.05 * 1.5 && angle < 3f64.to_radians() && e < 5.0 && qa <= 0.0 && qv < 0.1,
+        format!("speed {speed:+} m/s, {angle} rad, {e} mm; after the hit {qa} rad / {qv} rad/s"),
+    )
 }

@@ -1,6 +1,8 @@
 //! Beyond reaching (the paper's outlook, Sec. V): hitting, the tool passing
-//! the target at T with a given velocity; the plan's and the plant's velocity
-//! error at T (norm, speed, angle) and position error.
+//! the target at T with a given velocity, or a via point on the way (`[[via]]
+//! velocity`) after which the arm brakes to rest at the target by T; the
+//! plan's and the plant's velocity error at the hit (norm, speed, angle) and
+//! position error, and the plant's largest limit excursion after the hit.
 
 use super::*;
 
@@ -10,9 +12,12 @@ pub(super) fn hit(exp: &Experiment, trials: usize) -> Section {
     let mut md = String::new();
     let _ = writeln!(
         md,
-        "| task | target velocity [m/s] | plan: velocity error [m/s] | speed error [m/s] | angle [rad] | position error [mm] | plant: velocity error [m/s] | speed error [m/s] | angle [rad] | position error [mm] | ILQG iterations | solve time [ms] | plan: limit excursion [rad / rad/s] |"
+        "| task | hit at [s] | target velocity [m/s] | plan: velocity error [m/s] | speed error [m/s] | angle [rad] | position error [mm] | plant: velocity error [m/s] | speed error [m/s] | angle [rad] | position error [mm] | plant: after the hit, largest limit excursion [rad / rad/s] | at rest at T [mm] | ILQG iterations | solve time [ms] | plan: limit excursion [rad / rad/s] |"
     );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(
+        md,
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"
+    );
     let mut csv = String::from(
         "experiment,row,trial,seed,error_mm,velocity_error_m_s,speed_error_m_s,angle_rad\n",
     );
@@ -28,36 +33,80 @@ pub(super) fn hit(exp: &Experiment, trials: usize) -> Section {
             speed_error: f64::NAN,
             angle: f64::NAN,
         };
-        let plan = r.hit.unwrap_or(nan);
-        let at_t: Vec<ofc_costs::HitError> = eps
+        // A hit at T (`[target] velocity`), or on the way (the first `[[via]]
+        // velocity`), after which the arm brakes to rest at the target by T.
+        let on_the_way = task.via_points.iter().position(|v| v.velocity.is_some());
+        let (hit_knot, v) = match (task.config.target.velocity, on_the_way) {
+            (Some(v), _) => (task.steps, v),
+            (None, Some(i)) => (
+                task.via_points[i].knot,
+                task.via_points[i].velocity.unwrap_or_default(),
+            ),
+            (None, None) => (task.steps, [f64::NAN; 3]),
+        };
+        // The via point that is the hit (none for a hit at T).
+        let via_hit = on_the_way.filter(|_| task.config.target.velocity.is_none());
+        let plan = match via_hit {
+            Some(i) => r.via_hits[i].unwrap_or(nan),
+            None => r.hit.unwrap_or(nan),
+        };
+        let plan_position_mm = match via_hit {
+            Some(i) => r.via_errors_mm[i],
+            None => r.error_mm,
+        };
+        let at_hit: Vec<ofc_costs::HitError> = eps
             .iter()
-            .map(|ep| task.hit_error(ep.state(ep.reach_end)).unwrap_or(nan))
+            .map(|ep| {
+                let h = match via_hit {
+                    Some(i) => task.via_hit_errors(|k| ep.state(ep.reach_start + k))[i],
+                    None => task.hit_error(ep.state(ep.reach_end)),
+                };
+                h.unwrap_or(nan)
+            })
             .collect();
-        let err = final_errors_mm(task, &eps);
-        let col = |f: fn(&ofc_costs::HitError) -> f64| at_t.iter().map(f).collect::<Vec<f64>>();
+        let rest = final_errors_mm(task, &eps);
+        let err: Vec<f64> = match via_hit {
+            Some(i) => eps
+                .iter()
+                .map(|ep| {
+                    let n = task.nq();
+                    task.via_errors_mm(|k| &ep.state(ep.reach_start + k)[..n])[i]
+                })
+                .collect(),
+            None => rest.clone(),
+        };
+        let after = excursion_after(task, &eps, hit_knot);
+        let col = |f: fn(&ofc_costs::HitError) -> f64| at_hit.iter().map(f).collect::<Vec<f64>>();
         let (ve, se, an) = (col(|h| h.error), col(|h| h.speed_error), col(|h| h.angle));
-        let v = task.config.target.velocity.unwrap_or([f64::NAN; 3]);
+        let rest_cell = if hit_knot < task.steps {
+            pm(&rest, 2)
+        } else {
+            "–".into()
+        };
         let _ = writeln!(
             md,
-            "| {} | ({:.2}, {:.2}, {:.2}) | {:.3} | {:+.3} | {:.3} | {:.2} | {} | {} | {} | {} | {} | {:.0} | {} / {} |",
+            "| {} | {:.2} | ({:.2}, {:.2}, {:.2}) | {:.3} | {:+.3} | {:.3} | {:.2} | {} | {} | {} | {} | {} / {} | {rest_cell} | {} | {:.0} | {} / {} |",
             tr.name,
+            hit_knot as f64 * task.dt,
             v[0],
             v[1],
             v[2],
             plan.error,
             plan.speed_error,
             plan.angle,
-            r.error_mm,
+            plan_position_mm,
             pm(&ve, 3),
             pm(&se, 3),
             pm(&an, 3),
             pm(&err, 2),
+            crate::console::num(after.0, 3),
+            crate::console::num(after.1, 3),
             iteration_cell(&r),
             1e3 * solve_s,
             crate::console::num(r.max_position_violation, 3),
             crate::console::num(r.max_velocity_violation, 3),
         );
-        for (i, (h, e)) in at_t.iter().zip(&err).enumerate() {
+        for (i, (h, e)) in at_hit.iter().zip(&err).enumerate() {
             let _ = writeln!(
                 csv,
                 "{name},{},{},{},{e:.6},{:.6},{:.6},{:.6}",
@@ -74,7 +123,12 @@ pub(super) fn hit(exp: &Experiment, trials: usize) -> Section {
         };
         put("plan.velocity_error_m_s", plan.error);
         put("plan.angle_rad", plan.angle);
-        put("plan_error_mm", r.error_mm);
+        put("plan_error_mm", plan_position_mm);
+        put("after_hit_position_excursion_rad", after.0);
+        put("after_hit_velocity_excursion_rad_s", after.1);
+        if hit_knot < task.steps {
+            put("rest_error_mm", mean_std(&rest).0);
+        }
         put("velocity_error_m_s", mean_std(&ve).0);
         put("speed_error_m_s", mean_std(&se).0);
         put("angle_rad", mean_std(&an).0);
@@ -88,4 +142,22 @@ pub(super) fn hit(exp: &Experiment, trials: usize) -> Section {
     let _ = writeln!(md, "\nRaw trials: [`{name}.csv`]({name}.csv).");
     sec.markdown = md;
     sec
+}
+
+/// The largest excursion beyond the angle and the velocity limits (rad,
+/// rad/s) over every trial from the tick after the hit to the trial's end
+/// (the hold phase included): whether the arm brakes inside its limits.
+fn excursion_after(task: &Task, eps: &[Episode], hit_knot: usize) -> (f64, f64) {
+    let (n, l) = (task.nq(), &task.limits);
+    let (mut angle, mut speed) = (0.0f64, 0.0f64);
+    for ep in eps {
+        for s in ep.reach_start + hit_knot + 1..ep.x.len() / (2 * n) {
+            let x = ep.state(s);
+            for j in 0..n {
+                angle = angle.max(x[j] - l.q_max[j]).max(l.q_min[j] - x[j]);
+                speed = speed.max(x[n + j].abs() - l.qd_max[j]);
+            }
+        }
+    }
+    (angle, speed)
 }

@@ -55,14 +55,14 @@ pub(super) fn mpc_table(
             put(&format!("via{i}_mm"), mean_std(&e).0);
             what.push(format!("via {} {} mm", i + 1, pm(&e, 2)));
         }
-        if task.config.target.velocity.is_some() {
+        if crate::measures::hits(task) {
             let v: Vec<f64> = measures
                 .iter()
-                .filter_map(|m| m.hit.map(|h| h.error))
+                .filter_map(|m| m.the_hit().map(|h| h.error))
                 .collect();
             let a: Vec<f64> = measures
                 .iter()
-                .filter_map(|m| m.hit.map(|h| h.angle))
+                .filter_map(|m| m.the_hit().map(|h| h.angle))
                 .collect();
             put("hit_velocity_error_m_s", mean_std(&v).0);
             what.push(format!(

@@ -554,6 +554,14 @@ pub struct ViaConfig {
     /// |r(q_k) − r_via| ≤ tolerance.
     #[serde(default)]
     pub tolerance: Option<f64>,
+    /// The tool's linear velocity at `t` (m/s, base frame): a hit on the way,
+    /// `w_v,via |Jₚ(q_k) q̇_k − v_via|²`, after which the arm brakes to rest
+    /// at `[target]` by T (docs/ofc-costs.md, "Hitting"). Default none.
+    #[serde(default)]
+    pub velocity: Option<[f64; 3]>,
+    /// Its weight (s²/m²). Default: `[weights] w_hit`.
+    #[serde(default)]
+    pub velocity_weight: Option<f64>,
 }
 
 /// `[noise]`: `u_j (1 + σ_j ξ_j) + a_j η_j` on every control (ilqg::ControlNoise).

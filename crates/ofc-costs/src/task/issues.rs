@@ -45,6 +45,18 @@ pub enum PlanIssue {
         /// The tolerance (m/s).
         tolerance: f64,
     },
+    /// The plan's tool velocity at a via point given a velocity (a hit on the
+    /// way) is farther from it than `[target] velocity_tolerance`.
+    ViaHitOff {
+        /// The via point's index in `[[via]]`.
+        index: usize,
+        /// Its time (s).
+        t: f64,
+        /// |v − v_via| (m/s).
+        error: f64,
+        /// The tolerance (m/s).
+        tolerance: f64,
+    },
     /// The plan passes a via point farther than its tolerance.
     ViaPointMissed {
         /// The via point's index in `[[via]]`.
@@ -150,6 +162,17 @@ impl std::fmt::Display for PlanIssue {
                 f,
                 "the plan's tool velocity at T is {error:.3} m/s off the hit's, beyond [target] velocity_tolerance = {tolerance} m/s \
                  (raise [weights] w_hit, or ask for a speed the arm reaches inside its limits)"
+            ),
+            PlanIssue::ViaHitOff {
+                index,
+                t,
+                error,
+                tolerance,
+            } => write!(
+                f,
+                "the plan's tool velocity at via point {} ({t:.3} s) is {error:.3} m/s off its velocity, beyond [target] velocity_tolerance = {tolerance} m/s \
+                 (raise [[via]] velocity_weight, or ask for a speed the arm reaches inside its limits)",
+                index + 1
             ),
             PlanIssue::ViaPointMissed {
                 index,

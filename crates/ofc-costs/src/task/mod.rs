@@ -166,6 +166,10 @@ pub struct ViaPoint {
     /// Whether the tolerance was given (`[[via]] tolerance`): under hard
     /// limits it is then a constraint, |r(q_k) − r_via| ≤ tolerance.
     pub hard: bool,
+    /// v_via (m/s), for a `[[via]] velocity`: a hit on the way.
+    pub velocity: Option<[f64; 3]>,
+    /// Its weight (s²/m²).
+    pub velocity_weight: f64,
 }
 
 impl Task {
@@ -270,7 +274,11 @@ impl Task {
         c.via_points = self
             .via_points
             .iter()
-            .filter(|v| v.weight > 0.0 || (v.rotation.is_some() && v.orientation_weight > 0.0))
+            .filter(|v| {
+                v.weight > 0.0
+                    || (v.rotation.is_some() && v.orientation_weight > 0.0)
+                    || (v.velocity.is_some() && v.velocity_weight > 0.0)
+            })
             .map(|v| crate::cost::ViaTerm {
                 knot: v.knot,
                 position: TargetPosition {
@@ -282,6 +290,12 @@ impl Task {
                     .map(|rotation| TargetOrientation {
                         weight: v.orientation_weight,
                         rotation,
+                    }),
+                velocity: (v.velocity)
+                    .filter(|_| v.velocity_weight > 0.0)
+                    .map(|velocity| TargetVelocity {
+                        weight: v.velocity_weight,
+                        velocity,
                     }),
             })
             .collect();

@@ -5,7 +5,7 @@ use wam_model::Model;
 
 use super::{
     invalid, reach_of, Task, TaskConfig, TaskError, Throw, ViaPoint, MAX_COLLISION_SPHERES,
-    MAX_OBSTACLES, MAX_THROW_SPEED, MAX_VIA_POINTS, MAX_WEIGHT,
+    MAX_HIT_SPEED, MAX_OBSTACLES, MAX_THROW_SPEED, MAX_VIA_POINTS, MAX_WEIGHT,
 };
 use crate::collision::{Collisions, Obstacle};
 
@@ -79,6 +79,23 @@ pub(super) fn via_points(
                 "weighs a pose's orientation: give pose instead of position",
             ));
         }
+        let velocity_weight = weight_of("velocity_weight", v.velocity_weight, w.w_hit)?;
+        if let Some(u) = v.velocity {
+            let speed = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt();
+            if !(speed.is_finite() && speed <= MAX_HIT_SPEED) {
+                return Err(invalid(
+                    &key("velocity"),
+                    u,
+                    format!("must be finite, at most {MAX_HIT_SPEED} m/s"),
+                ));
+            }
+        } else if v.velocity_weight.is_some() {
+            return Err(invalid(
+                &key("velocity_weight"),
+                velocity_weight,
+                "weighs a via point's velocity: give velocity too",
+            ));
+        }
         let tolerance = v.tolerance.unwrap_or(config.target.tolerance);
         if !(tolerance.is_finite() && tolerance > 0.0) {
             return Err(invalid(
@@ -104,6 +121,8 @@ pub(super) fn via_points(
             orientation_weight,
             tolerance,
             hard: v.tolerance.is_some(),
+            velocity: v.velocity,
+            velocity_weight,
         });
     }
 

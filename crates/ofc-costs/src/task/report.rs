@@ -46,6 +46,9 @@ pub struct ReachResult {
     /// The angle of R_viaᵀ R(q_k) (rad) at each via point's knot, for those
     /// given as a `pose` (`None` for a position); empty without via points.
     pub via_orientation_errors_rad: Vec<Option<f64>>,
+    /// The tool velocity at each via point given a velocity (`[[via]]
+    /// velocity`, a hit on the way) against it; `None` for the others.
+    pub via_hits: Vec<Option<HitError>>,
     /// For a throw (`[throw]`): where the plan's release lands, [`ThrowError`].
     pub throw: Option<ThrowError>,
     /// With obstacles: the smallest clearance along the plan, [`Clearance`].
@@ -202,35 +205,11 @@ impl Task {
             .map(|r| crate::orientation::angle_between(&r, &data.tool_rotation()));
         let via_errors_mm = self.via_errors_mm(|k| &solution.x(k)[..n]);
         let via_orientation_errors_rad = self.via_orientation_errors_rad(|k| &solution.x(k)[..n]);
+        let via_hits = self.via_hit_errors(|k| solution.x(k));
         let hit = self.hit_error(solution.x(kk));
         let throw = (self.throw.as_ref()).and_then(|t| self.throw_error(solution.x(t.knot)));
         let mut issues = self.issues(&solution, error_mm, orientation_error_rad);
-        for (i, (v, &e)) in self.via_points.iter().zip(&via_errors_mm).enumerate() {
-            if e.is_nan() || e > 1e3 * v.tolerance {
-                issues.push(PlanIssue::ViaPointMissed {
-                    index: i,
-                    t: v.knot as f64 * self.dt,
-                    error_mm: e,
-                    tolerance_mm: 1e3 * v.tolerance,
-                });
-            }
-        }
-        let orientation_tolerance = self.config.target.orientation_tolerance;
-        for (i, (v, e)) in self
-            .via_points
-            .iter()
-            .zip(&via_orientation_errors_rad)
-            .enumerate()
-        {
-            if let Some(e) = e.filter(|e| e.is_nan() || *e > orientation_tolerance) {
-                issues.push(PlanIssue::ViaOrientationMissed {
-                    index: i,
-                    t: v.knot as f64 * self.dt,
-                    error_rad: e,
-                    tolerance_rad: orientation_tolerance,
-                });
-            }
-        }
+        issues.extend(self.via_issues(&via_errors_mm, &via_orientation_errors_rad, &via_hits));
         if let Some(h) = &hit {
             let tolerance = self.config.target.velocity_tolerance;
             if h.error.is_nan() || h.error > tolerance {
@@ -266,6 +245,7 @@ impl Task {
             hit,
             via_errors_mm,
             via_orientation_errors_rad,
+            via_hits,
             orientation_error_rad,
             issues,
             policy,
@@ -279,6 +259,57 @@ impl Task {
             solution,
             coarse: None,
         }
+    }
+}
+
+impl Task {
+    /// The via points a plan passes off their tolerances: too far,
+    /// turned too far from a pose, or off a velocity.
+    fn via_issues(
+        &self,
+        via_errors_mm: &[f64],
+        via_orientation_errors_rad: &[Option<f64>],
+        via_hits: &[Option<HitError>],
+    ) -> Vec<PlanIssue> {
+        let mut issues = vec![];
+        for (i, (v, &e)) in self.via_points.iter().zip(via_errors_mm).enumerate() {
+            if e.is_nan() || e > 1e3 * v.tolerance {
+                issues.push(PlanIssue::ViaPointMissed {
+                    index: i,
+                    t: v.knot as f64 * self.dt,
+                    error_mm: e,
+                    tolerance_mm: 1e3 * v.tolerance,
+                });
+            }
+        }
+        let orientation_tolerance = self.config.target.orientation_tolerance;
+        for (i, (v, e)) in self
+            .via_points
+            .iter()
+            .zip(via_orientation_errors_rad)
+            .enumerate()
+        {
+            if let Some(e) = e.filter(|e| e.is_nan() || *e > orientation_tolerance) {
+                issues.push(PlanIssue::ViaOrientationMissed {
+                    index: i,
+                    t: v.knot as f64 * self.dt,
+                    error_rad: e,
+                    tolerance_rad: orientation_tolerance,
+                });
+            }
+        }
+        let tolerance = self.config.target.velocity_tolerance;
+        for (i, (v, h)) in self.via_points.iter().zip(via_hits).enumerate() {
+            if let Some(h) = h.filter(|h| h.error.is_nan() || h.error > tolerance) {
+                issues.push(PlanIssue::ViaHitOff {
+                    index: i,
+                    t: v.knot as f64 * self.dt,
+                    error: h.error,
+                    tolerance,
+                });
+            }
+        }
+        issues
     }
 }
 
@@ -318,15 +349,25 @@ impl Task {
     /// For a hit: the tool velocity at the state `x` = (q, q̇) against
     /// `[target] velocity`; `None` without one.
     pub fn hit_error(&self, x: &[f64]) -> Option<HitError> {
-        let target = self.config.target.velocity?;
+        Some(self.velocity_error(x, self.config.target.velocity?))
+    }
+
+    /// The tool velocity at each via point's knot k against its `[[via]]
+    /// velocity` (`None` for a via point without one), the state at knot k
+    /// given by `x_at(k)` = (q, q̇).
+    pub fn via_hit_errors<'a>(&self, x_at: impl Fn(usize) -> &'a [f64]) -> Vec<Option<HitError>> {
+        (self.via_points.iter())
+            .map(|v| Some(self.velocity_error(x_at(v.knot), v.velocity?)))
+            .collect()
+    }
+
+    /// The tool velocity Jₚ(q) q̇ at `x` against `target`.
+    fn velocity_error(&self, x: &[f64], target: [f64; 3]) -> HitError {
         let n = self.nq();
         let mut data = Data::new(&self.model);
         let mut jac = vec![0.0; 6 * n];
         wam_model::tool_jacobian(&self.model, &mut data, &x[..n], &mut jac);
-        Some(HitError::of(
-            crate::terms::tool_velocity(&jac, &x[n..2 * n]),
-            target,
-        ))
+        HitError::of(crate::terms::tool_velocity(&jac, &x[n..2 * n]), target)
     }
 }
 

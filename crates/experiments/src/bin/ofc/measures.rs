@@ -26,8 +26,22 @@ pub fn print_summary<'a>(
         } else {
             String::new()
         };
+        let hit = if v.velocity.is_some() {
+            let h: Vec<ofc_costs::HitError> =
+                trials.clone().filter_map(|tr| tr.via_hits[i]).collect();
+            let (hm, hs) = experiments::mean_std(&h.iter().map(|h| h.error).collect::<Vec<_>>());
+            let (a, _) = experiments::mean_std(&h.iter().map(|h| h.angle).collect::<Vec<_>>());
+            format!(
+                ", tool velocity {} ± {} m/s from its velocity, {} rad off in direction",
+                num(hm, 3),
+                num(hs, 3),
+                num(a, 3)
+            )
+        } else {
+            String::new()
+        };
         say!(
-            "via point {} at {} s: {} ± {} mm from it{turned}",
+            "via point {} at {} s: {} ± {} mm from it{turned}{hit}",
             i + 1,
             num(v.knot as f64 * task.dt, 3),
             num(m, 3),

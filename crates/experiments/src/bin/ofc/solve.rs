@@ -77,6 +77,10 @@ struct SolveStats<'a> {
     /// null for a position).
     #[serde(skip_serializing_if = "experiments::measures::no_pose")]
     via_orientation_errors_rad: &'a [Option<f64>],
+    /// The tool velocity at each via point given a velocity, and its error
+    /// (null for the others).
+    #[serde(skip_serializing_if = "experiments::measures::no_hit")]
+    via_hits: &'a [Option<ofc_costs::HitError>],
     /// A hit's tool velocity at T and its error.
     hit: Option<ofc_costs::HitError>,
     /// A throw's release state, its landing and the landing's error.
@@ -85,6 +89,14 @@ struct SolveStats<'a> {
     /// With obstacles: the smallest clearance along the plan.
     #[serde(skip_serializing_if = "Option::is_none")]
     clearance: Option<ofc_costs::Clearance>,
+    /// With obstacles: the arm's collision spheres as the solve used them
+    /// (given or derived from the URDF), for a replay on another model
+    /// (tools/replay_pinocchio.py --solve-json).
+    #[serde(skip_serializing_if = "<[_]>::is_empty")]
+    collision_spheres: &'a [ofc_costs::collision::CollisionSphere],
+    /// With obstacles: the obstacles.
+    #[serde(skip_serializing_if = "<[_]>::is_empty")]
+    obstacles: &'a [ofc_costs::collision::Obstacle],
     max_position_violation: f64,
     max_velocity_violation: f64,
     /// The KKT residuals of the last iteration's nominal.
@@ -184,9 +196,12 @@ pub fn solve(a: Args) -> Result<(), ExperimentError> {
             tool_error_mm: r.error_mm,
             via_errors_mm: &r.via_errors_mm,
             via_orientation_errors_rad: &r.via_orientation_errors_rad,
+            via_hits: &r.via_hits,
             hit: r.hit,
             throw: r.throw,
             clearance: r.clearance,
+            collision_spheres: t.collisions.as_ref().map_or(&[], |c| c.spheres()),
+            obstacles: t.collisions.as_ref().map_or(&[], |c| c.obstacles()),
             max_position_violation: r.max_position_violation,
             max_velocity_violation: r.max_velocity_violation,
             kkt: recorder.iterations.last().and_then(|s| s.kkt),
@@ -260,10 +275,18 @@ fn summary(
             .iter()
             .zip(&r.via_errors_mm)
             .zip(&r.via_orientation_errors_rad)
-            .map(|((v, e), o)| {
+            .zip(&r.via_hits)
+            .map(|(((v, e), o), h)| {
                 let turned = o.map_or(String::new(), |o| format!(" and {} rad", num(o, 3)));
+                let hit = h.map_or(String::new(), |h| {
+                    format!(
+                        " and {} m/s ({} rad) off its velocity",
+                        num(h.error, 3),
+                        num(h.angle, 3)
+                    )
+                });
                 format!(
-                    "{} mm{turned} at {} s",
+                    "{} mm{turned}{hit} at {} s",
                     num(*e, 3),
                     num(v.knot as f64 * t.dt, 3)
                 )
