@@ -27,16 +27,8 @@ pub fn print_summary<'a>(
             String::new()
         };
         let hit = if v.velocity.is_some() {
-            let h: Vec<ofc_costs::HitError> =
-                trials.clone().filter_map(|tr| tr.via_hits[i]).collect();
-            let (hm, hs) = experiments::mean_std(&h.iter().map(|h| h.error).collect::<Vec<_>>());
-            let (a, _) = experiments::mean_std(&h.iter().map(|h| h.angle).collect::<Vec<_>>());
-            format!(
-                ", tool velocity {} ± {} m/s from its velocity, {} rad off in direction",
-                num(hm, 3),
-                num(hs, 3),
-                num(a, 3)
-            )
+            let hits = trials.clone().filter_map(|tr| tr.via_hits[i]);
+            format!(", tool velocity {}", hit_summary(hits, "its velocity"))
         } else {
             String::new()
         };
@@ -49,14 +41,10 @@ pub fn print_summary<'a>(
         );
     }
     if task.config.target.velocity.is_some() {
-        let hits: Vec<ofc_costs::HitError> = trials.clone().filter_map(|tr| tr.hit).collect();
-        let (m, s) = experiments::mean_std(&hits.iter().map(|h| h.error).collect::<Vec<_>>());
-        let (a, _) = experiments::mean_std(&hits.iter().map(|h| h.angle).collect::<Vec<_>>());
+        let hits = trials.clone().filter_map(|tr| tr.hit);
         say!(
-            "hit: tool velocity at T {} ± {} m/s from the task's, {} rad off in direction",
-            num(m, 3),
-            num(s, 3),
-            num(a, 3)
+            "hit: tool velocity at T {}",
+            hit_summary(hits, "the task's")
         );
     }
     if task.collisions.is_some() {
@@ -84,4 +72,18 @@ pub fn print_summary<'a>(
         );
     }
     Ok(())
+}
+
+/// "E ± S m/s from {from}, A rad off in direction" over the trials' hits
+/// (the velocity error's mean and spread, the mean angle).
+fn hit_summary(hits: impl Iterator<Item = ofc_costs::HitError>, from: &str) -> String {
+    let hits: Vec<ofc_costs::HitError> = hits.collect();
+    let (m, s) = experiments::mean_std(&hits.iter().map(|h| h.error).collect::<Vec<_>>());
+    let (a, _) = experiments::mean_std(&hits.iter().map(|h| h.angle).collect::<Vec<_>>());
+    format!(
+        "{} ± {} m/s from {from}, {} rad off in direction",
+        num(m, 3),
+        num(s, 3),
+        num(a, 3)
+    )
 }
