@@ -5,6 +5,7 @@
 //! position error, and the plant's largest limit excursion after the hit.
 
 use super::*;
+use crate::measures::TaskMeasures;
 
 pub(super) fn hit(exp: &Experiment, trials: usize) -> Section {
     let mut sec = Section::default();
@@ -33,47 +34,38 @@ pub(super) fn hit(exp: &Experiment, trials: usize) -> Section {
             speed_error: f64::NAN,
             angle: f64::NAN,
         };
-        // A hit at T (`[target] velocity`), or on the way (the first `[[via]]
-        // velocity`), after which the arm brakes to rest at the target by T.
-        let on_the_way = task.via_points.iter().position(|v| v.velocity.is_some());
-        let (hit_knot, v) = match (task.config.target.velocity, on_the_way) {
-            (Some(v), _) => (task.steps, v),
-            (None, Some(i)) => (
+        // A hit at T (`[target] velocity`), or on the way: the first via point
+        // with a velocity (`via_hit`), after which the arm brakes to rest at
+        // the target by T.
+        let via_hit = match task.config.target.velocity {
+            Some(_) => None,
+            None => task.via_points.iter().position(|v| v.velocity.is_some()),
+        };
+        let (hit_knot, v) = match via_hit {
+            Some(i) => (
                 task.via_points[i].knot,
                 task.via_points[i].velocity.unwrap_or_default(),
             ),
-            (None, None) => (task.steps, [f64::NAN; 3]),
+            None => (
+                task.steps,
+                task.config.target.velocity.unwrap_or([f64::NAN; 3]),
+            ),
         };
-        // The via point that is the hit (none for a hit at T).
-        let via_hit = on_the_way.filter(|_| task.config.target.velocity.is_none());
-        let plan = match via_hit {
-            Some(i) => r.via_hits[i].unwrap_or(nan),
-            None => r.hit.unwrap_or(nan),
+        // The plan's and each trial's velocity and position errors at the hit.
+        let (plan, plan_position_mm) = match via_hit {
+            Some(i) => (r.via_hits[i].unwrap_or(nan), r.via_errors_mm[i]),
+            None => (r.hit.unwrap_or(nan), r.error_mm),
         };
-        let plan_position_mm = match via_hit {
-            Some(i) => r.via_errors_mm[i],
-            None => r.error_mm,
-        };
-        let at_hit: Vec<ofc_costs::HitError> = eps
-            .iter()
-            .map(|ep| {
-                let h = match via_hit {
-                    Some(i) => task.via_hit_errors(|k| ep.state(ep.reach_start + k))[i],
-                    None => task.hit_error(ep.state(ep.reach_end)),
-                };
-                h.unwrap_or(nan)
-            })
-            .collect();
         let rest = final_errors_mm(task, &eps);
-        let err: Vec<f64> = match via_hit {
-            Some(i) => eps
-                .iter()
-                .map(|ep| {
-                    let n = task.nq();
-                    task.via_errors_mm(|k| &ep.state(ep.reach_start + k)[..n])[i]
-                })
-                .collect(),
-            None => rest.clone(),
+        let measured: Vec<TaskMeasures> = eps.iter().map(|ep| TaskMeasures::of(task, ep)).collect();
+        let (at_hit, err): (Vec<ofc_costs::HitError>, Vec<f64>) = match via_hit {
+            Some(i) => (measured.iter())
+                .map(|m| (m.via_hits[i].unwrap_or(nan), m.via_errors_mm[i]))
+                .unzip(),
+            None => (
+                measured.iter().map(|m| m.hit.unwrap_or(nan)).collect(),
+                rest.clone(),
+            ),
         };
         let after = excursion_after(task, &eps, hit_knot);
         let col = |f: fn(&ofc_costs::HitError) -> f64| at_hit.iter().map(f).collect::<Vec<f64>>();
