@@ -172,6 +172,14 @@ fn bad_via_points_are_named() {
         (Some([1.0, 0.0, 0.0]), 5000.0),
         "w_hit by default"
     );
+    // Its tolerance is the target's velocity tolerance, checked for it too.
+    let loose = via("t = 0.8\nposition = [0.3, 0.2, 0.5]\nvelocity = [1.0, 0.0, 0.0]").replacen(
+        "[target]",
+        "[target]\nvelocity_tolerance = 0.0",
+        1,
+    );
+    let e = err(&loose);
+    assert!(e.contains("target.velocity_tolerance"), "{e}");
     let two = format!(
         "{}\n[[via]]\nt = 0.4\nposition = [0.3, 0.2, 0.5]\n",
         via("t = 0.8\nposition = [0.3, 0.2, 0.5]")

@@ -455,6 +455,9 @@ fn target(
                 format!("must be finite, at most {MAX_HIT_SPEED} m/s"),
             ));
         }
+    }
+    // The tolerance of a hit at T and of every via point's velocity.
+    if config.target.velocity.is_some() || config.via.iter().any(|v| v.velocity.is_some()) {
         let tol = config.target.velocity_tolerance;
         if !(tol.is_finite() && tol > 0.0) {
             return Err(invalid(
