@@ -25,6 +25,7 @@ project: nothing in the project needs this script.
 import argparse
 import json
 import os
+import statistics
 import sys
 import time
 
@@ -113,9 +114,9 @@ def build(model, frame_id, target, x0, K, dt, lim):
 
 
 def closed_loop(problem, solver):
-    """The plan a user runs: x_0 = x0, u_k = ū_k − K_k (x_k − x̄_k) (Crocoddyl's sign), clamped
-    into the torque bounds by nothing: CSQP's controls and gains as they are. CSQP is a
-    multiple-shooting method, so its x̄ may keep gaps; the rollout has none."""
+    """The plan a user runs: x_0 = x0, u_k = ū_k − K_k (x_k − x̄_k) (Crocoddyl's sign), CSQP's
+    controls and gains as they are (not clamped: a violated torque bound shows in the row).
+    CSQP is a multiple-shooting method, so its x̄ may keep gaps; the rollout has none."""
     xs_bar, us_bar, gains = solver.xs, solver.us, solver.K
     x = np.array(problem.x0)
     xs, us = [x], []
@@ -156,7 +157,7 @@ POSITION_TOLERANCE, VELOCITY_TOLERANCE = 1e-4, 1e-3
 
 
 class Trace(mim_solvers.CallbackAbstract):
-    """After each CSQP iteration: the rollout of its controls, its J and violations; the
+    """After each CSQP iteration: the closed-loop rollout of its plan, its J and violations; the
     first iteration at which J is within QUALITY of the reference and inside the limits.
     The callback's own time is kept out of the solve's."""
 
@@ -183,41 +184,45 @@ class Trace(mim_solvers.CallbackAbstract):
 
 
 def summarise(rows, reference):
-    """Per arm: medians and ranges of CSQP's rows (and of the reference's, if given)."""
-    def med(v):
-        v = sorted(v)
-        return v[len(v) // 2] if len(v) % 2 else 0.5 * (v[len(v) // 2 - 1] + v[len(v) // 2])
-    print("| arm | CSQP converged | CSQP iterations | CSQP time [s] | CSQP J / ours | CSQP within 0.1 % of ours: "
-          "targets, iterations, time [s] | ours: iterations + coarse, time [s] |", file=sys.stderr)
-    print("|---|---|---|---|---|---|---|", file=sys.stderr)
+    """Per arm, ranges and medians (in brackets) of CSQP's rows beside ours (the reference's):
+    the table of docs/performance.md, "Against mim-solvers' CSQP"."""
+    def inside(r):
+        return r["position_violation"] <= POSITION_TOLERANCE and r["velocity_violation"] <= VELOCITY_TOLERANCE
+
+    def spread(v, fmt="{:.2f}"):
+        return f"{fmt.format(min(v))}–{fmt.format(max(v))} ({fmt.format(statistics.median(v))})"
+
+    def count(v):
+        return f"{min(v)}–{max(v)} ({statistics.median(v):g})"
+
+    print("| arm | CSQP: converged (its KKT rule) | inside the limits | iterations | time [s] | J / ours "
+          "| within 0.1 % of ours, inside the limits: targets, iterations, time [s] "
+          "| ours: iterations at K + at K/8 | ours: time [s] | CSQP / ours, time (median) |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for arm in dict.fromkeys(r["robot"] for r in rows):
         rs = [r for r in rows if r["robot"] == arm and r["solver"] == "csqp"]
-        it = [r["iterations"] for r in rs]
-        ts = [r["time_s"] for r in rs]
-        ratio = [r["objective"] / r["reference_objective"] for r in rs if r["reference_objective"]]
+        ours = [reference.get((arm, r["target"])) for r in rs]
+        line = (f"| {arm} | {sum(r['converged'] for r in rs)} of {len(rs)} | {sum(map(inside, rs))} of {len(rs)} "
+                f"| {count([r['iterations'] for r in rs])} | {spread([r['time_s'] for r in rs])} | ")
+        if None in ours:
+            print(line + "– | – | – | – | – |")
+            continue
         hit = [r for r in rs if r["iterations_to_reference"] is not None]
-        line = (f"| {arm} | {sum(r['converged'] for r in rs)} of {len(rs)} | {min(it)}–{max(it)} ({med(it):g}) | "
-                f"{min(ts):.2f}–{max(ts):.2f} ({med(ts):.2f}) | ")
-        line += (f"{min(ratio):.4f}–{max(ratio):.4f} ({med(ratio):.4f}) | " if ratio else "– | ")
+        line += f"{spread([r['objective'] / o['objective'] for r, o in zip(rs, ours)], '{:.3f}')} | {len(hit)} of {len(rs)}"
         if hit:
-            hi = [r["iterations_to_reference"] for r in hit]
-            ht = [r["time_to_reference_s"] for r in hit]
-            line += f"{len(hit)} of {len(rs)}, {min(hi)}–{max(hi)} ({med(hi):g}), {min(ht):.2f}–{max(ht):.2f} ({med(ht):.2f}) | "
-        else:
-            line += "– | "
-        ours = [reference[(arm, r["target"])] for r in rs if (arm, r["target"]) in reference]
-        if ours:
-            oi = [o["iterations"] + o["coarse_iterations"] for o in ours]
-            ot = [o["time_s"] for o in ours]
-            line += f"{min(oi)}–{max(oi)} ({med(oi):g}), {min(ot):.2f}–{max(ot):.2f} ({med(ot):.2f}) "
-        else:
-            line += "– "
-        print(line + "|", file=sys.stderr)
+            line += (f", {count([r['iterations_to_reference'] for r in hit])}, "
+                     f"{spread([r['time_to_reference_s'] for r in hit])}")
+        line += (f" | {count([o['iterations'] for o in ours])} + {count([o['coarse_iterations'] for o in ours])} "
+                 f"| {spread([o['time_s'] for o in ours])} "
+                 f"| {statistics.median([r['time_s'] / o['time_s'] for r, o in zip(rs, ours)]):.1f} |")
+        print(line)
 
 
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--out", required=True)
+    p.add_argument("--out", required=True, help="the rows (JSON); with --summary, read them from it")
+    p.add_argument("--summary", action="store_true",
+                   help="solve nothing: print the table of the rows in --out against --reference")
     p.add_argument("--robots", default="", help="comma-separated names (default: all)")
     p.add_argument("--targets", default="", help="comma-separated indices (default: all)")
     p.add_argument("--K", type=int, default=800)
@@ -243,6 +248,10 @@ def main():
             for r in json.load(f):
                 if r["variant"] == "hard":
                     reference[(r["robot"], r["target"])] = r
+    if a.summary:
+        with open(a.out) as f:
+            summarise(json.load(f), reference)
+        return
     T = float(suite["duration"])
     dt = T / a.K
     rows = []

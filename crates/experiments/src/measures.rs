@@ -15,11 +15,11 @@ pub struct TaskMeasures {
     pub via_errors_mm: Vec<f64>,
     /// The angle of R_viaᵀ R(q_k) at each via point given as a pose (rad;
     /// `None` for a position).
-    #[serde(skip_serializing_if = "no_pose")]
+    #[serde(skip_serializing_if = "none_per_via")]
     pub via_orientation_errors_rad: Vec<Option<f64>>,
     /// The tool velocity at each via point given a velocity, and its error
     /// (`None` for the others).
-    #[serde(skip_serializing_if = "no_hit")]
+    #[serde(skip_serializing_if = "none_per_via")]
     pub via_hits: Vec<Option<ofc_costs::HitError>>,
     /// A hit's tool velocity at T and its error.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -65,14 +65,10 @@ impl TaskMeasures {
     }
 }
 
-/// No via point is a pose (the JSON then leaves the key out).
-pub fn no_pose<T: AsRef<[Option<f64>]>>(e: &T) -> bool {
+/// No via point has the measure (a pose's angle, a velocity's error): the
+/// JSON then leaves the key out.
+pub fn none_per_via<V, T: AsRef<[Option<V>]>>(e: &T) -> bool {
     e.as_ref().iter().all(Option::is_none)
-}
-
-/// No via point has a velocity (the JSON then leaves the key out).
-pub fn no_hit(e: &[Option<ofc_costs::HitError>]) -> bool {
-    e.iter().all(Option::is_none)
 }
 
 /// Whether `task` asks for a tool velocity: at T or at a via point.

@@ -431,14 +431,12 @@ impl Cost for ReachingCost {
             v += via.add_derivatives(
                 &ws.data,
                 &ws.jac,
-                &mut lx[..n],
-                lxx.rb_mut().submatrix_mut(0, 0, n, n),
+                x,
+                lx,
+                lxx.rb_mut(),
                 &mut ws.je,
+                &mut ws.dv_dq,
             );
-            if let Some(t) = &via.velocity {
-                crate::terms::tool_velocity_q_derivative(&ws.jac, qd, &mut ws.dv_dq);
-                v += t.add_derivatives(&ws.jac, qd, &ws.dv_dq, lx, lxx.rb_mut());
-            }
         }
         if let Some(t) = self.throw_at(k) {
             wam_model::tool_jacobian(&self.model, &mut ws.data, q, &mut ws.jac);

@@ -40,23 +40,32 @@ impl ViaTerm {
             + (self.velocity.as_ref()).map_or(0.0, |t| t.value(tool_velocity(jac, qd)))
     }
 
-    /// Adds the Gauss–Newton derivatives in q to `lq`, `lqq` (the tool frame
-    /// of `data`, its Jacobian `jac` (6 × n, column-major), `je` a 3·n
-    /// buffer); returns the value. The velocity's part, which also moves
-    /// q̇, is [`TargetVelocity::add_derivatives`] on the whole state.
+    /// Adds the Gauss–Newton derivatives at x = (q, q̇) to `lx` (2n) and
+    /// `lxx` (2n × 2n); returns the value. `data` and `jac` (6 × n,
+    /// column-major) hold the tool frame and Jacobian at q; `je` (3·n) and
+    /// `dv_dq` (3·n) are buffers. The position and orientation terms move the
+    /// joint-angle block only, the velocity's the whole state.
+    #[allow(clippy::too_many_arguments)]
     pub fn add_derivatives(
         &self,
         data: &Data,
         jac: &[f64],
-        lq: &mut [f64],
-        mut lqq: MatMut<'_, f64>,
+        x: &[f64],
+        lx: &mut [f64],
+        mut lxx: MatMut<'_, f64>,
         je: &mut [f64],
+        dv_dq: &mut [f64],
     ) -> f64 {
-        let mut v = self
-            .position
-            .add_derivatives(data.tool_position(), jac, lq, lqq.rb_mut());
+        let n = x.len() / 2;
+        let (lq, mut lqq) = (&mut lx[..n], lxx.rb_mut().submatrix_mut(0, 0, n, n));
+        let mut v = (self.position).add_derivatives(data.tool_position(), jac, lq, lqq.rb_mut());
         if let Some(o) = &self.orientation {
             v += o.add_derivatives(&data.tool_rotation(), jac, lq, lqq, je);
+        }
+        if let Some(t) = &self.velocity {
+            let qd = &x[n..];
+            crate::terms::tool_velocity_q_derivative(jac, qd, dv_dq);
+            v += t.add_derivatives(jac, qd, dv_dq, lx, lxx);
         }
         v
     }

@@ -220,18 +220,6 @@ impl Episode {
         self.rest_joint_speed(self.samples().saturating_sub(1))
     }
 
-    /// Largest joint-angle limit violation (rad) from sample `from` on.
-    pub fn position_violation_from(&self, from: usize, q_min: &[f64], q_max: &[f64]) -> f64 {
-        let mut p = 0.0f64;
-        for s in from..self.samples() {
-            let x = self.state(s);
-            for i in 0..self.n {
-                p = p.max((x[i] - q_max[i]).max(q_min[i] - x[i]));
-            }
-        }
-        p
-    }
-
     /// Largest |u| commanded over the episode (N m).
     pub fn peak_torque(&self) -> f64 {
         self.u_command.iter().fold(0.0, |m, u| m.max(u.abs()))
@@ -239,16 +227,28 @@ impl Episode {
 
     /// Largest joint-angle and joint-velocity limit violations over the episode.
     pub fn limit_violations(&self, q_min: &[f64], q_max: &[f64], qd_max: &[f64]) -> (f64, f64) {
+        self.limit_violations_from(0, q_min, q_max, qd_max)
+    }
+
+    /// Largest joint-angle (rad) and joint-velocity (rad/s) limit violations
+    /// from sample `from` on (0 where every sample is inside).
+    pub fn limit_violations_from(
+        &self,
+        from: usize,
+        q_min: &[f64],
+        q_max: &[f64],
+        qd_max: &[f64],
+    ) -> (f64, f64) {
         let n = self.n;
         let (mut p, mut v) = (0.0f64, 0.0f64);
-        for s in 0..self.x.len() / (2 * n) {
+        for s in from..self.samples() {
             let x = self.state(s);
             for i in 0..n {
                 p = p.max((x[i] - q_max[i]).max(q_min[i] - x[i]));
                 v = v.max(x[n + i].abs() - qd_max[i]);
             }
         }
-        (p.max(0.0), v.max(0.0))
+        (p, v)
     }
 
     /// Peak contact force (N) and peak penetration (m).

@@ -140,16 +140,10 @@ pub(super) fn hit(exp: &Experiment, trials: usize) -> Section {
 /// rad/s) over every trial from the tick after the hit to the trial's end
 /// (the hold phase included): whether the arm brakes inside its limits.
 fn excursion_after(task: &Task, eps: &[Episode], hit_knot: usize) -> (f64, f64) {
-    let (n, l) = (task.nq(), &task.limits);
-    let (mut angle, mut speed) = (0.0f64, 0.0f64);
-    for ep in eps {
-        for s in ep.reach_start + hit_knot + 1..ep.x.len() / (2 * n) {
-            let x = ep.state(s);
-            for j in 0..n {
-                angle = angle.max(x[j] - l.q_max[j]).max(l.q_min[j] - x[j]);
-                speed = speed.max(x[n + j].abs() - l.qd_max[j]);
-            }
-        }
-    }
-    (angle, speed)
+    let l = &task.limits;
+    eps.iter().fold((0.0f64, 0.0f64), |(angle, speed), ep| {
+        let from = ep.reach_start + hit_knot + 1;
+        let (a, s) = ep.limit_violations_from(from, &l.q_min, &l.q_max, &l.qd_max);
+        (angle.max(a), speed.max(s))
+    })
 }

@@ -25,10 +25,8 @@ impl Measures {
         self.error_end.push(ep.end_error_mm(task.target_position));
         self.speed_end.push(ep.end_joint_speed());
         self.speed_end_now.push(ep.largest_joint_speed(last));
-        self.violation.push(
-            ep.position_violation_from(ep.reach_end, &l.q_min, &l.q_max)
-                .max(0.0),
-        );
+        let (angle, _) = ep.limit_violations_from(ep.reach_end, &l.q_min, &l.q_max, &l.qd_max);
+        self.violation.push(angle);
     }
 
     /// Means over the trials, and the worst trial's speed at T and at the

@@ -75,11 +75,11 @@ struct SolveStats<'a> {
     via_errors_mm: &'a [f64],
     /// The angle of R_viaᵀ R(q_k) at each via point given as a pose (rad;
     /// null for a position).
-    #[serde(skip_serializing_if = "experiments::measures::no_pose")]
+    #[serde(skip_serializing_if = "experiments::measures::none_per_via")]
     via_orientation_errors_rad: &'a [Option<f64>],
     /// The tool velocity at each via point given a velocity, and its error
     /// (null for the others).
-    #[serde(skip_serializing_if = "experiments::measures::no_hit")]
+    #[serde(skip_serializing_if = "experiments::measures::none_per_via")]
     via_hits: &'a [Option<ofc_costs::HitError>],
     /// A hit's tool velocity at T and its error.
     hit: Option<ofc_costs::HitError>,
