@@ -98,35 +98,39 @@ fn check_derivatives_by_finite_differences(
     let mut data = Data::new(model);
     let mut d = ForwardDynamicsDerivatives::new(model);
     wam_model::forward_dynamics_derivatives(model, &mut data, q, qd, u, &mut d);
-    let h = 1e-6;
-    // Central differences lose about cond(M)·eps·|q̈|/h to rounding (the light
-    // wrist links have |q̈| up to 1e4 rad/s² under full torque, cond(M) ~ 1e4):
-    // the tolerance is relative to the entry and to the matrix's scale.
+    // Richardson's extrapolation of central differences at h and h/2,
+    // (4 D(h/2) − D(h)) / 3: truncation O(h⁴), so h can be large enough that
+    // rounding stays small. Plain central differences at h = 1e-6 lose about
+    // cond(M)·eps·|q̈|/h (the light wrist links have |q̈| up to 1e4 rad/s²
+    // under full torque): on the WAM7 they missed a correct entry by 1.7e-4
+    // (1.542363 against 1.542532, which h = 1e-4 gives to 1e-6).
+    let h = 1e-4;
     let rounding = 10.0 * f64::EPSILON * d.qdd.iter().fold(1.0f64, |m, v| m.max(v.abs())) / h;
     let (mut plus, mut minus) = (vec![0.0; n], vec![0.0; n]);
+    let mut central = |which: usize, j: usize, step: f64, out: &mut [f64]| {
+        let (mut qp, mut qdp, mut up) = (q.to_vec(), qd.to_vec(), u.to_vec());
+        let (mut qm, mut qdm, mut um) = (q.to_vec(), qd.to_vec(), u.to_vec());
+        let (p, m) = match which {
+            0 => (&mut qp[j], &mut qm[j]),
+            1 => (&mut qdp[j], &mut qdm[j]),
+            _ => (&mut up[j], &mut um[j]),
+        };
+        *p += step;
+        *m -= step;
+        wam_model::forward_dynamics(model, &mut data, &qp, &qdp, &up, &mut plus);
+        wam_model::forward_dynamics(model, &mut data, &qm, &qdm, &um, &mut minus);
+        for i in 0..n {
+            out[i] = (plus[i] - minus[i]) / (2.0 * step);
+        }
+    };
+    let (mut coarse, mut fine) = (vec![0.0; n], vec![0.0; n]);
     for (which, analytic) in [(0, &d.dqdd_dq), (1, &d.dqdd_dqd), (2, &d.dqdd_du)] {
         for j in 0..n {
-            let (mut qp, mut qdp, mut up) = (q.to_vec(), qd.to_vec(), u.to_vec());
-            let (mut qm, mut qdm, mut um) = (q.to_vec(), qd.to_vec(), u.to_vec());
-            match which {
-                0 => {
-                    qp[j] += h;
-                    qm[j] -= h;
-                }
-                1 => {
-                    qdp[j] += h;
-                    qdm[j] -= h;
-                }
-                _ => {
-                    up[j] += h;
-                    um[j] -= h;
-                }
-            }
-            wam_model::forward_dynamics(model, &mut data, &qp, &qdp, &up, &mut plus);
-            wam_model::forward_dynamics(model, &mut data, &qm, &qdm, &um, &mut minus);
+            central(which, j, h, &mut coarse);
+            central(which, j, h / 2.0, &mut fine);
             let scale = analytic.iter().fold(0.0f64, |m, v| m.max(v.abs()));
             for i in 0..n {
-                let fd = (plus[i] - minus[i]) / (2.0 * h);
+                let fd = (4.0 * fine[i] - coarse[i]) / 3.0;
                 let an = analytic[i + j * n];
                 prop_assert!(
                     (fd - an).abs() <= 1e-5 * (1.0 + an.abs()) + 1e-6 * scale + rounding,
